@@ -1,0 +1,304 @@
+//! Identifiability of the parameters, computed from the SVD of the
+//! identification Jacobian — never assumed.
+//!
+//! * numerical rank (under the rank rule) and the singular values;
+//! * the null space as named combinations (`0.71·d2 − 0.71·d3`), brought to
+//!   reduced row-echelon form so that each combination has a pivot
+//!   parameter of its own and reads as simply as the null space allows;
+//! * the identifiable combinations `vₖ` with their standard deviations
+//!   `σ/sₖ`;
+//! * per parameter: identifiability = diagonal of the row-space projector
+//!   `V_r·V_rᵀ` (1: determined, 0: invisible to the measurements), and the
+//!   standard deviation of its estimate from `σ·V_r·S_r⁻¹`;
+//! * observability indices O1–O5 on unit-norm columns.
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::IdentifyError;
+use super::qr::TriangularFactor;
+use super::solve::{ColumnScaling, RankRule, solve};
+
+/// A linear combination of parameters.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Combination {
+    /// `(parameter, coefficient)`, coefficients of magnitude ≥ 0.005 only.
+    pub terms: Vec<(String, f64)>,
+    /// The combination in words, e.g. `0.71·d2 − 0.71·d3`.
+    pub text: String,
+    /// The singular value of the direction (0 for the reduced null basis).
+    pub singular_value: f64,
+    /// Standard deviation of the combination's value, for identifiable
+    /// directions (parameter units, in the solve's scaling).
+    pub std: Option<f64>,
+}
+
+/// One parameter's line in the report.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ParameterReport {
+    /// Name, e.g. `d2`.
+    pub name: String,
+    /// Diagonal of the row-space projector, 0..1.
+    pub identifiability: f64,
+    /// Whether the parameter is determined alone (identifiability ≥ 0.999).
+    pub identifiable: bool,
+    /// Standard deviation of its estimate (parameter units) from
+    /// `σ·V_r·S_r⁻¹`. For a parameter that is not identifiable this is the
+    /// spread of the minimum-norm estimate only, not a bound on its error.
+    pub std: f64,
+}
+
+/// Observability indices (Borm & Menq; Driels & Pathre; Nahvi & Hollerbach)
+/// on unit-norm columns, over the `L` kept directions of `m` rows.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Observability {
+    /// `(s₁⋯s_L)^(1/L)/√m`.
+    pub o1: f64,
+    /// `s_L/s₁` (inverse condition number).
+    pub o2: f64,
+    /// `s_L` (minimum singular value).
+    pub o3: f64,
+    /// `s_L²/s₁` (noise amplification index).
+    pub o4: f64,
+    /// `1/Σ(1/sᵢ)`.
+    pub o5: f64,
+    /// `L`: directions the indices are taken over.
+    pub directions: usize,
+}
+
+impl Observability {
+    /// Indices of the first `l` of the descending singular values `s` of a
+    /// system of `m` rows.
+    pub fn from_singular_values(s: &[f64], l: usize, m: usize) -> Self {
+        let l = l.min(s.len());
+        if l == 0 || s[0] <= 0.0 {
+            return Observability {
+                o1: 0.0,
+                o2: 0.0,
+                o3: 0.0,
+                o4: 0.0,
+                o5: 0.0,
+                directions: l,
+            };
+        }
+        let s = &s[..l];
+        let (s1, sl) = (s[0], s[l - 1]);
+        let log_mean = s.iter().map(|x| x.ln()).sum::<f64>() / l as f64;
+        Observability {
+            o1: log_mean.exp() / (m.max(1) as f64).sqrt(),
+            o2: sl / s1,
+            o3: sl,
+            o4: sl * sl / s1,
+            o5: 1.0 / s.iter().map(|x| 1.0 / x).sum::<f64>(),
+            directions: l,
+        }
+    }
+}
+
+/// The identifiability report of one linearised system.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Identifiability {
+    /// Parameter names, in column order.
+    pub parameters: Vec<String>,
+    /// Singular values (solve's scaling), descending.
+    pub singular_values: Vec<f64>,
+    /// Numerical rank under the rule.
+    pub rank: usize,
+    /// The rule that decided it.
+    pub rank_rule: RankRule,
+    /// Rows of the system.
+    pub rows: usize,
+    /// Standard deviation of one row used for the σ's: given, or estimated
+    /// from the residual as `‖r‖/√(m − rank)`.
+    pub sigma_row: f64,
+    /// Whether `sigma_row` was estimated from the residual.
+    pub sigma_estimated: bool,
+    /// Directions the measurements determine, with their σ.
+    pub identifiable: Vec<Combination>,
+    /// Directions they cannot see (reduced basis of the null space).
+    pub null_space: Vec<Combination>,
+    /// Per-parameter lines.
+    pub per_parameter: Vec<ParameterReport>,
+    /// O1–O5 on unit-norm columns over the kept directions.
+    pub observability: Observability,
+    /// O1–O5 over all parameters (zero when the system is rank deficient).
+    pub observability_all: Observability,
+}
+
+impl Identifiability {
+    /// Parameters that are determined alone.
+    pub fn identified_names(&self) -> Vec<&str> {
+        self.per_parameter
+            .iter()
+            .filter(|p| p.identifiable)
+            .map(|p| p.name.as_str())
+            .collect()
+    }
+}
+
+/// Formats `Σ cⱼ·nameⱼ` with two decimals, e.g. `0.71·d2 − 0.71·d3`.
+pub fn combination_text(terms: &[(String, f64)]) -> String {
+    let mut s = String::new();
+    for (i, (name, c)) in terms.iter().enumerate() {
+        let mag = format!("{:.2}", c.abs());
+        match (i, *c < 0.0) {
+            (0, true) => s.push('−'),
+            (0, false) => {}
+            (_, true) => s.push_str(" − "),
+            (_, false) => s.push_str(" + "),
+        }
+        if mag == "1.00" {
+            s.push_str(name);
+        } else {
+            s.push_str(&format!("{mag}·{name}"));
+        }
+    }
+    if s.is_empty() { "0".to_string() } else { s }
+}
+
+fn terms_of(names: &[String], v: impl Iterator<Item = f64>) -> Vec<(String, f64)> {
+    names
+        .iter()
+        .zip(v)
+        .filter(|(_, c)| c.abs() >= 0.005)
+        .map(|(n, c)| (n.clone(), c))
+        .collect()
+}
+
+/// Reduced row-echelon form of the rows of `basis` (each row a null vector),
+/// pivoting on the largest entry; rows are then normalised to unit length
+/// with a positive pivot.
+fn readable_basis(mut b: DMatrix<f64>) -> DMatrix<f64> {
+    let (k, n) = b.shape();
+    let mut row = 0;
+    for col in 0..n {
+        if row == k {
+            break;
+        }
+        let (piv, val) = (row..k)
+            .map(|r| (r, b[(r, col)].abs()))
+            .fold((row, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
+        if val < 1e-9 {
+            continue;
+        }
+        b.swap_rows(row, piv);
+        let p = b[(row, col)];
+        for c in 0..n {
+            b[(row, c)] /= p;
+        }
+        for r in 0..k {
+            if r != row {
+                let f = b[(r, col)];
+                if f != 0.0 {
+                    for c in 0..n {
+                        b[(r, c)] -= f * b[(row, c)];
+                    }
+                }
+            }
+        }
+        row += 1;
+    }
+    for r in 0..k {
+        let norm = b.row(r).norm();
+        if norm > 0.0 {
+            for c in 0..n {
+                b[(r, c)] /= norm;
+            }
+        }
+    }
+    b
+}
+
+/// The report for a folded system `[J | Δx]`. `sigma_row`: standard
+/// deviation of one row (1 when rows were weighted by their σ); `None`
+/// estimates it from the residual.
+pub fn identifiability(
+    factor: &TriangularFactor,
+    names: &[String],
+    rule: &RankRule,
+    scaling: &ColumnScaling,
+    sigma_row: Option<f64>,
+) -> Result<Identifiability, IdentifyError> {
+    let n = factor.unknowns();
+    if names.len() != n {
+        return Err(IdentifyError::NameCount {
+            expected: n,
+            got: names.len(),
+        });
+    }
+    let sol = solve(factor, rule, scaling)?;
+    let r = sol.rank;
+    let dof = factor.rows().saturating_sub(r).max(1);
+    let (sigma, estimated) = match sigma_row {
+        Some(s) => (s, false),
+        None => (sol.fit_residual / (dof as f64).sqrt(), true),
+    };
+    let s = &sol.singular_values;
+    let v = &sol.v;
+    let scale = &sol.scale;
+
+    let identifiable = (0..r)
+        .map(|k| {
+            // Value of the combination = Σ (V_jk/scale_j)·ρ_j.
+            let terms = terms_of(names, (0..n).map(|j| v[(j, k)] / scale[j]));
+            Combination {
+                text: combination_text(&terms),
+                terms,
+                singular_value: s[k],
+                std: Some(sigma / s[k]),
+            }
+        })
+        .collect();
+
+    let null_space = if r < n {
+        // Null directions in parameter units: C·v_k.
+        let b = DMatrix::from_fn(n - r, n, |row, j| v[(j, r + row)] * scale[j]);
+        let b = readable_basis(b);
+        (0..n - r)
+            .map(|row| {
+                let terms = terms_of(names, (0..n).map(|j| b[(row, j)]));
+                Combination {
+                    text: combination_text(&terms),
+                    terms,
+                    singular_value: 0.0,
+                    std: None,
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+
+    let per_parameter = (0..n)
+        .map(|j| {
+            let proj: f64 = (0..r).map(|k| v[(j, k)].powi(2)).sum();
+            let var: f64 = (0..r).map(|k| (scale[j] * v[(j, k)] / s[k]).powi(2)).sum();
+            ParameterReport {
+                name: names[j].clone(),
+                identifiability: proj,
+                identifiable: proj >= 0.999,
+                std: sigma * var.sqrt(),
+            }
+        })
+        .collect();
+
+    let unit = solve(factor, rule, &ColumnScaling::UnitNorm)?;
+    let observability =
+        Observability::from_singular_values(&unit.singular_values, unit.rank, factor.rows());
+    let observability_all =
+        Observability::from_singular_values(&unit.singular_values, n, factor.rows());
+    Ok(Identifiability {
+        parameters: names.to_vec(),
+        singular_values: s.clone(),
+        rank: r,
+        rank_rule: rule.clone(),
+        rows: factor.rows(),
+        sigma_row: sigma,
+        sigma_estimated: estimated,
+        identifiable,
+        null_space,
+        per_parameter,
+        observability,
+        observability_all,
+    })
+}

@@ -1,0 +1,101 @@
+//! Identification from measured positions of a point on the robot: rows
+//! `Δx = measured − FK(ρ)` and their Jacobian, folded in parallel.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::IdentifyError;
+use super::qr::TriangularFactor;
+use crate::robot::jacobian::position_columns;
+use crate::robot::{Component, ParamSet, Robot};
+
+/// One measured configuration: joint values and where the point really was.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointMeasurement {
+    /// Controller joint values ψ (rad).
+    pub q_rad: Vec<f64>,
+    /// Measured world position of the point (m).
+    pub measured_m: [f64; 3],
+}
+
+/// A point-position identification problem.
+#[derive(Clone, Debug)]
+pub struct PointProblem<'a> {
+    /// The model being corrected (nominal parameters).
+    pub nominal: &'a Robot,
+    /// The parameters identified, in column order.
+    pub set: &'a ParamSet,
+    /// The measured point in the last frame (m).
+    pub point_m: Vector3<f64>,
+    /// Which position components are measured (x, y and/or z).
+    pub rows: Vec<Component>,
+    /// Standard deviation of one measured coordinate (m); rows are weighted
+    /// by `1/sigma_m`. Use 1.0 for unweighted rows in metres.
+    pub sigma_m: f64,
+    /// The measurements.
+    pub measurements: &'a [PointMeasurement],
+}
+
+/// Poses per parallel work item: large enough to amortise the fold, small
+/// enough for the block to stay in cache.
+const CHUNK: usize = 96;
+
+impl PointProblem<'_> {
+    /// The robot at nominal + `delta`.
+    pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
+        Ok(self.nominal.perturbed(self.set, delta)?)
+    }
+
+    /// The folded factor of `[J | Δx]` at nominal + `delta`.
+    pub fn factor(&self, delta: &[f64]) -> Result<TriangularFactor, IdentifyError> {
+        if self.rows.is_empty() || self.rows.iter().any(|c| !c.is_position()) {
+            return Err(IdentifyError::BadRows);
+        }
+        if !(self.sigma_m.is_finite() && self.sigma_m > 0.0) {
+            return Err(IdentifyError::BadSigma(self.sigma_m));
+        }
+        let robot = self.robot_at(delta)?;
+        let n = self.set.len();
+        let w = 1.0 / self.sigma_m;
+        self.measurements
+            .par_chunks(CHUNK)
+            .enumerate()
+            .try_fold(
+                || TriangularFactor::new(n),
+                |mut factor, (chunk_index, chunk)| {
+                    let k = chunk.len() * self.rows.len();
+                    let mut block = vec![0.0; k * (n + 1)];
+                    for (pi, m) in chunk.iter().enumerate() {
+                        let index = chunk_index * CHUNK + pi;
+                        let frames = robot
+                            .frames(&m.q_rad)
+                            .map_err(|source| IdentifyError::Measurement { index, source })?;
+                        let p = frames.frames[robot.dof()].point(&self.point_m);
+                        for (ri, c) in self.rows.iter().enumerate() {
+                            let row = pi * self.rows.len() + ri;
+                            let dx = m.measured_m[c.index()] - p[c.index()];
+                            if !dx.is_finite() {
+                                return Err(IdentifyError::NonFiniteRow { index });
+                            }
+                            block[n * k + row] = w * dx;
+                        }
+                        position_columns(&robot, &frames, &self.point_m, self.set, |col, v| {
+                            for (ri, c) in self.rows.iter().enumerate() {
+                                block[col * k + pi * self.rows.len() + ri] = w * v[c.index()];
+                            }
+                        });
+                    }
+                    factor.fold_columns(&mut block, k);
+                    Ok(factor)
+                },
+            )
+            .try_reduce(
+                || TriangularFactor::new(n),
+                |mut a, b| {
+                    a.merge(&b);
+                    Ok(a)
+                },
+            )
+    }
+}

@@ -1,0 +1,189 @@
+//! Streaming Householder QR of a tall least-squares system `J·x ≈ b`.
+//!
+//! Rows are folded in blocks into an upper-triangular factor of the
+//! augmented matrix `[J | b]`, so a system of any height is reduced to an
+//! `(n+1)×(n+1)` triangle without ever forming `JᵀJ` (which would square the
+//! condition number) and without holding all of `J` in memory. Factors of
+//! separate blocks merge, which is how the rows are spread over threads.
+//!
+//! After folding, with `R` the leading n×n triangle, `c` the first n entries
+//! of the last column and `ρ` its last entry: `J = Q·R`, `Qᵀb = c`, and
+//! `‖b − J·x‖² = ‖c − R·x‖² + ρ²` for every x.
+
+/// Upper-triangular factor of `[J | b]` for `n` unknowns.
+#[derive(Clone, Debug)]
+pub struct TriangularFactor {
+    n: usize,
+    /// Column-major (n+1)×(n+1); only the upper triangle is meaningful.
+    r: Vec<f64>,
+    rows: usize,
+}
+
+impl TriangularFactor {
+    /// An empty factor for `n` unknowns.
+    pub fn new(n: usize) -> Self {
+        TriangularFactor {
+            n,
+            r: vec![0.0; (n + 1) * (n + 1)],
+            rows: 0,
+        }
+    }
+
+    /// Number of unknowns.
+    pub fn unknowns(&self) -> usize {
+        self.n
+    }
+
+    /// Number of rows folded so far.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Entry (i, j) of the augmented triangle, `i, j ≤ n`.
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.r[j * (self.n + 1) + i]
+    }
+
+    /// Folds `k` rows given column by column: `block[c*k + i]` is row i,
+    /// column c, for the n columns of J followed by the right-hand side.
+    /// `block.len()` must be `k·(n+1)`; the block is used as scratch.
+    ///
+    /// One Householder reflection per column acts only on the triangle's
+    /// diagonal row and the new rows, since the triangle is already zero
+    /// below its diagonal.
+    pub fn fold_columns(&mut self, block: &mut [f64], k: usize) {
+        let m = self.n + 1;
+        debug_assert_eq!(block.len(), k * m);
+        if k == 0 {
+            return;
+        }
+        for j in 0..m {
+            let (head, tail) = block.split_at_mut((j + 1) * k);
+            let vj = &mut head[j * k..];
+            let rjj = self.r[j * m + j];
+            let sigma: f64 = vj.iter().map(|x| x * x).sum();
+            if sigma == 0.0 {
+                continue;
+            }
+            let norm = (rjj * rjj + sigma).sqrt();
+            // Reflect (rjj, vj) onto (beta, 0) with beta of opposite sign to
+            // rjj, so that v0 = rjj − beta does not cancel.
+            let beta = if rjj > 0.0 { -norm } else { norm };
+            let v0 = rjj - beta;
+            // H = I − τ·v·vᵀ with v scaled to (1, vj/v0): τ = (beta − rjj)/beta.
+            let tau = (beta - rjj) / beta;
+            let inv_v0 = 1.0 / v0;
+            for x in vj.iter_mut() {
+                *x *= inv_v0;
+            }
+            self.r[j * m + j] = beta;
+            for c in (j + 1)..m {
+                let col = &mut tail[(c - j - 1) * k..(c - j) * k];
+                let rjc = self.r[c * m + j];
+                let dot: f64 = rjc + vj.iter().zip(col.iter()).map(|(a, b)| a * b).sum::<f64>();
+                let s = tau * dot;
+                self.r[c * m + j] = rjc - s;
+                for (x, v) in col.iter_mut().zip(vj.iter()) {
+                    *x -= s * v;
+                }
+            }
+        }
+        self.rows += k;
+    }
+
+    /// Merges another factor of the same system (rows folded elsewhere).
+    pub fn merge(&mut self, other: &TriangularFactor) {
+        let m = self.n + 1;
+        assert_eq!(other.n, self.n, "factors of different systems");
+        let mut block = other.r.clone();
+        // Only the upper triangle of `other` is data; clear the rest.
+        for c in 0..m {
+            for i in (c + 1)..m {
+                block[c * m + i] = 0.0;
+            }
+        }
+        let rows = self.rows;
+        self.fold_columns(&mut block, m);
+        self.rows = rows + other.rows;
+    }
+
+    /// The leading n×n triangle R as a dense matrix.
+    pub fn r_matrix(&self) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::from_fn(
+            self.n,
+            self.n,
+            |i, j| if i <= j { self.get(i, j) } else { 0.0 },
+        )
+    }
+
+    /// `Qᵀb` restricted to the first n entries.
+    pub fn qtb(&self) -> nalgebra::DVector<f64> {
+        nalgebra::DVector::from_fn(self.n, |i, _| self.get(i, self.n))
+    }
+
+    /// `‖b − J·x̂‖` of the full-rank least-squares solution: the part of b
+    /// no combination of the columns can explain.
+    pub fn residual_floor(&self) -> f64 {
+        self.get(self.n, self.n).abs()
+    }
+
+    /// `‖b‖`.
+    pub fn rhs_norm(&self) -> f64 {
+        (0..=self.n)
+            .map(|i| self.get(i, self.n).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn folded_factor_reproduces_the_normal_matrix_and_residual() {
+        let (rows, n) = (203, 7);
+        let mut seed = 42;
+        let j = DMatrix::from_fn(rows, n, |_, _| lcg(&mut seed));
+        let b = DVector::from_fn(rows, |_, _| lcg(&mut seed));
+        let mut f = TriangularFactor::new(n);
+        // Uneven blocks, then a merge, to exercise every path.
+        let mut a = TriangularFactor::new(n);
+        for (start, len) in [(0usize, 50usize), (50, 1), (51, 80)] {
+            let mut blk = Vec::new();
+            for c in 0..n {
+                blk.extend((start..start + len).map(|i| j[(i, c)]));
+            }
+            blk.extend((start..start + len).map(|i| b[i]));
+            a.fold_columns(&mut blk, len);
+        }
+        let mut blk = Vec::new();
+        for c in 0..n {
+            blk.extend((131..rows).map(|i| j[(i, c)]));
+        }
+        blk.extend((131..rows).map(|i| b[i]));
+        f.fold_columns(&mut blk, rows - 131);
+        f.merge(&a);
+        assert_eq!(f.rows(), rows);
+        let r = f.r_matrix();
+        // RᵀR = JᵀJ and Rᵀc = Jᵀb (Q orthogonal).
+        let err = (r.transpose() * &r - j.transpose() * &j).abs().max();
+        assert!(err < 1e-12, "RᵀR vs JᵀJ: {err}");
+        let err = (r.transpose() * f.qtb() - j.transpose() * &b).abs().max();
+        assert!(err < 1e-12, "Rᵀc vs Jᵀb: {err}");
+        // Residual floor equals the least-squares residual from an SVD solve.
+        let x = j.clone().svd(true, true).solve(&b, 1e-14).unwrap();
+        let res = (&j * x - &b).norm();
+        assert!((f.residual_floor() - res).abs() < 1e-12);
+        assert!((f.rhs_norm() - b.norm()).abs() < 1e-12);
+    }
+}

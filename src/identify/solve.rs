@@ -1,0 +1,215 @@
+//! Truncated-SVD least squares (Eqs 65–67) on a folded QR factor.
+//!
+//! The tall system is first reduced by QR ([`TriangularFactor`]); the SVD
+//! is then taken of the small triangle R, whose singular values and right
+//! singular vectors are those of J. Reciprocals `1/sⱼ` of the directions
+//! the rank rule rejects are set to zero, as the paper prescribes.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::IdentifyError;
+use super::qr::TriangularFactor;
+
+/// How many singular directions are kept.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "rule", content = "value")]
+pub enum RankRule {
+    /// Keep `sⱼ > tol·s_max` (the paper: tol = 1e-6).
+    Relative(f64),
+    /// Keep `sⱼ > tol`.
+    Absolute(f64),
+    /// Cut at the widest gap of the spectrum: the largest ratio
+    /// `sⱼ/sⱼ₊₁` among singular values above `floor·s_max`, if that ratio
+    /// is at least `min_ratio`; otherwise keep all above the floor.
+    Gap {
+        /// Relative floor below which values count as zero.
+        floor: f64,
+        /// Smallest ratio that counts as a gap.
+        min_ratio: f64,
+    },
+    /// Keep a direction only if the data determine it: its standard
+    /// deviation `σ/sⱼ` (in scaled units) is at most `max_std`. `sigma` is
+    /// the standard deviation of one (weighted) row.
+    Noise {
+        /// Row noise standard deviation (units of the rows; 1 if weighted).
+        sigma: f64,
+        /// Largest acceptable standard deviation of a direction's
+        /// coefficient (scaled parameter units).
+        max_std: f64,
+    },
+    /// Keep exactly this many (clamped to the number of unknowns). For
+    /// experiments: it divides by whatever is there.
+    Fixed(usize),
+}
+
+impl Default for RankRule {
+    fn default() -> Self {
+        RankRule::Relative(1e-6)
+    }
+}
+
+impl RankRule {
+    /// The number of directions kept for singular values `s` (descending).
+    pub fn rank(&self, s: &[f64]) -> usize {
+        let smax = s.first().copied().unwrap_or(0.0);
+        if smax <= 0.0 {
+            return 0;
+        }
+        match *self {
+            RankRule::Relative(tol) => s.iter().take_while(|&&x| x > tol * smax).count(),
+            RankRule::Absolute(tol) => s.iter().take_while(|&&x| x > tol).count(),
+            RankRule::Noise { sigma, max_std } => s
+                .iter()
+                .take_while(|&&x| x > 0.0 && sigma / x <= max_std)
+                .count(),
+            RankRule::Fixed(k) => k.min(s.len()),
+            RankRule::Gap { floor, min_ratio } => {
+                let above = s.iter().take_while(|&&x| x > floor * smax).count();
+                let mut best = (0usize, 0.0f64);
+                for j in 0..above.saturating_sub(1) {
+                    let ratio = s[j] / s[j + 1];
+                    if ratio > best.1 {
+                        best = (j + 1, ratio);
+                    }
+                }
+                if best.1 >= min_ratio { best.0 } else { above }
+            }
+        }
+    }
+}
+
+/// Column scaling of the unknowns before the SVD.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ColumnScaling {
+    /// Solve in the parameters' own units (the paper).
+    #[default]
+    None,
+    /// Scale every column to unit norm (zero columns stay as they are).
+    UnitNorm,
+    /// Parameter k is `scale[k]` times the solved unknown.
+    Given(Vec<f64>),
+}
+
+/// The truncated-SVD solution of one linearised system.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LinearSolution {
+    /// The step Δρ in parameter units.
+    pub delta: Vec<f64>,
+    /// Singular values of the (weighted, scaled) Jacobian, descending.
+    pub singular_values: Vec<f64>,
+    /// Directions kept.
+    pub rank: usize,
+    /// Right singular vectors as columns, in the scaled unknowns, ordered as
+    /// `singular_values`.
+    pub v: DMatrix<f64>,
+    /// Column scale: parameter k = `scale[k]` × scaled unknown k.
+    pub scale: Vec<f64>,
+    /// `uⱼ·b`: the data's coordinate along each left singular direction.
+    pub coefficients: Vec<f64>,
+    /// `‖J·Δρ − Δx‖` of this step (weighted).
+    pub fit_residual: f64,
+    /// `‖Δx‖` (weighted).
+    pub rhs_norm: f64,
+    /// Rows of the system.
+    pub rows: usize,
+}
+
+/// Solves `J·Δρ ≈ Δx` given the folded factor of `[J | Δx]`.
+pub fn solve(
+    factor: &TriangularFactor,
+    rule: &RankRule,
+    scaling: &ColumnScaling,
+) -> Result<LinearSolution, IdentifyError> {
+    let n = factor.unknowns();
+    if n == 0 {
+        return Err(IdentifyError::NoUnknowns);
+    }
+    let mut r = factor.r_matrix();
+    if r.iter().any(|x| !x.is_finite()) || !factor.rhs_norm().is_finite() {
+        return Err(IdentifyError::NonFinite);
+    }
+    let scale: Vec<f64> = match scaling {
+        ColumnScaling::None => vec![1.0; n],
+        ColumnScaling::UnitNorm => (0..n)
+            .map(|j| {
+                let norm = r.column(j).norm();
+                if norm > 0.0 { 1.0 / norm } else { 1.0 }
+            })
+            .collect(),
+        ColumnScaling::Given(s) => {
+            if s.len() != n {
+                return Err(IdentifyError::ScaleLength {
+                    expected: n,
+                    got: s.len(),
+                });
+            }
+            if s.iter().any(|x| !x.is_finite() || *x <= 0.0) {
+                return Err(IdentifyError::BadScale);
+            }
+            s.clone()
+        }
+    };
+    for (j, s) in scale.iter().enumerate() {
+        r.column_mut(j).scale_mut(*s);
+    }
+    let c = factor.qtb();
+    let svd = r.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return Err(IdentifyError::SvdFailed);
+    };
+    // nalgebra does not promise an order: sort descending.
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let s: Vec<f64> = order.iter().map(|&k| svd.singular_values[k]).collect();
+    let v = DMatrix::from_fn(n, n, |i, j| vt[(order[j], i)]);
+    let coefficients: Vec<f64> = order.iter().map(|&k| u.column(k).dot(&c)).collect();
+    let rank = rule.rank(&s);
+    let mut scaled = DVector::zeros(n);
+    for j in 0..rank {
+        scaled += v.column(j) * (coefficients[j] / s[j]);
+    }
+    let dropped: f64 = coefficients[rank..].iter().map(|x| x * x).sum();
+    let fit_residual = (dropped + factor.residual_floor().powi(2)).sqrt();
+    Ok(LinearSolution {
+        delta: scaled.iter().zip(&scale).map(|(x, s)| x * s).collect(),
+        singular_values: s,
+        rank,
+        v,
+        scale,
+        coefficients,
+        fit_residual,
+        rhs_norm: factor.rhs_norm(),
+        rows: factor.rows(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rank_rules() {
+        let s = [10.0, 5.0, 1.0, 1e-3, 1e-14];
+        assert_eq!(RankRule::Relative(1e-6).rank(&s), 4);
+        assert_eq!(RankRule::Absolute(0.5).rank(&s), 3);
+        assert_eq!(RankRule::Fixed(9).rank(&s), 5);
+        assert_eq!(
+            RankRule::Gap {
+                floor: 1e-12,
+                min_ratio: 100.0
+            }
+            .rank(&s),
+            3
+        );
+        assert_eq!(
+            RankRule::Noise {
+                sigma: 1e-2,
+                max_std: 1.0
+            }
+            .rank(&s),
+            3
+        );
+    }
+}

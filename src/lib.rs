@@ -1,0 +1,46 @@
+//! straightedge: kinematic calibration of six-axis industrial robots from
+//! camera frames of a ruled straight edge, laser heights and the robot
+//! controller's log, after Hayes & O'Leary, *Kinematic Calibration Procedure
+//! for Serial Robots with Six Revolute Axes* (KUKA KR-15/2).
+//!
+//! # Pipeline
+//!
+//! Stages run in sequence and each uses only the ones before it:
+//!
+//! 1. [`robot`] — kinematic models (DH, NPA-DH, GDH per joint; joint gain
+//!    and offset; base; tool), forward kinematics and the identification
+//!    Jacobians.
+//! 2. [`identify`] — truncated-SVD least squares on a streaming QR factor,
+//!    the iteration, and the identifiability report (rank, null space by
+//!    name, per-parameter identifiability, O1–O5, standard deviations).
+//! 3. [`synth`] — synthetic data, starting with the paper's simulated
+//!    experiment.
+//! 4. [`report`] — text and JSON for people and files.
+//!
+//! # Conventions
+//!
+//! * **Units.** SI inside the kinematics: metres and radians; parameters
+//!   carry their unit in their field name (`a_m`, `alpha_rad`). Degrees only
+//!   at the edges (robot files, tables). Measurements will be in µm.
+//! * **Transforms.** `[R p; 0 1]` mapping child to parent coordinates
+//!   (the paper writes `[1 0; p R]`: the same matrix, other ordering).
+//!   `Frame` `i` of a robot is the DH frame {i}; {0} is the base, placed in
+//!   the world by the base pose (`xyz_m`, ZYX Euler `Rz·Ry·Rx`).
+//! * **Joint angles.** The DH angle is `θᵢ = kᵢ·ψᵢ + λᵢ + φᵢ` with ψ the
+//!   controller's joint value (Eq 68) and φ the joint-angle error.
+//! * **Parameter order.** φ₁…φₙ, α₁…αₙ, a₁…aₙ, d₁…dₙ, then extras (β,
+//!   tool, gains, offsets, base); every parameter has a name (`phi3`,
+//!   `alpha5`, `a2`, `d6`, `beta2`, `k4`, `lambda4`, `tool_z`, `base_rx`).
+//! * **Jacobian rows.** Position rows are world x, y, z in m per unit of
+//!   the parameter; rotation rows are world rx, ry, rz in rad per unit for
+//!   `R_actual ≈ (I + [δ]×)·R_nominal`.
+//! * **Paper errata** handled here: Eq 14's last rotation is about y (the
+//!   text says x); Eq 15's `d·cos β` is `d`; Eqs 45–53 give errors in the
+//!   end-effector frame, converted to the base frame for measurements.
+#![deny(clippy::float_cmp)]
+#![warn(missing_docs)]
+
+pub mod identify;
+pub mod report;
+pub mod robot;
+pub mod synth;

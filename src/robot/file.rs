@@ -1,0 +1,315 @@
+//! Robot description files (TOML). Format, documented in docs/FORMATS.md:
+//!
+//! ```toml
+//! name = "KUKA KR-15/2"
+//! dof = 6                    # optional: the number of [[joint]] tables expected
+//! tool_m = [0.0, 0.0, 0.2]   # EE reference point in the last frame (m)
+//!
+//! [base]                     # optional: pose of frame {0} in the world
+//! xyz_m = [0.0, 0.0, 0.0]
+//! zyx_deg = [0.0, 0.0, 0.0]  # Rz·Ry·Rx
+//!
+//! [[joint]]
+//! form = "dh"                # "dh", "npa-dh" or "gdh"
+//! alpha_deg = 90.0
+//! a_m = 0.300
+//! d_m = 0.675                # not for "npa-dh"
+//! # beta_deg = 0.0           # "npa-dh" and "gdh" only
+//! # phi_deg = 0.0            # joint-angle error
+//! # gain = 1.0               # k of φ = k·ψ + λ
+//! # offset_deg = 0.0         # λ
+//! ```
+//!
+//! Angles are degrees in files and radians inside. Every problem is reported
+//! with the file, the field (`joint[3].alpha_deg`) and what is wrong.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use toml::{Table, Value};
+
+use super::RobotError;
+use super::link::LinkForm;
+use super::model::{Base, Joint, Robot};
+
+const TOP_KEYS: &[&str] = &["name", "dof", "tool_m", "base", "joint"];
+const BASE_KEYS: &[&str] = &["xyz_m", "zyx_deg"];
+const JOINT_KEYS: &[&str] = &[
+    "form",
+    "alpha_deg",
+    "a_m",
+    "d_m",
+    "beta_deg",
+    "phi_deg",
+    "gain",
+    "offset_deg",
+];
+
+struct Ctx<'a> {
+    path: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn err(&self, field: &str, problem: impl Into<String>) -> RobotError {
+        RobotError::File {
+            path: self.path.to_path_buf(),
+            field: field.to_string(),
+            problem: problem.into(),
+        }
+    }
+
+    fn check_keys(&self, table: &Table, allowed: &[&str], prefix: &str) -> Result<(), RobotError> {
+        for key in table.keys() {
+            if !allowed.contains(&key.as_str()) {
+                return Err(self.err(
+                    &format!("{prefix}{key}"),
+                    format!("unknown field (expected one of: {})", allowed.join(", ")),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn number(&self, v: &Value, field: &str) -> Result<f64, RobotError> {
+        let x = match v {
+            Value::Float(f) => *f,
+            Value::Integer(i) => *i as f64,
+            other => {
+                return Err(self.err(
+                    field,
+                    format!("expected a number, found {}", other.type_str()),
+                ));
+            }
+        };
+        if !x.is_finite() {
+            return Err(self.err(field, format!("{x} is not a finite number")));
+        }
+        Ok(x)
+    }
+
+    fn opt_number(&self, t: &Table, key: &str, prefix: &str) -> Result<Option<f64>, RobotError> {
+        t.get(key)
+            .map(|v| self.number(v, &format!("{prefix}{key}")))
+            .transpose()
+    }
+
+    fn req_number(&self, t: &Table, key: &str, prefix: &str) -> Result<f64, RobotError> {
+        self.opt_number(t, key, prefix)?
+            .ok_or_else(|| self.err(&format!("{prefix}{key}"), "missing"))
+    }
+
+    fn vec3(&self, t: &Table, key: &str, prefix: &str) -> Result<Option<[f64; 3]>, RobotError> {
+        let field = format!("{prefix}{key}");
+        let Some(v) = t.get(key) else {
+            return Ok(None);
+        };
+        let arr = v.as_array().ok_or_else(|| {
+            self.err(
+                &field,
+                format!("expected an array of 3 numbers, found {}", v.type_str()),
+            )
+        })?;
+        if arr.len() != 3 {
+            return Err(self.err(&field, format!("expected 3 numbers, found {}", arr.len())));
+        }
+        let mut out = [0.0; 3];
+        for (i, x) in arr.iter().enumerate() {
+            out[i] = self.number(x, &format!("{field}[{i}]"))?;
+        }
+        Ok(Some(out))
+    }
+}
+
+/// Parses a robot description from TOML text; `path` names the source in
+/// errors.
+pub fn parse_robot(text: &str, path: &Path) -> Result<Robot, RobotError> {
+    let ctx = Ctx { path };
+    let doc: Table = text.parse().map_err(|e: toml::de::Error| {
+        ctx.err(
+            "file",
+            format!("not valid TOML: {}", e.message().trim()) + &line_of(text, e.span()),
+        )
+    })?;
+    ctx.check_keys(&doc, TOP_KEYS, "")?;
+    let deg = std::f64::consts::PI / 180.0;
+
+    let name = match doc.get("name") {
+        None => path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        Some(Value::String(s)) => s.clone(),
+        Some(v) => {
+            return Err(ctx.err("name", format!("expected a string, found {}", v.type_str())));
+        }
+    };
+
+    let joints_val = doc
+        .get("joint")
+        .ok_or_else(|| ctx.err("joint", "missing: add one [[joint]] table per joint"))?;
+    let joint_tables = joints_val
+        .as_array()
+        .ok_or_else(|| ctx.err("joint", "expected [[joint]] tables"))?;
+    if joint_tables.is_empty() {
+        return Err(ctx.err("joint", "no joints"));
+    }
+    let mut joints = Vec::with_capacity(joint_tables.len());
+    for (i, jv) in joint_tables.iter().enumerate() {
+        let prefix = format!("joint[{}].", i + 1);
+        let t = jv
+            .as_table()
+            .ok_or_else(|| ctx.err(&prefix[..prefix.len() - 1], "expected a table"))?;
+        ctx.check_keys(t, JOINT_KEYS, &prefix)?;
+        let form = match t.get("form") {
+            None => LinkForm::Dh,
+            Some(Value::String(s)) => match s.as_str() {
+                "dh" => LinkForm::Dh,
+                "npa-dh" => LinkForm::NpaDh,
+                "gdh" => LinkForm::Gdh,
+                other => {
+                    return Err(ctx.err(
+                        &format!("{prefix}form"),
+                        format!("unknown link form `{other}` (expected dh, npa-dh or gdh)"),
+                    ));
+                }
+            },
+            Some(v) => {
+                return Err(ctx.err(
+                    &format!("{prefix}form"),
+                    format!("expected a string, found {}", v.type_str()),
+                ));
+            }
+        };
+        let d = ctx.opt_number(t, "d_m", &prefix)?;
+        let beta = ctx.opt_number(t, "beta_deg", &prefix)?;
+        if !form.has_d() && d.is_some() {
+            return Err(ctx.err(
+                &format!("{prefix}d_m"),
+                "an npa-dh joint has no link offset d (use gdh)",
+            ));
+        }
+        if !form.has_beta() && beta.is_some() {
+            return Err(ctx.err(
+                &format!("{prefix}beta_deg"),
+                "a dh joint has no y-twist β (use npa-dh or gdh)",
+            ));
+        }
+        let d_m = if form.has_d() {
+            d.ok_or_else(|| ctx.err(&format!("{prefix}d_m"), "missing"))?
+        } else {
+            0.0
+        };
+        let beta_rad = if form == LinkForm::NpaDh {
+            beta.ok_or_else(|| ctx.err(&format!("{prefix}beta_deg"), "missing"))? * deg
+        } else {
+            beta.unwrap_or(0.0) * deg
+        };
+        joints.push(Joint {
+            form,
+            phi_rad: ctx.opt_number(t, "phi_deg", &prefix)?.unwrap_or(0.0) * deg,
+            alpha_rad: ctx.req_number(t, "alpha_deg", &prefix)? * deg,
+            a_m: ctx.req_number(t, "a_m", &prefix)?,
+            d_m,
+            beta_rad,
+            gain: ctx.opt_number(t, "gain", &prefix)?.unwrap_or(1.0),
+            offset_rad: ctx.opt_number(t, "offset_deg", &prefix)?.unwrap_or(0.0) * deg,
+        });
+    }
+    if let Some(v) = doc.get("dof") {
+        let dof = v.as_integer().ok_or_else(|| {
+            ctx.err(
+                "dof",
+                format!("expected an integer, found {}", v.type_str()),
+            )
+        })?;
+        if dof != joints.len() as i64 {
+            return Err(ctx.err(
+                "joint",
+                format!(
+                    "dof = {dof} but {} [[joint]] tables are given",
+                    joints.len()
+                ),
+            ));
+        }
+    }
+
+    let base = match doc.get("base") {
+        None => Base::identity(),
+        Some(Value::Table(t)) => {
+            ctx.check_keys(t, BASE_KEYS, "base.")?;
+            let zyx = ctx.vec3(t, "zyx_deg", "base.")?.unwrap_or([0.0; 3]);
+            Base {
+                xyz_m: ctx.vec3(t, "xyz_m", "base.")?.unwrap_or([0.0; 3]),
+                zyx_rad: [zyx[0] * deg, zyx[1] * deg, zyx[2] * deg],
+            }
+        }
+        Some(v) => return Err(ctx.err("base", format!("expected a table, found {}", v.type_str()))),
+    };
+    let tool_m = ctx.vec3(&doc, "tool_m", "")?.unwrap_or([0.0; 3]);
+    Ok(Robot {
+        name,
+        joints,
+        base,
+        tool_m,
+    })
+}
+
+fn line_of(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    match span {
+        Some(s) => format!(
+            " (line {})",
+            text[..s.start.min(text.len())].matches('\n').count() + 1
+        ),
+        None => String::new(),
+    }
+}
+
+/// Reads a robot file.
+pub fn load_robot(path: &Path) -> Result<Robot, RobotError> {
+    let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
+        path: PathBuf::from(path),
+        source,
+    })?;
+    parse_robot(&text, path)
+}
+
+/// Writes a robot in the file format above (full precision, so that a
+/// round trip reproduces every value).
+pub fn robot_to_toml(robot: &Robot) -> String {
+    let deg = 180.0 / std::f64::consts::PI;
+    let mut s = String::new();
+    let _ = writeln!(s, "name = {:?}", robot.name);
+    let _ = writeln!(s, "dof = {}", robot.joints.len());
+    let t = robot.tool_m;
+    let _ = writeln!(s, "tool_m = [{:?}, {:?}, {:?}]", t[0], t[1], t[2]);
+    let b = robot.base;
+    let _ = writeln!(s, "\n[base]");
+    let _ = writeln!(
+        s,
+        "xyz_m = [{:?}, {:?}, {:?}]",
+        b.xyz_m[0], b.xyz_m[1], b.xyz_m[2]
+    );
+    let _ = writeln!(
+        s,
+        "zyx_deg = [{:?}, {:?}, {:?}]",
+        b.zyx_rad[0] * deg,
+        b.zyx_rad[1] * deg,
+        b.zyx_rad[2] * deg
+    );
+    for j in &robot.joints {
+        let _ = writeln!(s, "\n[[joint]]");
+        let _ = writeln!(s, "form = {:?}", j.form.name());
+        let _ = writeln!(s, "alpha_deg = {:?}", j.alpha_rad * deg);
+        let _ = writeln!(s, "a_m = {:?}", j.a_m);
+        if j.form.has_d() {
+            let _ = writeln!(s, "d_m = {:?}", j.d_m);
+        }
+        if j.form.has_beta() {
+            let _ = writeln!(s, "beta_deg = {:?}", j.beta_rad * deg);
+        }
+        let _ = writeln!(s, "phi_deg = {:?}", j.phi_rad * deg);
+        let _ = writeln!(s, "gain = {:?}", j.gain);
+        let _ = writeln!(s, "offset_deg = {:?}", j.offset_rad * deg);
+    }
+    s
+}
