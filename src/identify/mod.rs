@@ -40,6 +40,14 @@ pub enum IdentifyError {
         /// Why.
         source: RobotError,
     },
+    /// A per-measurement standard deviation that is not positive and finite.
+    #[error("measurement {index}: sigma must be positive and finite, got {sigma_m}")]
+    BadRowSigma {
+        /// 0-based measurement index.
+        index: usize,
+        /// The value given (m).
+        sigma_m: f64,
+    },
     /// A model error outside any one measurement.
     #[error(transparent)]
     Robot(#[from] RobotError),

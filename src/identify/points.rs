@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::IdentifyError;
 use super::qr::TriangularFactor;
 use crate::robot::jacobian::position_columns;
-use crate::robot::{Component, ParamSet, Robot};
+use crate::robot::{Component, Frames, ParamSet, Robot};
 
 /// One measured configuration: joint values and where the point really was.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -17,6 +17,10 @@ pub struct PointMeasurement {
     pub q_rad: Vec<f64>,
     /// Measured world position of the point (m).
     pub measured_m: [f64; 3],
+    /// Standard deviation of each measured coordinate (m), overriding the
+    /// problem's `sigma_m` for this measurement.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<[f64; 3]>,
 }
 
 /// A point-position identification problem.
@@ -30,8 +34,9 @@ pub struct PointProblem<'a> {
     pub point_m: Vector3<f64>,
     /// Which position components are measured (x, y and/or z).
     pub rows: Vec<Component>,
-    /// Standard deviation of one measured coordinate (m); rows are weighted
-    /// by `1/sigma_m`. Use 1.0 for unweighted rows in metres.
+    /// Standard deviation of one measured coordinate (m), unless a
+    /// measurement gives its own; rows are weighted by `1/σ`. Use 1.0 for
+    /// unweighted rows in metres.
     pub sigma_m: f64,
     /// The measurements.
     pub measurements: &'a [PointMeasurement],
@@ -41,7 +46,26 @@ pub struct PointProblem<'a> {
 /// enough for the block to stay in cache.
 const CHUNK: usize = 96;
 
-impl PointProblem<'_> {
+impl<'a> PointProblem<'a> {
+    /// The usual problem: x, y and z of the robot's own tool point, every
+    /// coordinate with standard deviation `sigma_m` (m) unless a
+    /// measurement gives its own.
+    pub fn tool_point(
+        nominal: &'a Robot,
+        set: &'a ParamSet,
+        measurements: &'a [PointMeasurement],
+        sigma_m: f64,
+    ) -> Self {
+        PointProblem {
+            nominal,
+            set,
+            point_m: nominal.tool(),
+            rows: Component::POSITION.to_vec(),
+            sigma_m,
+            measurements,
+        }
+    }
+
     /// The robot at nominal + `delta`.
     pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
         Ok(self.nominal.perturbed(self.set, delta)?)
@@ -56,6 +80,7 @@ impl PointProblem<'_> {
             return Err(IdentifyError::BadSigma(self.sigma_m));
         }
         let robot = self.robot_at(delta)?;
+        let kin = robot.kinematics();
         let n = self.set.len();
         let w = 1.0 / self.sigma_m;
         self.measurements
@@ -66,23 +91,33 @@ impl PointProblem<'_> {
                 |mut factor, (chunk_index, chunk)| {
                     let k = chunk.len() * self.rows.len();
                     let mut block = vec![0.0; k * (n + 1)];
+                    let mut frames = Frames::default();
                     for (pi, m) in chunk.iter().enumerate() {
                         let index = chunk_index * CHUNK + pi;
-                        let frames = robot
-                            .frames(&m.q_rad)
+                        kin.frames_into(&m.q_rad, &mut frames)
                             .map_err(|source| IdentifyError::Measurement { index, source })?;
                         let p = frames.frames[robot.dof()].point(&self.point_m);
+                        let mut weights = [w; 3];
+                        if let Some(sigma) = m.sigma_m {
+                            for (wc, s) in weights.iter_mut().zip(sigma) {
+                                if !(s.is_finite() && s > 0.0) {
+                                    return Err(IdentifyError::BadRowSigma { index, sigma_m: s });
+                                }
+                                *wc = 1.0 / s;
+                            }
+                        }
                         for (ri, c) in self.rows.iter().enumerate() {
                             let row = pi * self.rows.len() + ri;
                             let dx = m.measured_m[c.index()] - p[c.index()];
                             if !dx.is_finite() {
                                 return Err(IdentifyError::NonFiniteRow { index });
                             }
-                            block[n * k + row] = w * dx;
+                            block[n * k + row] = weights[c.index()] * dx;
                         }
                         position_columns(&robot, &frames, &self.point_m, self.set, |col, v| {
                             for (ri, c) in self.rows.iter().enumerate() {
-                                block[col * k + pi * self.rows.len() + ri] = w * v[c.index()];
+                                block[col * k + pi * self.rows.len() + ri] =
+                                    weights[c.index()] * v[c.index()];
                             }
                         });
                     }

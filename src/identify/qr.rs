@@ -10,6 +10,23 @@
 //! of the last column and `ρ` its last entry: `J = Q·R`, `Qᵀb = c`, and
 //! `‖b − J·x‖² = ‖c − R·x‖² + ρ²` for every x.
 
+/// Dot product with independent partial sums: a single running sum is a
+/// serial chain of additions that the compiler may not reorder, and this
+/// loop is where the fold spends its time.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[4]) + (acc[1] + acc[5]) + (acc[2] + acc[6]) + (acc[3] + acc[7]) + tail
+}
+
 /// Upper-triangular factor of `[J | b]` for `n` unknowns.
 #[derive(Clone, Debug)]
 pub struct TriangularFactor {
@@ -62,7 +79,7 @@ impl TriangularFactor {
             let (head, tail) = block.split_at_mut((j + 1) * k);
             let vj = &mut head[j * k..];
             let rjj = self.r[j * m + j];
-            let sigma: f64 = vj.iter().map(|x| x * x).sum();
+            let sigma = dot(vj, vj);
             if sigma == 0.0 {
                 continue;
             }
@@ -81,8 +98,7 @@ impl TriangularFactor {
             for c in (j + 1)..m {
                 let col = &mut tail[(c - j - 1) * k..(c - j) * k];
                 let rjc = self.r[c * m + j];
-                let dot: f64 = rjc + vj.iter().zip(col.iter()).map(|(a, b)| a * b).sum::<f64>();
-                let s = tau * dot;
+                let s = tau * (rjc + dot(vj, col));
                 self.r[c * m + j] = rjc - s;
                 for (x, v) in col.iter_mut().zip(vj.iter()) {
                     *x -= s * v;

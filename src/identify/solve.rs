@@ -79,6 +79,10 @@ impl RankRule {
     }
 }
 
+/// Columns below this fraction of the largest column norm count as zero
+/// when scaling to unit norm.
+pub const NEGLIGIBLE_COLUMN: f64 = 1e-10;
+
 /// Column scaling of the unknowns before the SVD.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -86,7 +90,8 @@ pub enum ColumnScaling {
     /// Solve in the parameters' own units (the paper).
     #[default]
     None,
-    /// Scale every column to unit norm (zero columns stay as they are).
+    /// Scale every column to unit norm; columns below
+    /// [`NEGLIGIBLE_COLUMN`] of the largest stay negligible.
     UnitNorm,
     /// Parameter k is `scale[k]` times the solved unknown.
     Given(Vec<f64>),
@@ -132,12 +137,25 @@ pub fn solve(
     }
     let scale: Vec<f64> = match scaling {
         ColumnScaling::None => vec![1.0; n],
-        ColumnScaling::UnitNorm => (0..n)
-            .map(|j| {
-                let norm = r.column(j).norm();
-                if norm > 0.0 { 1.0 / norm } else { 1.0 }
-            })
-            .collect(),
+        ColumnScaling::UnitNorm => {
+            let norms: Vec<f64> = (0..n).map(|j| r.column(j).norm()).collect();
+            let max = norms.iter().copied().fold(0.0, f64::max);
+            // A column that is zero up to rounding (φ6 with the tool on axis
+            // 6) must stay zero: scaling it to unit norm would invent a
+            // direction out of round-off.
+            norms
+                .iter()
+                .map(|&norm| {
+                    if norm > NEGLIGIBLE_COLUMN * max {
+                        1.0 / norm
+                    } else if max > 0.0 {
+                        1.0 / max
+                    } else {
+                        1.0
+                    }
+                })
+                .collect()
+        }
         ColumnScaling::Given(s) => {
             if s.len() != n {
                 return Err(IdentifyError::ScaleLength {

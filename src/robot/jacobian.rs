@@ -98,27 +98,37 @@ pub fn position_columns(
     let n = robot.dof();
     let p = f[n].point(point_m);
     let base_p = Vector3::from(robot.base.xyz_m);
+    let axes = if set.ids().iter().any(|id| !id.kind.is_joint()) {
+        base_axes(robot)
+    } else {
+        [Vector3::zeros(); 3]
+    };
+    // The common normal x'ᵢ = ⁱ⁻¹R·Rz(θ)·x̂ = Rᵢ·Ry(β)ᵀ·x̂ = cβ·xᵢ + sβ·zᵢ.
+    let x_normal = |i: usize| -> Vector3<f64> {
+        let joint = &robot.joints[i - 1];
+        let r = &f[i].r;
+        if joint.form.has_beta() {
+            let (sb, cb) = joint.beta_rad.sin_cos();
+            r.column(0) * cb + r.column(2) * sb
+        } else {
+            r.column(0).into_owned()
+        }
+    };
     for (k, id) in set.ids().iter().enumerate() {
         let col = if id.kind.is_joint() {
             let i = id.joint;
             let (prev, cur) = (&f[i - 1], &f[i]);
             let z_prev = prev.r.column(2).into_owned();
-            let joint = &robot.joints[i - 1];
-            let theta = joint.theta(frames.psi_rad[i - 1]);
             match id.kind {
                 ParamKind::Phi | ParamKind::Offset => z_prev.cross(&(p - prev.p)),
                 ParamKind::Gain => z_prev.cross(&(p - prev.p)) * frames.psi_rad[i - 1],
                 ParamKind::D => z_prev,
-                ParamKind::A => prev.r * Vector3::new(theta.cos(), theta.sin(), 0.0),
-                ParamKind::Alpha => {
-                    let x_normal = prev.r * Vector3::new(theta.cos(), theta.sin(), 0.0);
-                    x_normal.cross(&(p - cur.p))
-                }
+                ParamKind::A => x_normal(i),
+                ParamKind::Alpha => x_normal(i).cross(&(p - cur.p)),
                 ParamKind::Beta => cur.r.column(1).into_owned().cross(&(p - cur.p)),
                 _ => Vector3::zeros(),
             }
         } else {
-            let axes = base_axes(robot);
             match id.kind {
                 ParamKind::ToolX => f[n].r.column(0).into_owned(),
                 ParamKind::ToolY => f[n].r.column(1).into_owned(),

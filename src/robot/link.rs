@@ -78,35 +78,45 @@ impl LinkGeometry {
         }
     }
 
+    /// Sines and cosines of the constant angles α and β.
+    pub fn twist_trig(&self) -> TwistTrig {
+        let (sa, ca) = self.alpha_rad.sin_cos();
+        let (sb, cb) = self.beta_eff().sin_cos();
+        TwistTrig { sa, ca, sb, cb }
+    }
+
     /// The link transform ⁱ⁻¹Tᵢ in closed form (Eqs 12, 14, 15 with the errata
     /// noted in the module docs).
     pub fn transform(&self) -> Frame {
+        self.transform_with(&self.twist_trig())
+    }
+
+    /// [`LinkGeometry::transform`] with α and β's trigonometry given: it
+    /// does not change from pose to pose, and the sines dominate the cost.
+    #[inline]
+    pub fn transform_with(&self, t: &TwistTrig) -> Frame {
         let (st, ct) = self.theta_rad.sin_cos();
-        let (sa, ca) = self.alpha_rad.sin_cos();
+        let TwistTrig { sa, ca, sb, cb } = *t;
         let a = self.a_m;
         match self.form {
             LinkForm::Dh => Frame {
                 r: Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca),
                 p: Vector3::new(a * ct, a * st, self.d_m),
             },
-            LinkForm::NpaDh | LinkForm::Gdh => {
-                let (sb, cb) = self.beta_rad.sin_cos();
-                let d = self.d_eff();
-                Frame {
-                    r: Matrix3::new(
-                        -sa * sb * st + cb * ct,
-                        -st * ca,
-                        sa * cb * st + sb * ct,
-                        sa * sb * ct + cb * st,
-                        ct * ca,
-                        -sa * cb * ct + sb * st,
-                        -ca * sb,
-                        sa,
-                        ca * cb,
-                    ),
-                    p: Vector3::new(a * ct, a * st, d),
-                }
-            }
+            LinkForm::NpaDh | LinkForm::Gdh => Frame {
+                r: Matrix3::new(
+                    -sa * sb * st + cb * ct,
+                    -st * ca,
+                    sa * cb * st + sb * ct,
+                    sa * sb * ct + cb * st,
+                    ct * ca,
+                    -sa * cb * ct + sb * st,
+                    -ca * sb,
+                    sa,
+                    ca * cb,
+                ),
+                p: Vector3::new(a * ct, a * st, self.d_eff()),
+            },
         }
     }
 
@@ -159,6 +169,19 @@ impl LinkGeometry {
             beta,
         }
     }
+}
+
+/// `sin α, cos α, sin β, cos β` of one link (β = 0 for DH).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwistTrig {
+    /// sin α.
+    pub sa: f64,
+    /// cos α.
+    pub ca: f64,
+    /// sin β.
+    pub sb: f64,
+    /// cos β.
+    pub cb: f64,
 }
 
 /// A differential motion: translation `v` (m per unit) and rotation `w`

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::RobotError;
 use super::frame::{Frame, rot_zyx};
-use super::link::{LinkForm, LinkGeometry};
+use super::link::{LinkForm, LinkGeometry, TwistTrig};
 use super::params::{ParamId, ParamKind, ParamSet};
 
 /// One revolute joint and the link it drives, SI units.
@@ -113,12 +113,39 @@ pub struct Robot {
 }
 
 /// The world frames of one configuration: {0} (the base) to {n}.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Frames {
     /// `frames[i]` is world ← {i}, i = 0..=n.
     pub frames: Vec<Frame>,
     /// The joint values ψ used (rad).
     pub psi_rad: Vec<f64>,
+}
+
+/// Forward kinematics of one robot with the per-link constants computed
+/// once, for evaluating many configurations.
+#[derive(Clone, Debug)]
+pub struct Kinematics<'a> {
+    robot: &'a Robot,
+    trig: Vec<TwistTrig>,
+    base: Frame,
+}
+
+impl Kinematics<'_> {
+    /// World frames {0}..{n} for joint values `q` (rad), written into `out`
+    /// (its buffers are reused).
+    pub fn frames_into(&self, q: &[f64], out: &mut Frames) -> Result<(), RobotError> {
+        self.robot.check_q(q)?;
+        out.frames.clear();
+        out.psi_rad.clear();
+        out.psi_rad.extend_from_slice(q);
+        let mut t = self.base;
+        out.frames.push(t);
+        for ((joint, trig), &psi) in self.robot.joints.iter().zip(&self.trig).zip(q) {
+            t = t.mul(&joint.geometry(psi).transform_with(trig));
+            out.frames.push(t);
+        }
+        Ok(())
+    }
 }
 
 impl Robot {
@@ -147,18 +174,25 @@ impl Robot {
 
     /// World frames {0}..{n} for joint values `q` (rad).
     pub fn frames(&self, q: &[f64]) -> Result<Frames, RobotError> {
-        self.check_q(q)?;
-        let mut frames = Vec::with_capacity(self.joints.len() + 1);
-        let mut t = self.base.frame();
-        frames.push(t);
-        for (joint, &psi) in self.joints.iter().zip(q) {
-            t = t.mul(&joint.geometry(psi).transform());
-            frames.push(t);
+        let mut out = Frames {
+            frames: Vec::with_capacity(self.joints.len() + 1),
+            psi_rad: Vec::with_capacity(self.joints.len()),
+        };
+        self.kinematics().frames_into(q, &mut out)?;
+        Ok(out)
+    }
+
+    /// Forward kinematics prepared for many configurations of this robot.
+    pub fn kinematics(&self) -> Kinematics<'_> {
+        Kinematics {
+            robot: self,
+            trig: self
+                .joints
+                .iter()
+                .map(|j| j.geometry(0.0).twist_trig())
+                .collect(),
+            base: self.base.frame(),
         }
-        Ok(Frames {
-            frames,
-            psi_rad: q.to_vec(),
-        })
     }
 
     /// World ← {n}: the pose of the last frame (flange).

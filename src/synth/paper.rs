@@ -16,7 +16,7 @@ use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, PointMeasurement,
     PointProblem, RankRule, identifiability, iterate, solve,
 };
-use crate::robot::{Component, ParamId, ParamKind, ParamSet, Robot, RobotError};
+use crate::robot::{ParamId, ParamKind, ParamSet, Robot, RobotError};
 
 /// Table 2: home joint angles (deg).
 pub const HOME_DEG: [f64; 6] = [0.0, -90.0, 0.0, 0.0, 0.0, 0.0];
@@ -84,6 +84,7 @@ pub fn measure(
             Ok(PointMeasurement {
                 q_rad: q.clone(),
                 measured_m: m,
+                sigma_m: None,
             })
         })
         .collect()
@@ -167,22 +168,6 @@ pub const GAP_RULE: RankRule = RankRule::Gap {
     min_ratio: 100.0,
 };
 
-fn problem<'a>(
-    nominal: &'a Robot,
-    set: &'a ParamSet,
-    meas: &'a [PointMeasurement],
-    sigma_m: f64,
-) -> PointProblem<'a> {
-    PointProblem {
-        nominal,
-        set,
-        point_m: nominal.tool(),
-        rows: Component::POSITION.to_vec(),
-        sigma_m,
-        measurements: meas,
-    }
-}
-
 fn run(
     prob: &PointProblem<'_>,
     assigned: &[f64],
@@ -216,7 +201,7 @@ fn s21(prob: &PointProblem<'_>, delta: &[f64]) -> Result<f64, IdentifyError> {
 pub fn run_experiment() -> Result<PaperExperiment, IdentifyError> {
     let (nominal, set, actual) = setup()?;
     let meas = measure(&actual, &poses(), None)?;
-    let prob = problem(&nominal, &set, &meas, 1.0);
+    let prob = PointProblem::tool_point(&nominal, &set, &meas, 1.0);
     let names = set.names();
     let zero = vec![0.0; set.len()];
     let cut = RankRule::Relative(PAPER_CUT);
