@@ -25,7 +25,7 @@ fn factor_of(j: &DMatrix<f64>, b: &DVector<f64>) -> TriangularFactor {
             blk.extend((start..start + k).map(|i| j[(i, c)]));
         }
         blk.extend((start..start + k).map(|i| b[i]));
-        f.fold_columns(&mut blk, k);
+        f.fold_columns(&mut blk, k).unwrap();
         start += k;
     }
     f
@@ -226,8 +226,11 @@ fn npa_dh_for_joint_2_removes_the_d2_d3_dependency() {
         Some(1.0),
     )
     .unwrap();
-    // d3 is now determined alone, and beta2 with it.
+    // d3 is now determined alone, and beta2 with it: rank 21 of 24.
+    assert_eq!(rep.rank, 21);
+    assert_eq!(rep.null_space.len(), 3);
     let ok = rep.identified_names();
+    assert_eq!(ok.len(), 19);
     assert!(ok.contains(&"d3") && ok.contains(&"beta2"), "{ok:?}");
     assert!(rep.null_space.iter().all(|c| !c.text.contains("d3")));
 }
@@ -248,6 +251,35 @@ fn bad_inputs_are_errors_not_panics() {
     assert!(prob.factor(&[0.0; 24]).is_err());
     let f = TriangularFactor::new(3);
     assert!(solve(&f, &RankRule::default(), &ColumnScaling::Given(vec![1.0])).is_err());
+    // Rank rules with meaningless parameters are errors; no rule divides
+    // by a zero singular value.
+    let (j, b) = random_system(6, 2, 4);
+    let f = factor_of(&j, &b);
+    for bad in [
+        RankRule::Relative(f64::NAN),
+        RankRule::Absolute(-1.0),
+        RankRule::Noise {
+            sigma: 1.0,
+            max_std: 0.0,
+        },
+    ] {
+        assert!(solve(&f, &bad, &ColumnScaling::None).is_err(), "{bad:?}");
+    }
+    // Two rows, four unknowns: Fixed(4) cannot use the exact zeros.
+    let sol = solve(&f, &RankRule::Fixed(4), &ColumnScaling::None).unwrap();
+    assert!(sol.rank < 4, "rank {}", sol.rank);
+    assert!(sol.delta.iter().all(|x| x.is_finite()));
+    let names: Vec<String> = (1..=4).map(|i| format!("p{i}")).collect();
+    assert!(
+        identifiability(
+            &f,
+            &names,
+            &RankRule::default(),
+            &ColumnScaling::None,
+            Some(-1.0)
+        )
+        .is_err()
+    );
 }
 
 #[test]

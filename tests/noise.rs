@@ -77,7 +77,9 @@ fn reported_sigmas_match_the_monte_carlo_spread() {
         );
         worst = worst.max((ratio - 1.0).abs());
     }
-    // And every parameter determined alone.
+    assert_eq!(report.identifiable.len(), 20);
+    // And every parameter determined alone (17 of them, §8.1).
+    assert_eq!(report.identified_names().len(), 17);
     for p in report.per_parameter.iter().filter(|p| p.identifiable) {
         let empirical = spread(estimates.iter().map(|e| e[index(&p.name)]).collect());
         let ratio = empirical / p.std;

@@ -147,13 +147,37 @@ fn the_21st_direction_comes_from_the_a6_and_alpha6_estimates() {
         sp.s21_without_a6_alpha6 < 1e-9 * sp.s_max,
         "without them the rank is 20"
     );
-    assert!(sp.s21_only_a6 > 1e-7 * sp.s_max && sp.s21_only_alpha6 > 1e-7 * sp.s_max);
-    // Independently: the stacked J at the estimate the paper's cut settles
-    // on, with and without its a6 and alpha6.
+    assert!(sp.s21_only_a6 > 1e-7 * sp.s_max && sp.s21_only_a6 < cut);
+    assert!(sp.s21_only_alpha6 > 1e-7 * sp.s_max && sp.s21_only_alpha6 < cut);
+    // The same from the stacked Jacobian built here, at nominal plus only
+    // the a6, only the alpha6, or both components of the first step.
     let nominal = preset::kr15_2();
     let set = ParamSet::geometric(&nominal);
-    let step1 = &e.paper_run.report.iterations[0];
-    assert_eq!(step1.rank, 20);
+    let step1 = &e.paper_run.report.iterations[0].estimate;
+    let ratio = |keep: &[usize]| {
+        let mut d = vec![0.0; 24];
+        for &k in keep {
+            d[k] = step1[k];
+        }
+        let (s, _) = sorted_svd(stacked_jacobian(
+            &nominal.perturbed(&set, &d).unwrap(),
+            &set,
+        ));
+        s[20] / s[0]
+    };
+    let (only_a6, only_alpha6, both) = (ratio(&[17]), ratio(&[11]), ratio(&[11, 17]));
+    assert!(
+        only_a6 > 1e-7 && only_a6 < 1e-6,
+        "only a6: s21/s1 = {only_a6:e}"
+    );
+    assert!(
+        only_alpha6 > 1e-7 && only_alpha6 < 1e-6,
+        "only alpha6: {only_alpha6:e}"
+    );
+    assert!(both > 1e-6, "a6 and alpha6 together pass the cut: {both:e}");
+    // And at the estimate the paper's cut settles on, with and without its
+    // a6 and alpha6.
+    assert_eq!(e.paper_run.report.iterations[0].rank, 20);
     let mut d = e.continued_run.report.estimate.clone();
     let (s, _) = sorted_svd(stacked_jacobian(
         &nominal.perturbed(&set, &d).unwrap(),

@@ -86,6 +86,9 @@ pub struct Iteration {
     pub rank: usize,
     /// Singular values, descending.
     pub singular_values: Vec<f64>,
+    /// The estimate after the step (before it, when the step was refused
+    /// as diverging).
+    pub estimate: Vec<f64>,
 }
 
 /// The outcome of an iterated identification.
@@ -118,6 +121,7 @@ where
     if options.max_iterations == 0 {
         return Err(IdentifyError::NoIterations);
     }
+    options.rank_rule.validate()?;
     let mut rho = start.to_vec();
     let mut iterations = Vec::new();
     let mut first_rhs = None;
@@ -130,7 +134,7 @@ where
         if !sol.rhs_norm.is_finite()
             || sol.rhs_norm > options.divergence_factor * first.max(f64::MIN_POSITIVE)
         {
-            iterations.push(record(it, &sol));
+            iterations.push(record(it, &sol, &rho));
             termination = Termination::Diverged;
             last = Some(sol);
             break;
@@ -138,7 +142,7 @@ where
         for (r, d) in rho.iter_mut().zip(&sol.delta) {
             *r += d;
         }
-        let rec = record(it, &sol);
+        let rec = record(it, &sol, &rho);
         let (fit, step) = (rec.fit_residual, rec.step_norm);
         iterations.push(rec);
         last = Some(sol);
@@ -163,7 +167,7 @@ where
     })
 }
 
-fn record(iteration: usize, sol: &LinearSolution) -> Iteration {
+fn record(iteration: usize, sol: &LinearSolution, estimate: &[f64]) -> Iteration {
     Iteration {
         iteration,
         rhs_norm: sol.rhs_norm,
@@ -171,5 +175,6 @@ fn record(iteration: usize, sol: &LinearSolution) -> Iteration {
         step_norm: sol.delta.iter().map(|x| x * x).sum::<f64>().sqrt(),
         rank: sol.rank,
         singular_values: sol.singular_values.clone(),
+        estimate: estimate.to_vec(),
     }
 }

@@ -68,6 +68,17 @@ pub enum IdentifyError {
     /// A row standard deviation that is not positive and finite.
     #[error("measurement sigma must be positive and finite, got {0}")]
     BadSigma(f64),
+    /// A block of rows whose size does not match the system.
+    #[error("block of {got} values where {expected} were expected")]
+    BlockShape {
+        /// Expected size.
+        expected: usize,
+        /// Given size.
+        got: usize,
+    },
+    /// A rank rule with a meaningless parameter.
+    #[error("rank rule {0}")]
+    BadRankRule(String),
     /// The SVD did not produce its vectors.
     #[error("the singular value decomposition failed")]
     SvdFailed,

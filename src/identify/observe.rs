@@ -22,6 +22,8 @@ use super::solve::{ColumnScaling, RankRule, solve};
 /// A linear combination of parameters.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Combination {
+    /// Every coefficient, in parameter order.
+    pub coefficients: Vec<f64>,
     /// `(parameter, coefficient)`, coefficients of magnitude ≥ 0.005 only.
     pub terms: Vec<(String, f64)>,
     /// The combination in words, e.g. `0.71·d2 − 0.71·d3`.
@@ -49,7 +51,8 @@ pub struct ParameterReport {
 }
 
 /// Observability indices (Borm & Menq; Driels & Pathre; Nahvi & Hollerbach)
-/// on unit-norm columns, over the `L` kept directions of `m` rows.
+/// on unit-norm columns, over the `L` largest singular values (L = the
+/// report's rank) of `m` rows.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Observability {
     /// `(s₁⋯s_L)^(1/L)/√m`.
@@ -170,6 +173,8 @@ fn terms_of(names: &[String], v: impl Iterator<Item = f64>) -> Vec<(String, f64)
 /// with a positive pivot.
 fn readable_basis(mut b: DMatrix<f64>) -> DMatrix<f64> {
     let (k, n) = b.shape();
+    // Pivots below this are round-off of the rows' own scale.
+    let tiny = 1e-9 * b.abs().max();
     let mut row = 0;
     for col in 0..n {
         if row == k {
@@ -178,7 +183,7 @@ fn readable_basis(mut b: DMatrix<f64>) -> DMatrix<f64> {
         let (piv, val) = (row..k)
             .map(|r| (r, b[(r, col)].abs()))
             .fold((row, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
-        if val < 1e-9 {
+        if val <= tiny {
             continue;
         }
         b.swap_rows(row, piv);
@@ -226,6 +231,11 @@ pub fn identifiability(
             got: names.len(),
         });
     }
+    if let Some(s) = sigma_row
+        && !(s.is_finite() && s > 0.0)
+    {
+        return Err(IdentifyError::BadSigma(s));
+    }
     let sol = solve(factor, rule, scaling)?;
     let r = sol.rank;
     let dof = factor.rows().saturating_sub(r).max(1);
@@ -240,8 +250,10 @@ pub fn identifiability(
     let identifiable = (0..r)
         .map(|k| {
             // Value of the combination = Σ (V_jk/scale_j)·ρ_j.
-            let terms = terms_of(names, (0..n).map(|j| v[(j, k)] / scale[j]));
+            let coefficients: Vec<f64> = (0..n).map(|j| v[(j, k)] / scale[j]).collect();
+            let terms = terms_of(names, coefficients.iter().copied());
             Combination {
+                coefficients,
                 text: combination_text(&terms),
                 terms,
                 singular_value: s[k],
@@ -256,8 +268,10 @@ pub fn identifiability(
         let b = readable_basis(b);
         (0..n - r)
             .map(|row| {
-                let terms = terms_of(names, (0..n).map(|j| b[(row, j)]));
+                let coefficients: Vec<f64> = (0..n).map(|j| b[(row, j)]).collect();
+                let terms = terms_of(names, coefficients.iter().copied());
                 Combination {
+                    coefficients,
                     text: combination_text(&terms),
                     terms,
                     singular_value: 0.0,

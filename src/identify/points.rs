@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::IdentifyError;
 use super::qr::TriangularFactor;
 use crate::robot::jacobian::position_columns;
+use crate::robot::model::Kinematics;
 use crate::robot::{Component, Frames, ParamSet, Robot};
 
 /// One measured configuration: joint values and where the point really was.
@@ -42,11 +43,61 @@ pub struct PointProblem<'a> {
     pub measurements: &'a [PointMeasurement],
 }
 
-/// Poses per parallel work item: large enough to amortise the fold, small
-/// enough for the block to stay in cache.
+/// Poses per folded block: large enough to amortise the fold, small enough
+/// for the block to stay in cache.
 const CHUNK: usize = 96;
+/// Parallel parts of the rows (fixed, for reproducible results).
+const PARTS: usize = 8;
 
 impl<'a> PointProblem<'a> {
+    /// Writes the weighted rows of `chunk` (measurements `first..`) into
+    /// `block`, column by column, with Δx last.
+    #[allow(clippy::too_many_arguments)]
+    fn block(
+        &self,
+        kin: &Kinematics<'_>,
+        robot: &Robot,
+        chunk: &[PointMeasurement],
+        first: usize,
+        w: f64,
+        frames: &mut Frames,
+        block: &mut Vec<f64>,
+    ) -> Result<(), IdentifyError> {
+        let n = self.set.len();
+        let k = chunk.len() * self.rows.len();
+        block.clear();
+        block.resize(k * (n + 1), 0.0);
+        for (pi, m) in chunk.iter().enumerate() {
+            let index = first + pi;
+            kin.frames_into(&m.q_rad, frames)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            let p = frames.frames[robot.dof()].point(&self.point_m);
+            let mut weights = [w; 3];
+            if let Some(sigma) = m.sigma_m {
+                for (wc, s) in weights.iter_mut().zip(sigma) {
+                    if !(s.is_finite() && s > 0.0) {
+                        return Err(IdentifyError::BadRowSigma { index, sigma_m: s });
+                    }
+                    *wc = 1.0 / s;
+                }
+            }
+            for (ri, c) in self.rows.iter().enumerate() {
+                let row = pi * self.rows.len() + ri;
+                let dx = m.measured_m[c.index()] - p[c.index()];
+                if !dx.is_finite() {
+                    return Err(IdentifyError::NonFiniteRow { index });
+                }
+                block[n * k + row] = weights[c.index()] * dx;
+            }
+            position_columns(robot, frames, &self.point_m, self.set, |col, v| {
+                for (ri, c) in self.rows.iter().enumerate() {
+                    block[col * k + pi * self.rows.len() + ri] = weights[c.index()] * v[c.index()];
+                }
+            });
+        }
+        Ok(())
+    }
+
     /// The usual problem: x, y and z of the robot's own tool point, every
     /// coordinate with standard deviation `sigma_m` (m) unless a
     /// measurement gives its own.
@@ -83,54 +134,29 @@ impl<'a> PointProblem<'a> {
         let kin = robot.kinematics();
         let n = self.set.len();
         let w = 1.0 / self.sigma_m;
-        self.measurements
-            .par_chunks(CHUNK)
+        // A fixed partition, folded in order and merged in order, so the
+        // result does not depend on the number of threads or on scheduling.
+        let part = self.measurements.len().div_ceil(PARTS).max(1);
+        let factors = self
+            .measurements
+            .par_chunks(part)
             .enumerate()
-            .try_fold(
-                || TriangularFactor::new(n),
-                |mut factor, (chunk_index, chunk)| {
-                    let k = chunk.len() * self.rows.len();
-                    let mut block = vec![0.0; k * (n + 1)];
-                    let mut frames = Frames::default();
-                    for (pi, m) in chunk.iter().enumerate() {
-                        let index = chunk_index * CHUNK + pi;
-                        kin.frames_into(&m.q_rad, &mut frames)
-                            .map_err(|source| IdentifyError::Measurement { index, source })?;
-                        let p = frames.frames[robot.dof()].point(&self.point_m);
-                        let mut weights = [w; 3];
-                        if let Some(sigma) = m.sigma_m {
-                            for (wc, s) in weights.iter_mut().zip(sigma) {
-                                if !(s.is_finite() && s > 0.0) {
-                                    return Err(IdentifyError::BadRowSigma { index, sigma_m: s });
-                                }
-                                *wc = 1.0 / s;
-                            }
-                        }
-                        for (ri, c) in self.rows.iter().enumerate() {
-                            let row = pi * self.rows.len() + ri;
-                            let dx = m.measured_m[c.index()] - p[c.index()];
-                            if !dx.is_finite() {
-                                return Err(IdentifyError::NonFiniteRow { index });
-                            }
-                            block[n * k + row] = weights[c.index()] * dx;
-                        }
-                        position_columns(&robot, &frames, &self.point_m, self.set, |col, v| {
-                            for (ri, c) in self.rows.iter().enumerate() {
-                                block[col * k + pi * self.rows.len() + ri] =
-                                    weights[c.index()] * v[c.index()];
-                            }
-                        });
-                    }
-                    factor.fold_columns(&mut block, k);
-                    Ok(factor)
-                },
-            )
-            .try_reduce(
-                || TriangularFactor::new(n),
-                |mut a, b| {
-                    a.merge(&b);
-                    Ok(a)
-                },
-            )
+            .map(|(p, measurements)| {
+                let mut factor = TriangularFactor::new(n);
+                let mut block = Vec::new();
+                let mut frames = Frames::default();
+                for (c, chunk) in measurements.chunks(CHUNK).enumerate() {
+                    let first = p * part + c * CHUNK;
+                    self.block(&kin, &robot, chunk, first, w, &mut frames, &mut block)?;
+                    factor.fold_columns(&mut block, chunk.len() * self.rows.len())?;
+                }
+                Ok(factor)
+            })
+            .collect::<Result<Vec<_>, IdentifyError>>()?;
+        let mut total = TriangularFactor::new(n);
+        for f in &factors {
+            total.merge(f)?;
+        }
+        Ok(total)
     }
 }

@@ -10,6 +10,8 @@
 //! of the last column and `ρ` its last entry: `J = Q·R`, `Qᵀb = c`, and
 //! `‖b − J·x‖² = ‖c − R·x‖² + ρ²` for every x.
 
+use super::IdentifyError;
+
 /// Dot product with independent partial sums: a single running sum is a
 /// serial chain of additions that the compiler may not reorder, and this
 /// loop is where the fold spends its time.
@@ -69,11 +71,16 @@ impl TriangularFactor {
     /// One Householder reflection per column acts only on the triangle's
     /// diagonal row and the new rows, since the triangle is already zero
     /// below its diagonal.
-    pub fn fold_columns(&mut self, block: &mut [f64], k: usize) {
+    pub fn fold_columns(&mut self, block: &mut [f64], k: usize) -> Result<(), IdentifyError> {
         let m = self.n + 1;
-        debug_assert_eq!(block.len(), k * m);
+        if block.len() != k * m {
+            return Err(IdentifyError::BlockShape {
+                expected: k * m,
+                got: block.len(),
+            });
+        }
         if k == 0 {
-            return;
+            return Ok(());
         }
         for j in 0..m {
             let (head, tail) = block.split_at_mut((j + 1) * k);
@@ -106,12 +113,18 @@ impl TriangularFactor {
             }
         }
         self.rows += k;
+        Ok(())
     }
 
     /// Merges another factor of the same system (rows folded elsewhere).
-    pub fn merge(&mut self, other: &TriangularFactor) {
+    pub fn merge(&mut self, other: &TriangularFactor) -> Result<(), IdentifyError> {
         let m = self.n + 1;
-        assert_eq!(other.n, self.n, "factors of different systems");
+        if other.n != self.n {
+            return Err(IdentifyError::BlockShape {
+                expected: self.n,
+                got: other.n,
+            });
+        }
         let mut block = other.r.clone();
         // Only the upper triangle of `other` is data; clear the rest.
         for c in 0..m {
@@ -120,8 +133,9 @@ impl TriangularFactor {
             }
         }
         let rows = self.rows;
-        self.fold_columns(&mut block, m);
+        self.fold_columns(&mut block, m)?;
         self.rows = rows + other.rows;
+        Ok(())
     }
 
     /// The leading n×n triangle R as a dense matrix.
@@ -180,15 +194,15 @@ mod tests {
                 blk.extend((start..start + len).map(|i| j[(i, c)]));
             }
             blk.extend((start..start + len).map(|i| b[i]));
-            a.fold_columns(&mut blk, len);
+            a.fold_columns(&mut blk, len).unwrap();
         }
         let mut blk = Vec::new();
         for c in 0..n {
             blk.extend((131..rows).map(|i| j[(i, c)]));
         }
         blk.extend((131..rows).map(|i| b[i]));
-        f.fold_columns(&mut blk, rows - 131);
-        f.merge(&a);
+        f.fold_columns(&mut blk, rows - 131).unwrap();
+        f.merge(&a).unwrap();
         assert_eq!(f.rows(), rows);
         let r = f.r_matrix();
         // RᵀR = JᵀJ and Rᵀc = Jᵀb (Q orthogonal).
@@ -201,5 +215,8 @@ mod tests {
         let res = (&j * x - &b).norm();
         assert!((f.residual_floor() - res).abs() < 1e-12);
         assert!((f.rhs_norm() - b.norm()).abs() < 1e-12);
+        // Wrong shapes are errors.
+        assert!(f.fold_columns(&mut [0.0; 5], 1).is_err());
+        assert!(f.merge(&TriangularFactor::new(3)).is_err());
     }
 }

@@ -50,12 +50,39 @@ impl Default for RankRule {
 }
 
 impl RankRule {
+    /// Checks the rule's parameters.
+    pub fn validate(&self) -> Result<(), IdentifyError> {
+        let ok = |x: f64| x.is_finite() && x >= 0.0;
+        let valid = match *self {
+            RankRule::Relative(t) | RankRule::Absolute(t) => ok(t),
+            RankRule::Gap { floor, min_ratio } => {
+                ok(floor) && min_ratio.is_finite() && min_ratio >= 1.0
+            }
+            RankRule::Noise { sigma, max_std } => ok(sigma) && max_std.is_finite() && max_std > 0.0,
+            RankRule::Fixed(_) => true,
+        };
+        if valid {
+            Ok(())
+        } else {
+            Err(IdentifyError::BadRankRule(format!(
+                "{self:?} has a negative or non-finite parameter"
+            )))
+        }
+    }
+
     /// The number of directions kept for singular values `s` (descending).
+    /// Never more than the strictly positive, finite values: no rule
+    /// divides by zero.
     pub fn rank(&self, s: &[f64]) -> usize {
         let smax = s.first().copied().unwrap_or(0.0);
-        if smax <= 0.0 {
+        if !(smax.is_finite() && smax > 0.0) {
             return 0;
         }
+        let positive = s.iter().take_while(|&&x| x.is_finite() && x > 0.0).count();
+        self.rank_unclamped(s, smax).min(positive)
+    }
+
+    fn rank_unclamped(&self, s: &[f64], smax: f64) -> usize {
         match *self {
             RankRule::Relative(tol) => s.iter().take_while(|&&x| x > tol * smax).count(),
             RankRule::Absolute(tol) => s.iter().take_while(|&&x| x > tol).count(),
@@ -131,6 +158,7 @@ pub fn solve(
     if n == 0 {
         return Err(IdentifyError::NoUnknowns);
     }
+    rule.validate()?;
     let mut r = factor.r_matrix();
     if r.iter().any(|x| !x.is_finite()) || !factor.rhs_norm().is_finite() {
         return Err(IdentifyError::NonFinite);

@@ -86,8 +86,9 @@ fn base_axes(robot: &Robot) -> [Vector3<f64>; 3] {
 /// point `point_m` given in the last frame, at the frames of one
 /// configuration. Calls `out(k, column)` for each parameter `k` of `set`.
 ///
-/// Tool parameters move the evaluated point in {n}.
-pub fn position_columns(
+/// Tool parameters move the evaluated point in {n}. The caller guarantees
+/// that `frames` belong to `robot` and that `set` was checked against it.
+pub(crate) fn position_columns(
     robot: &Robot,
     frames: &Frames,
     point_m: &Vector3<f64>,
@@ -256,7 +257,7 @@ fn ee_twists(
 
 /// Pose-error Jacobian columns by the differential-transformation method,
 /// in the world frame: `out(k, Δp, δ)` per parameter (m and rad per unit).
-pub fn pose_columns(
+pub(crate) fn pose_columns(
     robot: &Robot,
     frames: &Frames,
     point_m: &Vector3<f64>,
@@ -287,6 +288,9 @@ pub fn jacobian(
     set: &ParamSet,
     rows: &[Component],
 ) -> Result<DMatrix<f64>, RobotError> {
+    for id in set.ids() {
+        robot.check_param(*id)?;
+    }
     let frames = robot.frames(q)?;
     let mut j = DMatrix::zeros(rows.len(), set.len());
     if rows.iter().all(|c| c.is_position()) {
@@ -329,6 +333,9 @@ pub fn pose_jacobian_ee(
     q: &[f64],
     set: &ParamSet,
 ) -> Result<DMatrix<f64>, RobotError> {
+    for id in set.ids() {
+        robot.check_param(*id)?;
+    }
     let frames = robot.frames(q)?;
     let rt = frames.frames[robot.dof()].r.transpose();
     let mut j = DMatrix::zeros(6, set.len());
