@@ -41,6 +41,9 @@
 #![warn(missing_docs)]
 
 pub mod identify;
+pub mod io;
+pub mod optics;
 pub mod report;
 pub mod robot;
+pub mod ruler;
 pub mod synth;

@@ -1,13 +1,22 @@
 //! The `straightedge` command: a thin layer over the library.
+//!
+//! Exit codes: 0 success; 1 the job ran but some items failed (all others
+//! are still written) or the job failed; 2 usage errors and inputs that
+//! stop the job before it starts (missing folder, bad camera file).
 
-use std::path::PathBuf;
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
-use straightedge::report::{paper::experiment_text, write_atomic};
+use straightedge::io::write_atomic;
+use straightedge::optics::{Camera, RulerSpec};
+use straightedge::report::paper::experiment_text;
+use straightedge::ruler::batch::{BatchOptions, Outcome, list_frames, measure_frames, results_csv};
 use straightedge::synth::paper;
+use straightedge::synth::ruler::{SceneRanges, random_scene, render};
 
 /// Kinematic calibration of six-axis robots from a ruled straight edge.
 #[derive(Parser)]
@@ -21,8 +30,7 @@ struct Cli {
 enum Command {
     /// Run the main job on the embedded default data (for now: the paper's
     /// simulated experiment).
-    ///
-    /// Example: straightedge demo
+    #[command(after_help = "Example:\n  straightedge demo")]
     Demo {
         /// Also write the full result as JSON.
         #[arg(long, value_name = "FILE")]
@@ -33,13 +41,42 @@ enum Command {
         #[command(subcommand)]
         what: Simulate,
     },
+    /// Synthetic data with their truth.
+    Synth {
+        #[command(subcommand)]
+        what: Synth,
+    },
+    /// Measure every frame of a folder: centre mark ∩ ruler edge, in µm.
+    #[command(
+        after_help = "Example:\n  straightedge measure frames/ --out results.csv --overlays overlays/\n\n\
+        Exit status: 0 all frames measured, 1 some failed (the others are still\n\
+        written), 2 usage error or unreadable folder/camera/ruler file."
+    )]
+    Measure {
+        /// Folder of PNG/TIFF/PGM/BMP frames (8-bit grey).
+        dir: PathBuf,
+        /// CSV of the results, one row per frame.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Also write everything as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        /// Write a debug overlay PNG per frame into this folder.
+        #[arg(long, value_name = "DIR")]
+        overlays: Option<PathBuf>,
+        /// Camera file (TOML); default: Pulnix TM-6CN behind a 2× lens.
+        #[arg(long, value_name = "FILE")]
+        camera: Option<PathBuf>,
+        /// Ruler file (TOML); default: 1 mm pitch, 0.1 mm marks.
+        #[arg(long, value_name = "FILE")]
+        ruler: Option<PathBuf>,
+    },
 }
 
 #[derive(Subcommand)]
 enum Simulate {
     /// The paper's experiment (Section 8, Tables 1–3), and what lies beyond.
-    ///
-    /// Example: straightedge simulate paper --json paper.json
+    #[command(after_help = "Example:\n  straightedge simulate paper --json paper.json")]
     Paper {
         /// Also write the full result as JSON.
         #[arg(long, value_name = "FILE")]
@@ -47,7 +84,76 @@ enum Simulate {
     },
 }
 
-fn simulate_paper(json: Option<PathBuf>) -> anyhow::Result<()> {
+#[derive(Subcommand)]
+enum Synth {
+    /// Synthetic ruler frames (PNG) and their truth (truth.json).
+    #[command(
+        after_help = "Example:\n  straightedge synth ruler --out frames/ --count 20 --seed 1 --blur-px 0.8,1.5"
+    )]
+    Ruler {
+        /// Output folder (created).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Number of frames.
+        #[arg(long, default_value_t = 10)]
+        count: usize,
+        /// Seed of the random scene parameters and noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Blur range MIN,MAX (px): Gaussian σ, or disk radius with --psf disk.
+        #[arg(long, value_name = "MIN,MAX", default_value = "0.8,1.5")]
+        blur_px: String,
+        /// Contrast range MIN,MAX (DN), ruler minus background.
+        #[arg(long, value_name = "MIN,MAX", default_value = "80,160")]
+        contrast: String,
+        /// Edge angle range MIN,MAX (deg).
+        #[arg(long, value_name = "MIN,MAX", default_value = "0,360")]
+        angle: String,
+        /// Point-spread function: gaussian or disk (defocus).
+        #[arg(long, default_value = "gaussian")]
+        psf: String,
+        /// Read noise (DN).
+        #[arg(long, default_value_t = 2.0)]
+        read_noise: f64,
+        /// Electrons per DN for shot noise (0: none).
+        #[arg(long, default_value_t = 20.0)]
+        electrons_per_dn: f64,
+        /// Illumination gradient (relative change per mm).
+        #[arg(long, default_value_t = 0.03)]
+        gradient: f64,
+        /// Graduation pitch (mm).
+        #[arg(long, default_value_t = 1.0)]
+        pitch_mm: f64,
+        /// Mark width (mm).
+        #[arg(long, default_value_t = 0.10)]
+        mark_width_mm: f64,
+    },
+}
+
+/// An error that means "the command could not start": exit 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct UsageError(String);
+
+fn range(s: &str, what: &str) -> anyhow::Result<[f64; 2]> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let num = |t: &str| -> anyhow::Result<f64> {
+        let v: f64 = t
+            .parse()
+            .map_err(|_| UsageError(format!("--{what}: `{t}` is not a number")))?;
+        if !v.is_finite() {
+            return Err(UsageError(format!("--{what}: `{t}` is not finite")).into());
+        }
+        Ok(v)
+    };
+    match parts.as_slice() {
+        [a] => Ok([num(a)?, num(a)?]),
+        [a, b] => Ok([num(a)?, num(b)?]),
+        _ => Err(UsageError(format!("--{what}: expected MIN,MAX, got `{s}`")).into()),
+    }
+}
+
+fn simulate_paper(json: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     let experiment = paper::run_experiment().context("the paper experiment failed")?;
     print!("{}", experiment_text(&experiment));
     if let Some(path) = json {
@@ -55,7 +161,176 @@ fn simulate_paper(json: Option<PathBuf>) -> anyhow::Result<()> {
         write_atomic(&path, text.as_bytes())?;
         println!("\nwrote {}", path.display());
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn synth_ruler(
+    out: &Path,
+    count: usize,
+    seed: u64,
+    ranges: SceneRanges,
+    ruler: RulerSpec,
+) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let camera = Camera::default();
+    let mut truths = Vec::with_capacity(count);
+    use rayon::prelude::*;
+    let frames: Vec<anyhow::Result<serde_json::Value>> = (0..count)
+        .into_par_iter()
+        .map(|k| {
+            let scene = random_scene(
+                &camera,
+                &ranges,
+                seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
+            );
+            let (img, truth) = render(&camera, &ruler, &scene)?;
+            let name = format!("frame_{k:05}.png");
+            let mut bytes = Vec::new();
+            img.write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )?;
+            write_atomic(&out.join(&name), &bytes)?;
+            let mut v = serde_json::to_value(&truth)?;
+            v["frame"] = serde_json::Value::String(name);
+            Ok(v)
+        })
+        .collect();
+    for f in frames {
+        truths.push(f?);
+    }
+    let doc = serde_json::json!({ "camera": camera, "ruler": ruler, "frames": truths });
+    write_atomic(
+        &out.join("truth.json"),
+        serde_json::to_string_pretty(&doc)?.as_bytes(),
+    )?;
+    println!("wrote {count} frames and truth.json to {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn measure_dir(
+    dir: &Path,
+    out: &Path,
+    json: Option<&Path>,
+    overlays: Option<&Path>,
+    camera: Option<&Path>,
+    ruler: Option<&Path>,
+) -> anyhow::Result<ExitCode> {
+    let camera = match camera {
+        Some(p) => Camera::load(p).map_err(|e| UsageError(e.to_string()))?,
+        None => Camera::default(),
+    };
+    let ruler = match ruler {
+        Some(p) => RulerSpec::load(p).map_err(|e| UsageError(e.to_string()))?,
+        None => RulerSpec::default(),
+    };
+    let frames = list_frames(dir).map_err(|e| UsageError(e.to_string()))?;
+    if frames.is_empty() {
+        return Err(UsageError(format!("{}: no PNG/TIFF/PGM/BMP frames", dir.display())).into());
+    }
+    if let Some(o) = overlays {
+        std::fs::create_dir_all(o).with_context(|| format!("cannot create {}", o.display()))?;
+    }
+    let options = BatchOptions {
+        overlays: overlays.map(Path::to_path_buf),
+        progress: std::io::stderr().is_terminal(),
+    };
+    let results = measure_frames(&frames, &camera, &ruler, &options)?;
+    write_atomic(out, results_csv(&results).as_bytes())?;
+    if let Some(j) = json {
+        write_atomic(j, serde_json::to_string_pretty(&results)?.as_bytes())?;
+    }
+    let failed: Vec<_> = results
+        .iter()
+        .filter_map(|r| match &r.outcome {
+            Outcome::Failed { error } => Some((r.frame.as_str(), error)),
+            Outcome::Ok { .. } => None,
+        })
+        .collect();
+    println!(
+        "{} frames: {} measured, {} failed; wrote {}",
+        results.len(),
+        results.len() - failed.len(),
+        failed.len(),
+        out.display()
+    );
+    for (frame, error) in &failed {
+        eprintln!("failed: {frame}: {error}");
+    }
+    Ok(if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Demo { json } => simulate_paper(json),
+        Command::Simulate {
+            what: Simulate::Paper { json },
+        } => simulate_paper(json),
+        Command::Synth {
+            what:
+                Synth::Ruler {
+                    out,
+                    count,
+                    seed,
+                    blur_px,
+                    contrast,
+                    angle,
+                    psf,
+                    read_noise,
+                    electrons_per_dn,
+                    gradient,
+                    pitch_mm,
+                    mark_width_mm,
+                },
+        } => {
+            let disk = match psf.as_str() {
+                "gaussian" => false,
+                "disk" => true,
+                other => {
+                    return Err(UsageError(format!(
+                        "--psf: `{other}` (expected gaussian or disk)"
+                    ))
+                    .into());
+                }
+            };
+            let ranges = SceneRanges {
+                blur_px: range(&blur_px, "blur-px")?,
+                contrast_dn: range(&contrast, "contrast")?,
+                angle_deg: range(&angle, "angle")?,
+                read_noise_dn: read_noise,
+                electrons_per_dn,
+                gradient_per_mm: gradient,
+                disk,
+                ..SceneRanges::default()
+            };
+            let ruler = RulerSpec {
+                pitch_mm,
+                mark_width_mm,
+                ..RulerSpec::default()
+            };
+            synth_ruler(&out, count, seed, ranges, ruler)
+        }
+        Command::Measure {
+            dir,
+            out,
+            json,
+            overlays,
+            camera,
+            ruler,
+        } => measure_dir(
+            &dir,
+            &out,
+            json.as_deref(),
+            overlays.as_deref(),
+            camera.as_deref(),
+            ruler.as_deref(),
+        ),
+    }
 }
 
 fn main() -> ExitCode {
@@ -70,17 +345,15 @@ fn main() -> ExitCode {
             };
         }
     };
-    let result = match cli.command {
-        Command::Demo { json } => simulate_paper(json),
-        Command::Simulate {
-            what: Simulate::Paper { json },
-        } => simulate_paper(json),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
+    match run(cli) {
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            if e.downcast_ref::<UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

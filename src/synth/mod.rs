@@ -1,4 +1,5 @@
-//! Synthetic data: the paper's simulated experiment (Section 8), and noisy
-//! variants of it.
+//! Synthetic data: the paper's simulated experiment (Section 8) and its
+//! noisy variants, and camera frames of the ruler with their truth.
 
 pub mod paper;
+pub mod ruler;

@@ -1,0 +1,238 @@
+//! Camera and ruler descriptions, and the conversion from pixels to µm in
+//! the ruler (object) plane.
+//!
+//! Pixel (i, j) covers `[i, i+1) × [j, j+1)`: u to the right (columns), v
+//! down (rows); its centre is `(i + 0.5, j + 0.5)`. Object coordinates are
+//! `x_um = u_px · pixel_w_um`, `y_um = v_px · pixel_h_um` with the same
+//! origin (the image's top-left corner) and axes. Pixels are not square
+//! (8.6 × 8.3 µm cells), so every line fit is done in µm.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// Errors of camera and ruler files.
+#[derive(Debug, thiserror::Error)]
+pub enum OpticsError {
+    /// The file cannot be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not valid.
+    #[error("{path}: {problem}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the field.
+        problem: String,
+    },
+}
+
+/// The camera: sensor and lens.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    /// Sensor size `[width, height]` (px).
+    pub size_px: [u32; 2],
+    /// Cell size `[horizontal, vertical]` on the sensor (µm).
+    pub cell_um: [f64; 2],
+    /// Nominal lens magnification (image size / object size).
+    pub magnification: f64,
+}
+
+impl Default for Camera {
+    /// The paper's Pulnix TM-6CN behind a Rodenstock 2× macro lens.
+    fn default() -> Self {
+        Camera {
+            size_px: [752, 582],
+            cell_um: [8.6, 8.3],
+            magnification: 2.0,
+        }
+    }
+}
+
+impl Camera {
+    /// Object-plane size of one pixel `[w, h]` (µm): 4.30 × 4.15 µm for the
+    /// paper's camera.
+    pub fn pixel_um(&self) -> [f64; 2] {
+        [
+            self.cell_um[0] / self.magnification,
+            self.cell_um[1] / self.magnification,
+        ]
+    }
+
+    /// Image point (px) to object point (µm).
+    pub fn to_um(&self, u_px: f64, v_px: f64) -> [f64; 2] {
+        let [w, h] = self.pixel_um();
+        [u_px * w, v_px * h]
+    }
+
+    /// Object point (µm) to image point (px).
+    pub fn to_px(&self, x_um: f64, y_um: f64) -> [f64; 2] {
+        let [w, h] = self.pixel_um();
+        [x_um / w, y_um / h]
+    }
+
+    /// Field of view `[w, h]` (µm).
+    pub fn field_um(&self) -> [f64; 2] {
+        let [w, h] = self.pixel_um();
+        [self.size_px[0] as f64 * w, self.size_px[1] as f64 * h]
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), OpticsError> {
+        let bad = |problem: String| OpticsError::Invalid {
+            path: path.to_path_buf(),
+            problem,
+        };
+        if self.size_px.iter().any(|&s| s < 16) {
+            return Err(bad(format!(
+                "size_px: {:?} is too small (at least 16 × 16)",
+                self.size_px
+            )));
+        }
+        if self.cell_um.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
+            return Err(bad(format!("cell_um: {:?} must be positive", self.cell_um)));
+        }
+        if !(self.magnification.is_finite() && self.magnification > 0.0) {
+            return Err(bad(format!(
+                "magnification: {} must be positive",
+                self.magnification
+            )));
+        }
+        Ok(())
+    }
+
+    /// Reads a camera file (TOML: `size_px`, `cell_um`, `magnification`).
+    pub fn load(path: &Path) -> Result<Camera, OpticsError> {
+        let cam: Camera = load_toml(path)?;
+        cam.validate(path)?;
+        Ok(cam)
+    }
+}
+
+/// The ruled straight edge.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RulerSpec {
+    /// Graduation pitch (mm).
+    pub pitch_mm: f64,
+    /// Width of a graduation mark (mm).
+    pub mark_width_mm: f64,
+    /// Length of an ordinary mark from the edge into the ruler (mm).
+    #[serde(default = "default_mark_length")]
+    pub mark_length_mm: f64,
+    /// Length of every fifth mark (mm).
+    #[serde(default = "default_mark_length_5")]
+    pub mark_length_5_mm: f64,
+    /// Length of every tenth mark (mm).
+    #[serde(default = "default_mark_length_10")]
+    pub mark_length_10_mm: f64,
+}
+
+fn default_mark_length() -> f64 {
+    0.5
+}
+fn default_mark_length_5() -> f64 {
+    0.75
+}
+fn default_mark_length_10() -> f64 {
+    1.0
+}
+
+impl Default for RulerSpec {
+    /// A DIN 865 steel rule with 1 mm graduations, 0.1 mm wide.
+    fn default() -> Self {
+        RulerSpec {
+            pitch_mm: 1.0,
+            mark_width_mm: 0.10,
+            mark_length_mm: default_mark_length(),
+            mark_length_5_mm: default_mark_length_5(),
+            mark_length_10_mm: default_mark_length_10(),
+        }
+    }
+}
+
+impl RulerSpec {
+    /// Length of mark number `k` (mm): longer every 5 and 10.
+    pub fn mark_length_of(&self, k: i64) -> f64 {
+        if k.rem_euclid(10) == 0 {
+            self.mark_length_10_mm
+        } else if k.rem_euclid(5) == 0 {
+            self.mark_length_5_mm
+        } else {
+            self.mark_length_mm
+        }
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), OpticsError> {
+        let bad = |problem: String| OpticsError::Invalid {
+            path: path.to_path_buf(),
+            problem,
+        };
+        for (name, v) in [
+            ("pitch_mm", self.pitch_mm),
+            ("mark_width_mm", self.mark_width_mm),
+            ("mark_length_mm", self.mark_length_mm),
+            ("mark_length_5_mm", self.mark_length_5_mm),
+            ("mark_length_10_mm", self.mark_length_10_mm),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(format!("{name}: {v} must be positive")));
+            }
+        }
+        if self.mark_width_mm >= 0.5 * self.pitch_mm {
+            return Err(bad(format!(
+                "mark_width_mm: {} must be less than half the pitch ({} mm)",
+                self.mark_width_mm, self.pitch_mm
+            )));
+        }
+        Ok(())
+    }
+
+    /// Reads a ruler file (TOML: `pitch_mm`, `mark_width_mm`, optional mark
+    /// lengths).
+    pub fn load(path: &Path) -> Result<RulerSpec, OpticsError> {
+        let r: RulerSpec = load_toml(path)?;
+        r.validate(path)?;
+        Ok(r)
+    }
+}
+
+fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, OpticsError> {
+    let text = std::fs::read_to_string(path).map_err(|source| OpticsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|e| OpticsError::Invalid {
+        path: path.to_path_buf(),
+        problem: e.message().trim().to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_camera_pixel_is_4_30_by_4_15_um() {
+        let [w, h] = Camera::default().pixel_um();
+        assert!((w - 4.30).abs() < 1e-12 && (h - 4.15).abs() < 1e-12);
+        let [fw, fh] = Camera::default().field_um();
+        assert!((fw - 3233.6).abs() < 1e-9 && (fh - 2415.3).abs() < 1e-9);
+        let [x, y] = Camera::default().to_um(10.0, 20.0);
+        let [u, v] = Camera::default().to_px(x, y);
+        assert!((u - 10.0).abs() < 1e-12 && (v - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn long_marks_every_5_and_10() {
+        let r = RulerSpec::default();
+        assert!((r.mark_length_of(3) - 0.5).abs() < 1e-15);
+        assert!((r.mark_length_of(-5) - 0.75).abs() < 1e-15);
+        assert!((r.mark_length_of(20) - 1.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,237 @@
+//! Measuring a folder of frames: every PNG/TIFF/PGM/BMP in file-name
+//! order, in parallel; one bad frame is reported and the batch goes on.
+
+use std::path::{Path, PathBuf};
+
+use image::{DynamicImage, GrayImage};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::{FrameError, FrameMeasurement, measure, overlay};
+use crate::io::{WriteError, write_atomic};
+use crate::optics::{Camera, RulerSpec};
+
+/// Extensions read as frames (case-insensitive).
+pub const FRAME_EXTENSIONS: &[&str] = &["png", "tif", "tiff", "pgm", "bmp"];
+
+/// A folder that cannot be listed.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {source}")]
+pub struct FolderError {
+    /// The folder.
+    pub path: PathBuf,
+    /// Why.
+    pub source: std::io::Error,
+}
+
+/// The frames of a folder, sorted by file name.
+pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, FolderError> {
+    let err = |source| FolderError {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(err)? {
+        let path = entry.map_err(err)?.path();
+        let ok = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| FRAME_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+        if ok && path.is_file() {
+            out.push(path);
+        }
+    }
+    out.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
+    Ok(out)
+}
+
+/// Reads a frame: 8-bit grey only (the frame grabber's format).
+pub fn load_frame(path: &Path) -> Result<GrayImage, FrameError> {
+    let reader = image::ImageReader::open(path)
+        .map_err(|e| FrameError::Decode(e.to_string()))?
+        .with_guessed_format()
+        .map_err(|e| FrameError::Decode(e.to_string()))?;
+    if reader.format().is_none() {
+        return Err(FrameError::Decode("not an image file".into()));
+    }
+    match reader
+        .decode()
+        .map_err(|e| FrameError::Decode(e.to_string()))?
+    {
+        DynamicImage::ImageLuma8(g) => Ok(g),
+        other => Err(FrameError::PixelFormat(format!("{:?}", other.color()))),
+    }
+}
+
+/// One frame's outcome.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameResult {
+    /// File name.
+    pub frame: String,
+    /// The measurement, or why there is none.
+    #[serde(flatten)]
+    pub outcome: Outcome,
+}
+
+/// Measured or failed.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "status", rename_all = "lowercase")]
+pub enum Outcome {
+    /// Measured.
+    Ok {
+        /// The measurement.
+        measurement: Box<FrameMeasurement>,
+    },
+    /// Not measured.
+    Failed {
+        /// Why.
+        error: FrameError,
+    },
+}
+
+/// Options of a batch.
+#[derive(Clone, Debug, Default)]
+pub struct BatchOptions {
+    /// Write an overlay PNG per frame here.
+    pub overlays: Option<PathBuf>,
+    /// Show a progress bar (only sensible on a terminal).
+    pub progress: bool,
+}
+
+/// Measures every frame of `frames` in parallel; results in input order.
+pub fn measure_frames(
+    frames: &[PathBuf],
+    camera: &Camera,
+    ruler: &RulerSpec,
+    options: &BatchOptions,
+) -> Result<Vec<FrameResult>, WriteError> {
+    let bar = if options.progress {
+        let b = indicatif::ProgressBar::new(frames.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} frames {elapsed_precise} (eta {eta})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let results: Vec<Result<FrameResult, WriteError>> = frames
+        .par_iter()
+        .map(|path| {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let img = load_frame(path);
+            let outcome = match img.as_ref() {
+                Ok(g) => measure(g, camera, ruler),
+                Err(e) => Err(e.clone()),
+            };
+            if let Some(dir) = &options.overlays {
+                let picture = match (&outcome, img.as_ref()) {
+                    (Ok(m), Ok(g)) => overlay::overlay(g, m, camera),
+                    (Err(e), g) => overlay::failure_overlay(g.ok(), e, camera),
+                    (Ok(_), Err(e)) => overlay::failure_overlay(None, e, camera),
+                };
+                let out = dir.join(format!("{}.overlay.png", stem(&name)));
+                let mut bytes = Vec::new();
+                picture
+                    .write_to(
+                        &mut std::io::Cursor::new(&mut bytes),
+                        image::ImageFormat::Png,
+                    )
+                    .map_err(|e| WriteError {
+                        path: out.clone(),
+                        source: std::io::Error::other(e),
+                    })?;
+                write_atomic(&out, &bytes)?;
+            }
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+            Ok(FrameResult {
+                frame: name,
+                outcome: match outcome {
+                    Ok(m) => Outcome::Ok {
+                        measurement: Box::new(m),
+                    },
+                    Err(error) => Outcome::Failed { error },
+                },
+            })
+        })
+        .collect();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    results.into_iter().collect()
+}
+
+fn stem(name: &str) -> &str {
+    name.rsplit_once('.').map_or(name, |(s, _)| s)
+}
+
+/// The CSV table of a batch: one row per frame, in order.
+pub fn results_csv(results: &[FrameResult]) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.write_record([
+        "frame",
+        "status",
+        "error",
+        "u_px",
+        "v_px",
+        "x_um",
+        "y_um",
+        "sigma_u_px",
+        "sigma_v_px",
+        "mark_angle_deg",
+        "edge_angle_deg",
+        "magnification",
+        "marks",
+        "contrast_dn",
+        "blur_um",
+        "edge_points",
+        "edge_rejected",
+        "edge_rms_um",
+        "mark_points",
+        "mark_rejected",
+        "mark_rms_um",
+    ]);
+    for r in results {
+        let row: Vec<String> = match &r.outcome {
+            Outcome::Ok { measurement: m } => vec![
+                r.frame.clone(),
+                "ok".into(),
+                String::new(),
+                format!("{:.5}", m.intersection_px[0]),
+                format!("{:.5}", m.intersection_px[1]),
+                format!("{:.4}", m.intersection_um[0]),
+                format!("{:.4}", m.intersection_um[1]),
+                format!("{:.5}", m.sigma_px[0]),
+                format!("{:.5}", m.sigma_px[1]),
+                format!("{:.5}", m.centre.line.angle_deg),
+                format!("{:.5}", m.edge.angle_deg),
+                m.magnification.map_or(String::new(), |g| format!("{g:.6}")),
+                m.marks.len().to_string(),
+                format!("{:.1}", m.contrast_dn),
+                format!("{:.3}", m.blur_um),
+                m.edge.points_used.to_string(),
+                m.edge.points_rejected.to_string(),
+                format!("{:.4}", m.edge.residual_rms_um),
+                m.centre.line.points_used.to_string(),
+                m.centre.line.points_rejected.to_string(),
+                format!("{:.4}", m.centre.line.residual_rms_um),
+            ],
+            Outcome::Failed { error } => {
+                let mut v = vec![r.frame.clone(), "failed".into(), error.to_string()];
+                v.resize(21, String::new());
+                v
+            }
+        };
+        let _ = w.write_record(&row);
+    }
+    w.into_inner()
+        .map(|b| String::from_utf8_lossy(&b).into_owned())
+        .unwrap_or_default()
+}

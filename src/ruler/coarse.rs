@@ -1,0 +1,317 @@
+//! Coarse detection of the ruler edge and the graduation marks at any
+//! angle: grey levels from the histogram, the edge normal from the
+//! asymmetry of the gradient-orientation histogram, the edge offset from a
+//! projection histogram, the marks from a profile along the edge.
+
+use image::GrayImage;
+
+use crate::optics::{Camera, RulerSpec};
+
+/// Grey levels of a frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Levels {
+    /// Median of the dark class (background and marks) (DN).
+    pub dark_dn: f64,
+    /// Median of the bright class (ruler) (DN).
+    pub bright_dn: f64,
+    /// Fraction of pixels at 255.
+    pub saturated: f64,
+    /// 1st and 99th percentiles (DN).
+    pub p1_p99: [f64; 2],
+}
+
+/// Otsu's two-class split of the histogram and the class medians, from
+/// every other pixel of every other row (plenty for the statistics).
+pub fn levels(img: &GrayImage) -> Levels {
+    let mut hist = [0u64; 256];
+    let w = img.width() as usize;
+    for row in img.as_raw().chunks(w.max(1)).step_by(2) {
+        for p in row.iter().step_by(2) {
+            hist[*p as usize] += 1;
+        }
+    }
+    let total: u64 = hist.iter().sum();
+    let total_f = total.max(1) as f64;
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| i as f64 * h as f64)
+        .sum();
+    let (mut w0, mut sum0, mut best, mut thr) = (0.0, 0.0, -1.0, 0usize);
+    for (t, &h) in hist.iter().enumerate() {
+        w0 += h as f64;
+        sum0 += t as f64 * h as f64;
+        let w1 = total_f - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let (m0, m1) = (sum0 / w0, (sum_all - sum0) / w1);
+        let between = w0 * w1 * (m0 - m1).powi(2);
+        if between > best {
+            best = between;
+            thr = t;
+        }
+    }
+    let percentile = |lo: usize, hi: usize, q: f64| -> f64 {
+        let n: u64 = hist[lo..=hi].iter().sum();
+        let target = (q * n as f64).ceil().max(1.0) as u64;
+        let mut acc = 0;
+        for (i, &h) in hist[lo..=hi].iter().enumerate() {
+            acc += h;
+            if acc >= target {
+                return (lo + i) as f64;
+            }
+        }
+        hi as f64
+    };
+    Levels {
+        dark_dn: percentile(0, thr, 0.5),
+        bright_dn: percentile((thr + 1).min(255), 255, 0.5),
+        saturated: hist[255] as f64 / total_f,
+        p1_p99: [percentile(0, 255, 0.01), percentile(0, 255, 0.99)],
+    }
+}
+
+/// Bilinear sample at image point (u, v) in px (pixel centres at +0.5);
+/// `None` outside the image.
+pub fn sample(img: &GrayImage, u: f64, v: f64) -> Option<f64> {
+    let (x, y) = (u - 0.5, v - 0.5);
+    if !(x >= 0.0 && y >= 0.0) {
+        return None;
+    }
+    let (i, j) = (x as u32, y as u32);
+    if i + 1 >= img.width() || j + 1 >= img.height() {
+        return None;
+    }
+    let (fx, fy) = (x - i as f64, y - j as f64);
+    let p = |a: u32, b: u32| img.get_pixel(a, b).0[0] as f64;
+    Some(
+        (1.0 - fy) * ((1.0 - fx) * p(i, j) + fx * p(i + 1, j))
+            + fy * ((1.0 - fx) * p(i, j + 1) + fx * p(i + 1, j + 1)),
+    )
+}
+
+/// The coarse edge: unit normal towards the ruler and offset, in µm.
+#[derive(Clone, Copy, Debug)]
+pub struct CoarseEdge {
+    /// Unit normal pointing into the ruler.
+    pub normal: [f64; 2],
+    /// `normal · p = offset_um` on the edge.
+    pub offset_um: f64,
+    /// Gradient weight supporting it, as a fraction of the expected.
+    pub support: f64,
+}
+
+/// Spacing of the coarse gradient samples (px).
+const GRID: usize = 3;
+
+/// Finds the edge: the dominant gradient direction whose opposite is weak
+/// (mark sides come in opposite pairs, the edge does not), then the offset
+/// with the most gradient along it.
+pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge> {
+    let contrast = lv.bright_dn - lv.dark_dn;
+    let [pw, ph] = camera.pixel_um();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let raw = img.as_raw();
+    // 3×3 Sobel gradients on a GRID-px grid (DN per µm).
+    let mut grads: Vec<([f64; 2], [f64; 2], f64)> = Vec::new();
+    let thr = 0.08 * contrast;
+    for v in (2..h - 2).step_by(GRID) {
+        let (r0, r1, r2) = (
+            &raw[(v - 1) * w..v * w],
+            &raw[v * w..(v + 1) * w],
+            &raw[(v + 1) * w..(v + 2) * w],
+        );
+        for u in (2..w - 2).step_by(GRID) {
+            let p = |r: &[u8], a: usize| r[a] as f64;
+            let gx = (p(r0, u + 1) + 2.0 * p(r1, u + 1) + p(r2, u + 1)
+                - p(r0, u - 1)
+                - 2.0 * p(r1, u - 1)
+                - p(r2, u - 1))
+                / (8.0 * pw);
+            let gy = (p(r2, u - 1) + 2.0 * p(r2, u) + p(r2, u + 1)
+                - p(r0, u - 1)
+                - 2.0 * p(r0, u)
+                - p(r0, u + 1))
+                / (8.0 * ph);
+            let m = (gx * gx + gy * gy).sqrt();
+            if m * pw > thr {
+                grads.push((
+                    [(u as f64 + 0.5) * pw, (v as f64 + 0.5) * ph],
+                    [gx / m, gy / m],
+                    m,
+                ));
+            }
+        }
+    }
+    if grads.len() < 20 {
+        return None;
+    }
+    const BINS: usize = 360;
+    let mut hist = vec![0.0; BINS];
+    for (_, g, m) in &grads {
+        let a = g[1].atan2(g[0]).to_degrees().rem_euclid(360.0);
+        hist[(a as usize) % BINS] += m;
+    }
+    let smooth = |i: usize| -> f64 { (0..7).map(|k| hist[(i + BINS + k - 3) % BINS]).sum() };
+    let (best, _) = (0..BINS)
+        .map(|i| (i, smooth(i) - smooth((i + 180) % BINS)))
+        .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
+    // Refine: mean direction of gradients within ±8° of the peak.
+    let a0 = (best as f64 + 0.5).to_radians();
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for (_, g, m) in &grads {
+        let da = (g[1].atan2(g[0]) - a0 + std::f64::consts::PI)
+            .rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        if da.abs() < 8f64.to_radians() {
+            sx += m * g[0];
+            sy += m * g[1];
+        }
+    }
+    let norm = (sx * sx + sy * sy).sqrt();
+    if norm == 0.0 {
+        return None;
+    }
+    let n = [sx / norm, sy / norm];
+    // Offset: histogram of n·p for gradients along n, 2 µm bins.
+    let mut offs: Vec<(f64, f64)> = Vec::new();
+    for (p, g, m) in &grads {
+        if g[0] * n[0] + g[1] * n[1] > 0.97 {
+            offs.push((n[0] * p[0] + n[1] * p[1], *m));
+        }
+    }
+    let (lo, hi) = offs
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, o| (a.0.min(o.0), a.1.max(o.0)));
+    if offs.is_empty() || hi <= lo {
+        return None;
+    }
+    let bins = ((hi - lo) / 2.0) as usize + 1;
+    let mut oh = vec![0.0; bins];
+    for (o, m) in &offs {
+        oh[(((o - lo) / 2.0) as usize).min(bins - 1)] += m;
+    }
+    let sm = |i: usize| -> f64 {
+        (i.saturating_sub(2)..(i + 3).min(bins))
+            .map(|k| oh[k])
+            .sum()
+    };
+    let (peak, peak_w) = (0..bins)
+        .map(|i| (i, sm(i)))
+        .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
+    let centre = lo + (peak as f64 + 0.5) * 2.0;
+    let (mut so, mut sw) = (0.0, 0.0);
+    for (o, m) in &offs {
+        if (o - centre).abs() < 8.0 {
+            so += o * m;
+            sw += m;
+        }
+    }
+    // What a full-length step would give: its gradient integrates to the
+    // contrast across the edge, sampled once per GRID × GRID px.
+    let [fw, fh] = camera.field_um();
+    let length = edge_length_in_view(n, so / sw, fw, fh);
+    let expected = contrast * length / ((GRID * GRID) as f64 * pw * ph);
+    Some(CoarseEdge {
+        normal: n,
+        offset_um: so / sw,
+        support: if expected > 0.0 {
+            peak_w / expected
+        } else {
+            0.0
+        },
+    })
+}
+
+/// Length of the line `n·p = o` inside the rectangle `[0, w] × [0, h]` (µm).
+pub fn edge_length_in_view(n: [f64; 2], o: f64, w: f64, h: f64) -> f64 {
+    let t = [-n[1], n[0]];
+    let p0 = [o * n[0], o * n[1]];
+    let (mut lo, mut hi) = (f64::MIN, f64::MAX);
+    for (pc, tc, size) in [(p0[0], t[0], w), (p0[1], t[1], h)] {
+        if tc.abs() < 1e-12 {
+            if pc < 0.0 || pc > size {
+                return 0.0;
+            }
+        } else {
+            let (a, b) = ((0.0 - pc) / tc, (size - pc) / tc);
+            lo = lo.max(a.min(b));
+            hi = hi.min(a.max(b));
+        }
+    }
+    (hi - lo).max(0.0)
+}
+
+/// A coarse mark: along-edge coordinate of its centre and its width (µm).
+#[derive(Clone, Copy, Debug)]
+pub struct CoarseMark {
+    /// `t·p` of the mark centre on the edge (µm).
+    pub s_um: f64,
+    /// Width found (µm).
+    pub width_um: f64,
+}
+
+/// Finds the marks on a profile along the edge, averaged over depths
+/// 0.15–0.40 mm into the ruler (every mark is at least 0.5 mm long).
+pub fn marks(
+    img: &GrayImage,
+    camera: &Camera,
+    ruler: &RulerSpec,
+    e: &CoarseEdge,
+    lv: &Levels,
+) -> Vec<CoarseMark> {
+    let n = e.normal;
+    let t = [n[1], -n[0]];
+    let [pw, ph] = camera.pixel_um();
+    let [fw, fh] = camera.field_um();
+    let step = pw.min(ph);
+    let diag = (fw * fw + fh * fh).sqrt();
+    let mid = 0.5 * (lv.dark_dn + lv.bright_dn);
+    let base = [e.offset_um * n[0], e.offset_um * n[1]];
+    let s_centre = t[0] * fw / 2.0 + t[1] * fh / 2.0;
+    let count = (2.0 * diag / step) as usize;
+    let depths: Vec<f64> = (0..6).map(|k| 150.0 + 50.0 * k as f64).collect();
+    let mut prof: Vec<Option<f64>> = Vec::with_capacity(count);
+    let s0 = s_centre - diag;
+    for i in 0..count {
+        let s = s0 + i as f64 * step;
+        let (mut sum, mut k) = (0.0, 0);
+        for d in &depths {
+            let x = base[0] + s * t[0] + d * n[0];
+            let y = base[1] + s * t[1] + d * n[1];
+            if let Some(val) = sample(img, x / pw, y / ph) {
+                sum += val;
+                k += 1;
+            }
+        }
+        prof.push((k >= 2).then(|| sum / k as f64));
+    }
+    let width = ruler.mark_width_mm * 1000.0;
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < prof.len() {
+        // A dark run bounded by bright samples on both sides.
+        if matches!(prof[i], Some(v) if v < mid)
+            && i > 0
+            && matches!(prof[i - 1], Some(v) if v >= mid)
+        {
+            let start = i;
+            while i < prof.len() && matches!(prof[i], Some(v) if v < mid) {
+                i += 1;
+            }
+            if i < prof.len() && prof[i].is_some() {
+                let wd = (i - start) as f64 * step;
+                if wd > 0.4 * width && wd < 2.5 * width {
+                    out.push(CoarseMark {
+                        s_um: s0 + (start as f64 + i as f64 - 1.0) * 0.5 * step,
+                        width_um: wd,
+                    });
+                }
+            }
+        } else {
+            i += 1;
+        }
+    }
+    out
+}

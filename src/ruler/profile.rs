@@ -1,0 +1,432 @@
+//! Sub-pixel models of one scan line: an edge (blurred step) and a bar (a
+//! dark graduation mark), fitted by Gauss–Newton to the pixel values.
+//!
+//! Both models are symmetric about their position (the edge odd, the bar
+//! even), so a blur that differs from the model's — the pixel box, a defocus
+//! disk — leaves the position unbiased up to the sampling phase; that is why
+//! the position comes from a model of both sides rather than a threshold.
+//! The blur and the bar's half-width are nuisance parameters, estimated per
+//! feature and then held fixed on every scan line, which leaves three
+//! unknowns (level, contrast, position) per line.
+
+use std::sync::OnceLock;
+
+use nalgebra::{SMatrix, SVector};
+
+const TABLE_HALF_RANGE: f64 = 8.0;
+const TABLE_STEPS_PER_UNIT: f64 = 128.0;
+
+fn erfc_precise(x: f64) -> f64 {
+    // Complementary error function with relative error < 1.2e-7 (Chebyshev
+    // fit, Numerical Recipes §6.2); only used to fill the table.
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98
+                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+/// `(Φ, φ)` at the nodes of a symmetric grid, interleaved for locality.
+fn table() -> &'static [[f64; 2]] {
+    static TABLE: OnceLock<Vec<[f64; 2]>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let n = (2.0 * TABLE_HALF_RANGE * TABLE_STEPS_PER_UNIT) as usize + 1;
+        (0..n)
+            .map(|i| {
+                let x = -TABLE_HALF_RANGE + i as f64 / TABLE_STEPS_PER_UNIT;
+                [
+                    0.5 * erfc_precise(-x / std::f64::consts::SQRT_2),
+                    (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt(),
+                ]
+            })
+            .collect()
+    })
+}
+
+/// Standard normal CDF Φ(x) by linear interpolation of a table with 1/128
+/// spacing (error below 2e-6), and its exact derivative — the slope of the
+/// segment, within 2e-3 of the density φ. Value and derivative must agree
+/// exactly, or Gauss–Newton would settle where the model's true gradient is
+/// not zero. The nodes are symmetric about 0, so the interpolant is exactly
+/// as symmetric as Φ and the symmetric models keep their positions unbiased.
+#[inline]
+pub fn normal_cdf_pdf(x: f64) -> (f64, f64) {
+    if x <= -TABLE_HALF_RANGE {
+        return (0.0, 0.0);
+    }
+    if x >= TABLE_HALF_RANGE {
+        return (1.0, 0.0);
+    }
+    let t = table();
+    let pos = (x + TABLE_HALF_RANGE) * TABLE_STEPS_PER_UNIT;
+    let i = (pos as usize).min(t.len() - 2);
+    let u = pos - i as f64;
+    let (a, b) = (t[i][0], t[i + 1][0]);
+    (a + u * (b - a), (b - a) * TABLE_STEPS_PER_UNIT)
+}
+
+/// The samples of one scan line: positions of the pixel centres along the
+/// scan axis (px) and their values (DN).
+#[derive(Clone, Debug, Default)]
+pub struct ScanLine {
+    /// Pixel-centre positions (px).
+    pub x: Vec<f64>,
+    /// Values (DN).
+    pub y: Vec<f64>,
+}
+
+/// A fitted position on one scan line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScanFit {
+    /// Position along the scan axis (px).
+    pub position_px: f64,
+    /// Its standard deviation from the fit (px).
+    pub sigma_px: f64,
+    /// Fitted contrast (DN): ruler minus dark level.
+    pub contrast_dn: f64,
+    /// Fitted level (DN): the dark side for an edge, the ruler for a bar.
+    pub level_dn: f64,
+    /// RMS of the residuals (DN).
+    pub residual_rms_dn: f64,
+    /// Fitted (or held) illumination trend g (per px along the scan).
+    pub trend_per_px: f64,
+}
+
+/// Which model. Both are multiplied by a linear illumination trend
+/// `1 + g·(x − c)`, fitted with the other unknowns: for the bar it matters,
+/// since the trend is odd about the bar centre like the position itself,
+/// and an illumination gradient would otherwise pull the centre towards the
+/// brighter side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    /// `a + b·Φ((x − c)/s)`: rises from `a` to `a + b` through c.
+    Edge {
+        /// Blur along the scan axis (px).
+        s: f64,
+    },
+    /// `a − b·[Φ((x − c + h)/s) − Φ((x − c − h)/s)]`: a dark bar of
+    /// half-width h centred at c.
+    Bar {
+        /// Blur along the scan axis (px).
+        s: f64,
+        /// Half-width along the scan axis (px).
+        h: f64,
+    },
+}
+
+impl Model {
+    /// Value and gradient with respect to (a, b, c, g) at x. The profile is
+    /// multiplied by `1 + g·(x − c)`: an illumination gradient along the
+    /// scan, which scales the reflectance (levels and contrast alike).
+    #[inline]
+    fn eval(&self, x: f64, a: f64, b: f64, c: f64, g: f64) -> (f64, [f64; 4]) {
+        let t = x - c;
+        let light = 1.0 + g * t;
+        let (base, db, dc) = match *self {
+            Model::Edge { s } => {
+                let (cdf, pdf) = normal_cdf_pdf(t / s);
+                (a + b * cdf, cdf, -b * pdf / s)
+            }
+            Model::Bar { s, h } => {
+                let (c1, p1) = normal_cdf_pdf((t + h) / s);
+                let (c2, p2) = normal_cdf_pdf((t - h) / s);
+                (a - b * (c1 - c2), -(c1 - c2), b * (p1 - p2) / s)
+            }
+        };
+        (
+            base * light,
+            [light, db * light, dc * light - base * g, base * t],
+        )
+    }
+}
+
+/// Fits (a, b, c) of `model` to `line`, and the illumination trend g unless
+/// `trend` fixes it, starting at position `c0` (and at level and contrast
+/// `start`, when known from a neighbouring line). Returns `None` when the
+/// fit does not converge or the data do not look like the model (contrast
+/// of the wrong sign, position outside the data).
+pub fn fit(
+    line: &ScanLine,
+    model: Model,
+    c0: f64,
+    start: Option<(f64, f64)>,
+    trend: Option<f64>,
+) -> Option<ScanFit> {
+    let n = line.x.len();
+    if n < 6 {
+        return None;
+    }
+    let (mut a, mut b) = match start {
+        Some(ab) => ab,
+        None => {
+            // Levels from the ends of the window.
+            let q = (n / 4).max(1);
+            let lo: f64 = line.y[..q].iter().sum::<f64>() / q as f64;
+            let hi: f64 = line.y[n - q..].iter().sum::<f64>() / q as f64;
+            match model {
+                Model::Edge { .. } => (lo, hi - lo),
+                Model::Bar { .. } => {
+                    let ruler = 0.5 * (lo + hi);
+                    let dark = line.y.iter().copied().fold(f64::MAX, f64::min);
+                    (ruler, ruler - dark)
+                }
+            }
+        }
+    };
+    let mut c = c0;
+    let mut g = trend.unwrap_or(0.0);
+    let (xmin, xmax) = (line.x[0], line.x[n - 1]);
+    let mut converged = false;
+    let mut jtj = SMatrix::<f64, 4, 4>::zeros();
+    let mut ss = 0.0;
+    for _ in 0..12 {
+        // Normal equations of the four unknowns, upper triangle accumulated
+        // by hand (the hot loop of the whole measurement).
+        let mut m = [0.0; 10];
+        let mut v = [0.0; 4];
+        ss = 0.0;
+        for (&x, &y) in line.x.iter().zip(&line.y) {
+            let (f, d) = model.eval(x, a, b, c, g);
+            let r = y - f;
+            ss += r * r;
+            m[0] += d[0] * d[0];
+            m[1] += d[0] * d[1];
+            m[2] += d[0] * d[2];
+            m[3] += d[0] * d[3];
+            m[4] += d[1] * d[1];
+            m[5] += d[1] * d[2];
+            m[6] += d[1] * d[3];
+            m[7] += d[2] * d[2];
+            m[8] += d[2] * d[3];
+            m[9] += d[3] * d[3];
+            v[0] += d[0] * r;
+            v[1] += d[1] * r;
+            v[2] += d[2] * r;
+            v[3] += d[3] * r;
+        }
+        if trend.is_some() {
+            // g held: its row and column drop out of the system.
+            m[3] = 0.0;
+            m[6] = 0.0;
+            m[8] = 0.0;
+            m[9] = 1.0;
+            v[3] = 0.0;
+        }
+        jtj = SMatrix::<f64, 4, 4>::new(
+            m[0], m[1], m[2], m[3], m[1], m[4], m[5], m[6], m[2], m[5], m[7], m[8], m[3], m[6],
+            m[8], m[9],
+        );
+        let step = jtj.cholesky()?.solve(&SVector::<f64, 4>::from(v));
+        a += step[0];
+        b += step[1];
+        c += step[2].clamp(-2.0, 2.0);
+        g += step[3];
+        if !(c.is_finite() && c > xmin && c < xmax) {
+            return None;
+        }
+        // Gauss–Newton converges quadratically here: after a step of
+        // 1e-3 px the remaining error is about 1e-6 px.
+        if step[2].abs() < 1e-3 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged || b <= 0.0 {
+        return None;
+    }
+    let dof = (n - if trend.is_some() { 3 } else { 4 }) as f64;
+    let var = ss / dof;
+    let cov = jtj.try_inverse()?;
+    Some(ScanFit {
+        position_px: c,
+        sigma_px: (var * cov[(2, 2)]).max(0.0).sqrt(),
+        contrast_dn: b,
+        level_dn: a,
+        residual_rms_dn: (ss / n as f64).sqrt(),
+        trend_per_px: g,
+    })
+}
+
+/// Estimates the blur (and for a bar the half-width) of a feature along the
+/// scan axis: a full fit of (a, b, c, s[, h]) on each line, medians over the
+/// lines. `guess` supplies the starting model; returns the refined model.
+pub fn estimate_shape(lines: &[(ScanLine, f64)], guess: Model) -> Option<Model> {
+    let mut s_all = Vec::new();
+    let mut h_all = Vec::new();
+    for (line, c0) in lines {
+        if let Some((s, h)) = fit_shape(line, guess, *c0) {
+            s_all.push(s);
+            h_all.push(h);
+        }
+    }
+    if s_all.len() < 3 {
+        return None;
+    }
+    let s = median(&mut s_all);
+    Some(match guess {
+        Model::Edge { .. } => Model::Edge { s },
+        Model::Bar { .. } => Model::Bar {
+            s,
+            h: median(&mut h_all),
+        },
+    })
+}
+
+/// Median (reorders the slice). NaN-free input expected.
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Full fit with the shape parameters free: returns (s, h) (h = 0 for an
+/// edge), by damped Gauss–Newton (Levenberg–Marquardt) on 4 or 5 unknowns.
+fn fit_shape(line: &ScanLine, guess: Model, c0: f64) -> Option<(f64, f64)> {
+    let first = fit(line, guess, c0, None, Some(0.0))?;
+    let is_bar = matches!(guess, Model::Bar { .. });
+    let (s0, h0) = match guess {
+        Model::Edge { s } => (s, 0.0),
+        Model::Bar { s, h } => (s, h),
+    };
+    let mut p = [first.level_dn, first.contrast_dn, first.position_px, s0, h0];
+    let eval = |p: &[f64; 5], x: f64| -> (f64, [f64; 5]) {
+        let [a, b, c, s, h] = *p;
+        if is_bar {
+            let (z1, z2) = ((x - c + h) / s, (x - c - h) / s);
+            let (c1, p1) = normal_cdf_pdf(z1);
+            let (c2, p2) = normal_cdf_pdf(z2);
+            (
+                a - b * (c1 - c2),
+                [
+                    1.0,
+                    -(c1 - c2),
+                    b * (p1 - p2) / s,
+                    b * (p1 * z1 - p2 * z2) / s,
+                    -b * (p1 + p2) / s,
+                ],
+            )
+        } else {
+            let z = (x - c) / s;
+            let (cdf, pdf) = normal_cdf_pdf(z);
+            (a + b * cdf, [1.0, cdf, -b * pdf / s, -b * pdf * z / s, 0.0])
+        }
+    };
+    let cost = |p: &[f64; 5]| -> f64 {
+        line.x
+            .iter()
+            .zip(&line.y)
+            .map(|(&x, &y)| (y - eval(p, x).0).powi(2))
+            .sum()
+    };
+    let mut current = cost(&p);
+    let mut lambda = 1e-3;
+    for _ in 0..30 {
+        let mut jtj = SMatrix::<f64, 5, 5>::zeros();
+        let mut jtr = SVector::<f64, 5>::zeros();
+        for (&x, &y) in line.x.iter().zip(&line.y) {
+            let (f, g) = eval(&p, x);
+            let g = SVector::<f64, 5>::from(g);
+            jtj += g * g.transpose();
+            jtr += g * (y - f);
+        }
+        if !is_bar {
+            jtj[(4, 4)] = 1.0;
+        }
+        let mut damped = jtj;
+        for k in 0..5 {
+            damped[(k, k)] *= 1.0 + lambda;
+        }
+        let step = damped.cholesky()?.solve(&jtr);
+        let mut trial = p;
+        for k in 0..5 {
+            trial[k] += step[k];
+        }
+        trial[3] = trial[3].max(0.05);
+        trial[4] = if is_bar { trial[4].max(0.5) } else { 0.0 };
+        let c = cost(&trial);
+        if c <= current {
+            let small = step[2].abs() < 1e-5 && step[3].abs() < 1e-5 * p[3];
+            p = trial;
+            current = c;
+            lambda = (lambda * 0.3).max(1e-9);
+            if small {
+                return (p[3].is_finite() && p[1] > 0.0).then_some((p[3], p[4]));
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e6 {
+                break;
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_matches_the_normal_distribution() {
+        // Reference values of Φ.
+        for (x, want) in [
+            (0.0, 0.5),
+            (1.0, 0.841_344_746_068_543),
+            (-1.96, 0.024_997_895_148_220_4),
+            (2.5, 0.993_790_334_674_224),
+            (0.3, 0.617_911_422_188_953),
+        ] {
+            let (c, _) = normal_cdf_pdf(x);
+            assert!((c - want).abs() < 2e-6, "Φ({x}) = {c}, want {want}");
+            let (m, _) = normal_cdf_pdf(-x);
+            assert!((c + m - 1.0).abs() < 1e-7, "symmetry at {x}");
+        }
+        let (_, p) = normal_cdf_pdf(0.7);
+        let want = (-0.245f64).exp() / (2.0 * std::f64::consts::PI).sqrt();
+        assert!((p - want).abs() < 2e-3);
+    }
+
+    fn sampled(model: Model, c: f64, a: f64, b: f64) -> ScanLine {
+        let x: Vec<f64> = (0..30).map(|i| i as f64 + 0.5).collect();
+        let y = x.iter().map(|&x| model.eval(x, a, b, c, 0.0).0).collect();
+        ScanLine { x, y }
+    }
+
+    #[test]
+    fn noise_free_models_are_recovered() {
+        let edge = Model::Edge { s: 1.2 };
+        let f = fit(
+            &sampled(edge, 14.37, 40.0, 120.0),
+            edge,
+            14.0,
+            None,
+            Some(0.0),
+        )
+        .unwrap();
+        assert!((f.position_px - 14.37).abs() < 1e-7);
+        let bar = Model::Bar { s: 1.1, h: 5.5 };
+        let f = fit(&sampled(bar, 15.81, 160.0, 120.0), bar, 15.0, None, None).unwrap();
+        assert!((f.position_px - 15.81).abs() < 1e-7);
+        let lines: Vec<(ScanLine, f64)> = (0..5)
+            .map(|_| (sampled(bar, 15.81, 160.0, 120.0), 15.0))
+            .collect();
+        match estimate_shape(&lines, Model::Bar { s: 1.5, h: 5.0 }).unwrap() {
+            Model::Bar { s, h } => assert!((s - 1.1).abs() < 1e-5 && (h - 5.5).abs() < 1e-5),
+            other => panic!("{other:?}"),
+        }
+    }
+}

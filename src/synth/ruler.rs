@@ -1,0 +1,698 @@
+//! Synthetic camera frames of the ruled straight edge, with their truth.
+//!
+//! Honest frames: the scene (a bright ruler, dark graduation marks starting
+//! at its edge, a darker background) is reduced to a fine grid of F×F cells
+//! per pixel by **exact area coverage** (polygon clipping), blurred there by
+//! the PSF (Gaussian, or a defocus disk), box-integrated to pixels, lit with
+//! an illumination gradient, given shot and read noise from a seeded RNG and
+//! rounded to 8 bits. Nothing here is shared with the measurement in
+//! `crate::ruler`: it must find the lines on its own.
+//!
+//! Geometry in object µm (see `crate::optics`): the edge passes through the
+//! true intersection `p0` with direction `t = (cos θ, sin θ)`; the ruler lies
+//! on the side `n = (−sin θ, cos θ)`. Mark k is centred at `p0 + k·pitch·t`
+//! (k = 0 is the centre mark), `mark_width` wide, from the edge to depth
+//! `mark_length(index0 + k)`.
+
+use image::GrayImage;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::optics::{Camera, RulerSpec};
+
+/// Point-spread function of the lens, in the object plane.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum Psf {
+    /// Gaussian with standard deviation `sigma_um`.
+    Gaussian {
+        /// σ (µm).
+        sigma_um: f64,
+    },
+    /// Uniform disk (defocus) of radius `radius_um`.
+    Disk {
+        /// Radius (µm).
+        radius_um: f64,
+    },
+}
+
+/// Everything that defines one synthetic frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RulerScene {
+    /// True intersection of the centre mark's centre line with the edge (px).
+    pub intersection_px: [f64; 2],
+    /// Direction of the edge in the object plane (deg, from +x towards +y).
+    pub angle_deg: f64,
+    /// Graduation number of the centre mark (sets the mark lengths).
+    pub centre_index: i64,
+    /// Background (beyond the edge) level (DN).
+    pub background_dn: f64,
+    /// Ruler level (DN).
+    pub ruler_dn: f64,
+    /// Mark level (DN).
+    pub mark_dn: f64,
+    /// Point-spread function.
+    pub psf: Psf,
+    /// Relative illumination change per mm along x and y (e.g. 0.05).
+    pub gradient_per_mm: [f64; 2],
+    /// Read noise (DN).
+    pub read_noise_dn: f64,
+    /// Electrons per DN for shot noise (0: no shot noise).
+    pub electrons_per_dn: f64,
+    /// Noise seed.
+    pub seed: u64,
+    /// Fine cells per pixel side (≥ 4 gives ≥ 16 per pixel).
+    pub supersample: usize,
+}
+
+impl RulerScene {
+    /// A clean default: centre of the image, edge along x, σ = 1 px blur,
+    /// contrast 120 DN, paper noise levels.
+    pub fn centred(camera: &Camera) -> Self {
+        RulerScene {
+            intersection_px: [
+                camera.size_px[0] as f64 / 2.0,
+                camera.size_px[1] as f64 / 2.0,
+            ],
+            angle_deg: 0.0,
+            centre_index: 1,
+            background_dn: 40.0,
+            ruler_dn: 160.0,
+            mark_dn: 40.0,
+            psf: Psf::Gaussian {
+                sigma_um: camera.pixel_um()[0],
+            },
+            gradient_per_mm: [0.0, 0.0],
+            read_noise_dn: 2.0,
+            electrons_per_dn: 20.0,
+            seed: 0,
+            supersample: 4,
+        }
+    }
+}
+
+/// A true line: a point on it and its unit direction, in px and in µm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrueLine {
+    /// A point on the line (px).
+    pub point_px: [f64; 2],
+    /// The point in µm.
+    pub point_um: [f64; 2],
+    /// Unit direction in µm coordinates.
+    pub direction_um: [f64; 2],
+}
+
+/// One visible graduation mark.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrueMark {
+    /// Offset from the centre mark in graduations.
+    pub k: i64,
+    /// Graduation number.
+    pub index: i64,
+    /// Intersection of its centre line with the edge (px).
+    pub intersection_px: [f64; 2],
+    /// Length into the ruler (mm).
+    pub length_mm: f64,
+}
+
+/// What a frame truly shows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RulerTruth {
+    /// The centre intersection (px).
+    pub intersection_px: [f64; 2],
+    /// The centre intersection (µm).
+    pub intersection_um: [f64; 2],
+    /// The edge line.
+    pub edge: TrueLine,
+    /// The centre mark's centre line.
+    pub centre_mark: TrueLine,
+    /// Marks whose edge intersection lies in the image.
+    pub marks: Vec<TrueMark>,
+    /// The scene.
+    pub scene: RulerScene,
+}
+
+/// A half-plane `a·x + b·y ≥ c` in µm.
+#[derive(Clone, Copy, Debug)]
+struct HalfPlane {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+/// Area of the axis-aligned cell `[x0, x0+w] × [y0, y0+h]` inside the convex
+/// intersection of `planes`, by clipping the cell polygon.
+fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
+    let (cx, cy) = (x0 + 0.5 * w, y0 + 0.5 * h);
+    let mut partial: [Option<HalfPlane>; 4] = [None; 4];
+    let mut np = 0;
+    for p in planes {
+        let d = p.a * cx + p.b * cy - p.c;
+        let r = 0.5 * (p.a.abs() * w + p.b.abs() * h);
+        if d <= -r {
+            return 0.0;
+        }
+        if d < r {
+            partial[np] = Some(*p);
+            np += 1;
+        }
+    }
+    if np == 0 {
+        return 1.0;
+    }
+    let mut poly: Vec<[f64; 2]> = vec![[x0, y0], [x0 + w, y0], [x0 + w, y0 + h], [x0, y0 + h]];
+    for p in partial.iter().take(np).flatten() {
+        let mut out = Vec::with_capacity(poly.len() + 2);
+        for i in 0..poly.len() {
+            let a = poly[i];
+            let b = poly[(i + 1) % poly.len()];
+            let da = p.a * a[0] + p.b * a[1] - p.c;
+            let db = p.a * b[0] + p.b * b[1] - p.c;
+            if da >= 0.0 {
+                out.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let t = da / (da - db);
+                out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        poly = out;
+        if poly.len() < 3 {
+            return 0.0;
+        }
+    }
+    let mut area2 = 0.0;
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        area2 += a[0] * b[1] - b[0] * a[1];
+    }
+    (0.5 * area2.abs() / (w * h)).clamp(0.0, 1.0)
+}
+
+/// The fine grid. f32 is ample (values of a few hundred DN, sums of a few
+/// hundred taps) and halves the memory traffic of the convolutions.
+struct Grid {
+    nx: usize,
+    ny: usize,
+    data: Vec<f32>,
+}
+
+/// A scene that cannot be rendered.
+#[derive(Debug, thiserror::Error)]
+#[error("synthetic scene: {0}")]
+pub struct SceneError(pub String);
+
+impl RulerScene {
+    fn validate(&self) -> Result<(), SceneError> {
+        let finite = [
+            self.intersection_px[0],
+            self.intersection_px[1],
+            self.angle_deg,
+            self.background_dn,
+            self.ruler_dn,
+            self.mark_dn,
+            self.gradient_per_mm[0],
+            self.gradient_per_mm[1],
+        ];
+        if finite.iter().any(|x| !x.is_finite()) {
+            return Err(SceneError("every number must be finite".into()));
+        }
+        let blur = match self.psf {
+            Psf::Gaussian { sigma_um } => sigma_um,
+            Psf::Disk { radius_um } => radius_um,
+        };
+        if !(blur.is_finite() && blur > 0.0 && blur < 200.0) {
+            return Err(SceneError(format!("blur {blur} µm must be in (0, 200)")));
+        }
+        if !(self.read_noise_dn >= 0.0 && self.electrons_per_dn >= 0.0) {
+            return Err(SceneError("noise parameters must be non-negative".into()));
+        }
+        if !(1..=16).contains(&self.supersample) {
+            return Err(SceneError(format!(
+                "supersample {} must be 1..=16",
+                self.supersample
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Renders one frame and its truth.
+pub fn render(
+    camera: &Camera,
+    ruler: &RulerSpec,
+    scene: &RulerScene,
+) -> Result<(GrayImage, RulerTruth), SceneError> {
+    scene.validate()?;
+    let f = scene.supersample;
+    let [pw, ph] = camera.pixel_um();
+    let (cw, ch) = (pw / f as f64, ph / f as f64);
+    let [w_px, h_px] = [camera.size_px[0] as usize, camera.size_px[1] as usize];
+    let theta = scene.angle_deg.to_radians();
+    let t = [theta.cos(), theta.sin()];
+    let n = [-theta.sin(), theta.cos()];
+    let p0 = camera.to_um(scene.intersection_px[0], scene.intersection_px[1]);
+    let pitch = ruler.pitch_mm * 1000.0;
+    let half_w = 0.5 * ruler.mark_width_mm * 1000.0;
+
+    // Margin of fine cells around the image so the PSF sees the scene
+    // beyond the border.
+    let reach_um = match scene.psf {
+        Psf::Gaussian { sigma_um } => 4.0 * sigma_um,
+        Psf::Disk { radius_um } => radius_um,
+    };
+    let mx = (reach_um / cw).ceil() as usize + 1;
+    let my = (reach_um / ch).ceil() as usize + 1;
+    let nx = w_px * f + 2 * mx;
+    let ny = h_px * f + 2 * my;
+    let x_origin = -(mx as f64) * cw;
+    let y_origin = -(my as f64) * ch;
+
+    // The ruler half-plane n·(p − p0) ≥ 0.
+    let ruler_plane = HalfPlane {
+        a: n[0],
+        b: n[1],
+        c: n[0] * p0[0] + n[1] * p0[1],
+    };
+    let (bg, rl, mk) = (scene.background_dn, scene.ruler_dn, scene.mark_dn);
+    let mut grid = Grid {
+        nx,
+        ny,
+        data: vec![0.0; nx * ny],
+    };
+    // Cells wholly on one side need no clipping: the signed distance of
+    // their centres is linear along a row.
+    let reach = 0.5 * (ruler_plane.a.abs() * cw + ruler_plane.b.abs() * ch);
+    for j in 0..ny {
+        let y0 = y_origin + j as f64 * ch;
+        let d0 =
+            ruler_plane.a * (x_origin + 0.5 * cw) + ruler_plane.b * (y0 + 0.5 * ch) - ruler_plane.c;
+        let row = &mut grid.data[j * nx..(j + 1) * nx];
+        for (i, cell) in row.iter_mut().enumerate() {
+            let d = d0 + i as f64 * ruler_plane.a * cw;
+            let c = if d >= reach {
+                1.0
+            } else if d <= -reach {
+                0.0
+            } else {
+                coverage(
+                    x_origin + i as f64 * cw,
+                    y0,
+                    cw,
+                    ch,
+                    std::slice::from_ref(&ruler_plane),
+                )
+            };
+            *cell = (bg + (rl - bg) * c) as f32;
+        }
+    }
+    // Marks: loop over each mark's bounding box only.
+    let diag = (camera.field_um()[0].powi(2) + camera.field_um()[1].powi(2)).sqrt();
+    let kmax = (diag / pitch).ceil() as i64 + 1;
+    let mut marks = Vec::new();
+    for k in -kmax..=kmax {
+        let index = scene.centre_index + k;
+        let len = ruler.mark_length_of(index) * 1000.0;
+        let c = [
+            p0[0] + k as f64 * pitch * t[0],
+            p0[1] + k as f64 * pitch * t[1],
+        ];
+        let planes = [
+            HalfPlane {
+                a: t[0],
+                b: t[1],
+                c: t[0] * c[0] + t[1] * c[1] - half_w,
+            },
+            HalfPlane {
+                a: -t[0],
+                b: -t[1],
+                c: -(t[0] * c[0] + t[1] * c[1]) - half_w,
+            },
+            ruler_plane,
+            HalfPlane {
+                a: -n[0],
+                b: -n[1],
+                c: -(n[0] * c[0] + n[1] * c[1]) - len,
+            },
+        ];
+        let corners = [
+            [c[0] - half_w * t[0], c[1] - half_w * t[1]],
+            [c[0] + half_w * t[0], c[1] + half_w * t[1]],
+            [
+                c[0] - half_w * t[0] + len * n[0],
+                c[1] - half_w * t[1] + len * n[1],
+            ],
+            [
+                c[0] + half_w * t[0] + len * n[0],
+                c[1] + half_w * t[1] + len * n[1],
+            ],
+        ];
+        let (xmin, xmax) = corners
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+        let (ymin, ymax) = corners
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+        let i0 = (((xmin - x_origin) / cw).floor().max(0.0) as usize).min(nx);
+        let i1 = (((xmax - x_origin) / cw).ceil().max(0.0) as usize).min(nx);
+        let j0 = (((ymin - y_origin) / ch).floor().max(0.0) as usize).min(ny);
+        let j1 = (((ymax - y_origin) / ch).ceil().max(0.0) as usize).min(ny);
+        for j in j0..j1 {
+            let y0 = y_origin + j as f64 * ch;
+            for i in i0..i1 {
+                let x0 = x_origin + i as f64 * cw;
+                let cov = coverage(x0, y0, cw, ch, &planes);
+                if cov > 0.0 {
+                    grid.data[j * nx + i] -= ((rl - mk) * cov) as f32;
+                }
+            }
+        }
+        let [u, v] = camera.to_px(c[0], c[1]);
+        if u >= 0.0 && v >= 0.0 && u < w_px as f64 && v < h_px as f64 {
+            marks.push(TrueMark {
+                k,
+                index,
+                intersection_px: [u, v],
+                length_mm: len / 1000.0,
+            });
+        }
+    }
+
+    match scene.psf {
+        Psf::Gaussian { sigma_um } => gaussian_blur(&mut grid, sigma_um / cw, sigma_um / ch),
+        Psf::Disk { radius_um } => disk_blur(&mut grid, radius_um / cw, radius_um / ch),
+    }
+
+    // Box-integrate to pixels, light, add noise, round.
+    let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
+    let centre = camera.to_um(w_px as f64 / 2.0, h_px as f64 / 2.0);
+    let mut img = GrayImage::new(w_px as u32, h_px as u32);
+    let inv = 1.0 / (f * f) as f64;
+    for v in 0..h_px {
+        for u in 0..w_px {
+            let mut sum = 0.0;
+            for jj in 0..f {
+                let row = (my + v * f + jj) * nx + mx + u * f;
+                sum += grid.data[row..row + f]
+                    .iter()
+                    .map(|&x| x as f64)
+                    .sum::<f64>();
+            }
+            let [x, y] = camera.to_um(u as f64 + 0.5, v as f64 + 0.5);
+            let light = 1.0
+                + scene.gradient_per_mm[0] * (x - centre[0]) / 1000.0
+                + scene.gradient_per_mm[1] * (y - centre[1]) / 1000.0;
+            let mut dn: f64 = sum * inv * light;
+            if scene.electrons_per_dn > 0.0 {
+                let e = dn.max(0.0) * scene.electrons_per_dn;
+                dn += e.sqrt() * gauss(&mut rng) / scene.electrons_per_dn;
+            }
+            dn += scene.read_noise_dn * gauss(&mut rng);
+            img.put_pixel(
+                u as u32,
+                v as u32,
+                image::Luma([dn.round().clamp(0.0, 255.0) as u8]),
+            );
+        }
+    }
+
+    let line = |p: [f64; 2], d: [f64; 2]| TrueLine {
+        point_px: camera.to_px(p[0], p[1]),
+        point_um: p,
+        direction_um: d,
+    };
+    let truth = RulerTruth {
+        intersection_px: scene.intersection_px,
+        intersection_um: p0,
+        edge: line(p0, t),
+        centre_mark: line(p0, n),
+        marks,
+        scene: scene.clone(),
+    };
+    Ok((img, truth))
+}
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let x: f64 = StandardNormal.sample(rng);
+    x
+}
+
+/// Separable Gaussian on the fine grid (σ in cells along x and y).
+fn gaussian_blur(g: &mut Grid, sx: f64, sy: f64) {
+    let kernel = |s: f64| -> Vec<f32> {
+        let r = (4.0 * s).ceil() as isize;
+        let k: Vec<f64> = (-r..=r)
+            .map(|i| (-0.5 * (i as f64 / s).powi(2)).exp())
+            .collect();
+        let total: f64 = k.iter().sum();
+        k.into_iter().map(|x| (x / total) as f32).collect()
+    };
+    let (kx, ky) = (kernel(sx), kernel(sy));
+    convolve_rows(g, &kx);
+    convolve_cols(g, &ky);
+}
+
+/// Row pass. Outputs within `r` of the ends, which only the margin uses,
+/// are left unblurred; the margin is wider than the kernel, so no output
+/// that reaches a pixel depends on them.
+fn convolve_rows(g: &mut Grid, k: &[f32]) {
+    let r = k.len() / 2;
+    if g.nx <= 2 * r {
+        return;
+    }
+    let mut out = g.data.clone();
+    let m = g.nx - 2 * r;
+    for j in 0..g.ny {
+        let row = &g.data[j * g.nx..(j + 1) * g.nx];
+        let o = &mut out[j * g.nx + r..j * g.nx + r + m];
+        o.fill(0.0);
+        // Written as one axpy per tap so that it vectorises over the row.
+        for (q, w) in k.iter().enumerate() {
+            for (a, b) in o.iter_mut().zip(&row[q..q + m]) {
+                *a += w * b;
+            }
+        }
+    }
+    g.data = out;
+}
+
+/// Column pass, clamped at the grid's top and bottom.
+fn convolve_cols(g: &mut Grid, k: &[f32]) {
+    let r = k.len() / 2;
+    let mut out = vec![0.0f32; g.data.len()];
+    for j in 0..g.ny {
+        let o = &mut out[j * g.nx..(j + 1) * g.nx];
+        for (q, w) in k.iter().enumerate() {
+            let jj = (j + q).saturating_sub(r).min(g.ny - 1);
+            let src = &g.data[jj * g.nx..(jj + 1) * g.nx];
+            for (a, b) in o.iter_mut().zip(src) {
+                *a += w * b;
+            }
+        }
+    }
+    g.data = out;
+}
+
+/// Uniform elliptic disk (radii in cells along x and y) on the fine grid.
+/// Weights are the cells' area fractions inside the disk (point-symmetric,
+/// so edges and bars keep their positions); each kernel row is a run of
+/// full cells, summed from a prefix sum, plus its partial end cells.
+fn disk_blur(g: &mut Grid, rx: f64, ry: f64) {
+    let (ix, iy) = (rx.ceil() as isize, ry.ceil() as isize);
+    let sub = 8;
+    let inside = |i: isize, j: isize| -> f64 {
+        let mut c = 0usize;
+        for a in 0..sub {
+            for b in 0..sub {
+                let x = i as f64 + (a as f64 + 0.5) / sub as f64 - 0.5;
+                let y = j as f64 + (b as f64 + 0.5) / sub as f64 - 0.5;
+                if (x / rx).powi(2) + (y / ry).powi(2) <= 1.0 {
+                    c += 1;
+                }
+            }
+        }
+        c as f64 / (sub * sub) as f64
+    };
+    // Per kernel row: full run [-full, full] and partial cells beyond.
+    let mut rows = Vec::new();
+    let mut total = 0.0;
+    for j in -iy..=iy {
+        let weights: Vec<f64> = (-ix..=ix).map(|i| inside(i, j)).collect();
+        let full = (0..=ix)
+            .take_while(|&i| weights[(i + ix) as usize] >= 1.0)
+            .last();
+        let partial: Vec<(isize, f64)> = (-ix..=ix)
+            .filter(|&i| full.is_none_or(|f| i.abs() > f))
+            .map(|i| (i, weights[(i + ix) as usize]))
+            .filter(|&(_, w)| w > 0.0)
+            .collect();
+        total += weights.iter().sum::<f64>();
+        rows.push((j, full, partial));
+    }
+    let (nx, ny) = (g.nx, g.ny);
+    // Prefix sums per row, with clamped borders.
+    let mut prefix = vec![0.0f64; (nx + 1) * ny];
+    for j in 0..ny {
+        for i in 0..nx {
+            prefix[j * (nx + 1) + i + 1] = prefix[j * (nx + 1) + i] + g.data[j * nx + i] as f64;
+        }
+    }
+    let at = |j: usize, i: isize| -> f64 {
+        g.data[j * nx + i.clamp(0, nx as isize - 1) as usize] as f64
+    };
+    let mut out = vec![0.0f32; g.data.len()];
+    for j in 0..ny {
+        for i in 0..nx {
+            let mut s = 0.0;
+            for (dj, full, partial) in &rows {
+                let jj = (j as isize + dj).clamp(0, ny as isize - 1) as usize;
+                if let Some(f) = full {
+                    let a = i as isize - f;
+                    let b = i as isize + f;
+                    if a >= 0 && b < nx as isize {
+                        s += prefix[jj * (nx + 1) + b as usize + 1]
+                            - prefix[jj * (nx + 1) + a as usize];
+                    } else {
+                        s += (a..=b).map(|q| at(jj, q)).sum::<f64>();
+                    }
+                }
+                for (di, w) in partial {
+                    s += w * at(jj, i as isize + di);
+                }
+            }
+            out[j * nx + i] = (s / total) as f32;
+        }
+    }
+    g.data = out;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coverage_of_a_half_plane_is_exact() {
+        // Line x + y ≥ 1 over the unit cell: the triangle above it has area 1/2.
+        let p = HalfPlane {
+            a: 1.0,
+            b: 1.0,
+            c: 1.0,
+        };
+        assert!((coverage(0.0, 0.0, 1.0, 1.0, &[p]) - 0.5).abs() < 1e-15);
+        // x ≥ 0.25: three quarters.
+        let p = HalfPlane {
+            a: 1.0,
+            b: 0.0,
+            c: 0.25,
+        };
+        assert!((coverage(0.0, 0.0, 1.0, 1.0, &[p]) - 0.75).abs() < 1e-15);
+        // A band 0.25 ≤ x ≤ 0.5 in a 2 × 1 cell: 0.25/2.
+        let q = HalfPlane {
+            a: -1.0,
+            b: 0.0,
+            c: -0.5,
+        };
+        assert!((coverage(0.0, 0.0, 2.0, 1.0, &[p, q]) - 0.125).abs() < 1e-15);
+    }
+}
+
+/// Ranges from which [`random_scene`] draws a frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneRanges {
+    /// Gaussian blur σ (px of the horizontal pitch), or the defocus disk
+    /// radius when `disk`.
+    pub blur_px: [f64; 2],
+    /// Ruler minus background (DN).
+    pub contrast_dn: [f64; 2],
+    /// Edge angle (deg).
+    pub angle_deg: [f64; 2],
+    /// Largest offset of the intersection from the image centre (px).
+    pub offset_px: f64,
+    /// Background level (DN).
+    pub background_dn: f64,
+    /// Read noise (DN).
+    pub read_noise_dn: f64,
+    /// Electrons per DN (shot noise; 0 for none).
+    pub electrons_per_dn: f64,
+    /// Illumination gradient magnitude (relative per mm), random direction.
+    pub gradient_per_mm: f64,
+    /// Use a defocus disk instead of a Gaussian.
+    pub disk: bool,
+}
+
+impl Default for SceneRanges {
+    /// The regression set of the ruler issue: σ 0.8–1.5 px, contrast
+    /// 80–160 DN, read noise 2 DN plus shot noise, any angle.
+    fn default() -> Self {
+        SceneRanges {
+            blur_px: [0.8, 1.5],
+            contrast_dn: [80.0, 160.0],
+            angle_deg: [0.0, 360.0],
+            offset_px: 40.0,
+            background_dn: 40.0,
+            read_noise_dn: 2.0,
+            electrons_per_dn: 20.0,
+            gradient_per_mm: 0.03,
+            disk: false,
+        }
+    }
+}
+
+/// A scene drawn from `ranges` with a seeded RNG: random angle, sub-pixel
+/// position, blur, contrast, centre-mark number and illumination gradient.
+pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerScene {
+    use rand::RngExt;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x05ee_d0f5_ca1e);
+    let uniform = |rng: &mut ChaCha8Rng, r: [f64; 2]| {
+        if r[1] > r[0] {
+            rng.random_range(r[0]..r[1])
+        } else {
+            r[0]
+        }
+    };
+    let blur_um = uniform(&mut rng, ranges.blur_px) * camera.pixel_um()[0];
+    let contrast = uniform(&mut rng, ranges.contrast_dn);
+    let o = ranges.offset_px.max(0.0);
+    let centre = [
+        camera.size_px[0] as f64 / 2.0,
+        camera.size_px[1] as f64 / 2.0,
+    ];
+    let g_dir: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+    RulerScene {
+        intersection_px: [
+            centre[0]
+                + if o > 0.0 {
+                    rng.random_range(-o..o)
+                } else {
+                    0.0
+                },
+            centre[1]
+                + if o > 0.0 {
+                    rng.random_range(-o..o)
+                } else {
+                    0.0
+                },
+        ],
+        angle_deg: uniform(&mut rng, ranges.angle_deg),
+        centre_index: rng.random_range(0..10),
+        background_dn: ranges.background_dn,
+        ruler_dn: ranges.background_dn + contrast,
+        mark_dn: ranges.background_dn,
+        psf: if ranges.disk {
+            Psf::Disk { radius_um: blur_um }
+        } else {
+            Psf::Gaussian { sigma_um: blur_um }
+        },
+        gradient_per_mm: [
+            ranges.gradient_per_mm * g_dir.cos(),
+            ranges.gradient_per_mm * g_dir.sin(),
+        ],
+        read_noise_dn: ranges.read_noise_dn,
+        electrons_per_dn: ranges.electrons_per_dn,
+        seed,
+        supersample: 4,
+    }
+}

@@ -1,0 +1,262 @@
+//! Accuracy of the frame measurement on honest synthetic frames (exact area
+//! coverage, PSF on a 4×4 fine grid, shot and read noise, 8-bit rounding),
+//! against the renderer's truth and bounds computed here.
+
+use rayon::prelude::*;
+
+use straightedge::optics::{Camera, RulerSpec};
+use straightedge::ruler::{FrameMeasurement, measure};
+use straightedge::synth::ruler::{Psf, RulerScene, RulerTruth, SceneRanges, random_scene, render};
+
+struct Stats {
+    bias: f64,
+    spread: f64,
+    rms: f64,
+    max: f64,
+}
+
+fn stats(e: &[f64]) -> Stats {
+    let n = e.len() as f64;
+    let bias = e.iter().sum::<f64>() / n;
+    let spread = (e.iter().map(|x| (x - bias).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+    Stats {
+        bias,
+        spread,
+        rms: (e.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+        max: e.iter().fold(0.0f64, |m, x| m.max(x.abs())),
+    }
+}
+
+fn run(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
+    let camera = Camera::default();
+    let ruler = RulerSpec::default();
+    scenes
+        .par_iter()
+        .map(|s| {
+            let (img, truth) = render(&camera, &ruler, s).unwrap();
+            let m =
+                measure(&img, &camera, &ruler).unwrap_or_else(|e| panic!("seed {}: {e}", s.seed));
+            (truth, m)
+        })
+        .collect()
+}
+
+fn errors(results: &[(RulerTruth, FrameMeasurement)]) -> (Vec<f64>, Vec<f64>) {
+    results
+        .iter()
+        .map(|(t, m)| {
+            (
+                m.intersection_px[0] - t.intersection_px[0],
+                m.intersection_px[1] - t.intersection_px[1],
+            )
+        })
+        .unzip()
+}
+
+/// Per-row localisation bound of a blurred step (px): (σn/A)·√(2√π·σe),
+/// σe = √(σb² + 1/12), times √cos for a scan line at angle to the normal.
+fn row_bound(sigma_n: f64, contrast: f64, blur_px: f64, cos: f64) -> f64 {
+    let se = (blur_px * blur_px + 1.0 / 12.0).sqrt();
+    sigma_n / contrast * (2.0 * std::f64::consts::PI.sqrt() * se).sqrt() * cos.sqrt()
+}
+
+#[test]
+fn regression_set_of_240_frames() {
+    let camera = Camera::default();
+    let [pw, ph] = camera.pixel_um();
+    let scenes: Vec<RulerScene> = (0..240)
+        .map(|s| random_scene(&camera, &SceneRanges::default(), s))
+        .collect();
+    let results = run(&scenes);
+    let (eu, ev) = errors(&results);
+    // Also along the edge (the mark line's error) and across it (the
+    // edge line's), in µm.
+    let (mut along, mut across) = (Vec::new(), Vec::new());
+    for (t, m) in &results {
+        let d = t.edge.direction_um;
+        let e = [
+            m.intersection_um[0] - t.intersection_um[0],
+            m.intersection_um[1] - t.intersection_um[1],
+        ];
+        along.push(d[0] * e[0] + d[1] * e[1]);
+        across.push(-d[1] * e[0] + d[0] * e[1]);
+    }
+    let (sa, sc) = (stats(&along), stats(&across));
+    eprintln!(
+        "along the edge (µm): bias {:+.4} spread {:.4}; across: bias {:+.4} spread {:.4}",
+        sa.bias, sa.spread, sc.bias, sc.spread
+    );
+    let (su, sv) = (stats(&eu), stats(&ev));
+    eprintln!(
+        "intersection error (px): u bias {:+.4} spread {:.4} rms {:.4} max {:.4}; v bias {:+.4} spread {:.4} rms {:.4} max {:.4}",
+        su.bias, su.spread, su.rms, su.max, sv.bias, sv.spread, sv.rms, sv.max
+    );
+    assert!(su.rms <= 0.01 && sv.rms <= 0.01, "RMS per axis ≤ 0.01 px");
+    assert!(su.max <= 0.04 && sv.max <= 0.04, "max ≤ 0.04 px");
+
+    // Line offsets against the bound, computed per frame from the scene.
+    let (mut edge_err2, mut edge_bound2, mut mark_err2, mut mark_bound2) = (0.0, 0.0, 0.0, 0.0);
+    let mut mags = Vec::new();
+    for (t, m) in &results {
+        let s = &t.scene;
+        let blur_px = match s.psf {
+            Psf::Gaussian { sigma_um } => sigma_um / pw,
+            Psf::Disk { .. } => unreachable!(),
+        };
+        let contrast = s.ruler_dn - s.background_dn;
+        let mid = s.background_dn + 0.5 * contrast;
+        let sigma_n = (s.read_noise_dn.powi(2) + mid / s.electrons_per_dn).sqrt();
+        let px = 0.5 * (pw + ph);
+        // Edge: perpendicular offset of the fitted line at its centroid.
+        let d = t.edge.direction_um;
+        let n = [-d[1], d[0]];
+        let q = m.edge.point_um;
+        let off = (n[0] * (q[0] - t.edge.point_um[0]) + n[1] * (q[1] - t.edge.point_um[1])) / px;
+        let cos = n[0].abs().max(n[1].abs());
+        let l = m.edge.points_used as f64;
+        edge_err2 += off * off;
+        edge_bound2 += row_bound(sigma_n, contrast, blur_px, cos).powi(2) / l;
+        // The centre mark: two edges per row.
+        let d = t.centre_mark.direction_um;
+        let n = [-d[1], d[0]];
+        let q = m.centre.line.point_um;
+        let off = (n[0] * (q[0] - t.centre_mark.point_um[0])
+            + n[1] * (q[1] - t.centre_mark.point_um[1]))
+            / px;
+        let cos = n[0].abs().max(n[1].abs());
+        let l = m.centre.line.points_used as f64;
+        mark_err2 += off * off;
+        mark_bound2 += row_bound(sigma_n, contrast, blur_px, cos).powi(2) / (2.0 * l);
+        // The bound is per line used: a fit that used few lines would get a
+        // loose bound, so check that the lines that are there are used.
+        assert!(m.centre.line.points_used >= 40, "seed {}", s.seed);
+        assert!(m.edge.points_used >= 300, "seed {}", s.seed);
+        if let Some(mag) = m.magnification {
+            mags.push(mag);
+        }
+    }
+    let edge_ratio = (edge_err2 / edge_bound2).sqrt();
+    let mark_ratio = (mark_err2 / mark_bound2).sqrt();
+    eprintln!(
+        "line offset RMS / Cramér–Rao bound: edge {edge_ratio:.2}, centre mark {mark_ratio:.2}"
+    );
+    assert!(edge_ratio <= 1.5 && mark_ratio <= 1.5);
+    // Magnification: the truth is the nominal 2.0 here.
+    assert!(mags.len() >= 200);
+    let worst = mags
+        .iter()
+        .fold(0.0f64, |w, m| w.max((m / 2.0 - 1.0).abs()));
+    eprintln!("magnification: worst relative error {:.2e}", worst);
+    assert!(worst <= 5e-4, "within 0.05 %");
+}
+
+#[test]
+fn noise_free_phase_sweep_has_no_bias() {
+    let camera = Camera::default();
+    let mut scenes = Vec::new();
+    for (angle, axis) in [(3.0, 0usize), (3.0, 1), (-28.0, 0), (62.0, 1)] {
+        for k in 0..40 {
+            let mut s = RulerScene::centred(&camera);
+            s.angle_deg = angle;
+            s.read_noise_dn = 0.0;
+            s.electrons_per_dn = 0.0;
+            s.intersection_px[axis] += k as f64 / 40.0;
+            s.seed = k;
+            scenes.push(s);
+        }
+    }
+    let results = run(&scenes);
+    let (eu, ev) = errors(&results);
+    let (su, sv) = (stats(&eu), stats(&ev));
+    eprintln!(
+        "phase sweep (px): u bias {:+.5} max {:.5}; v bias {:+.5} max {:.5}",
+        su.bias, su.max, sv.bias, sv.max
+    );
+    assert!(
+        su.max <= 0.003 && sv.max <= 0.003,
+        "bias ≤ 0.003 px at every phase"
+    );
+}
+
+#[test]
+fn defocus_disk_psf() {
+    // A blur the measurement does not model: uniform disks of 1.6–3 px.
+    let camera = Camera::default();
+    let ranges = SceneRanges {
+        blur_px: [1.6, 3.0],
+        disk: true,
+        ..SceneRanges::default()
+    };
+    let scenes: Vec<RulerScene> = (0..30)
+        .map(|s| random_scene(&camera, &ranges, 1000 + s))
+        .collect();
+    let (eu, ev) = errors(&run(&scenes));
+    let (su, sv) = (stats(&eu), stats(&ev));
+    eprintln!(
+        "defocus disk (px): u bias {:+.4} spread {:.4} rms {:.4}; v bias {:+.4} spread {:.4} rms {:.4}",
+        su.bias, su.spread, su.rms, sv.bias, sv.spread, sv.rms
+    );
+    assert!(su.rms <= 0.02 && sv.rms <= 0.02);
+}
+
+#[test]
+fn displacement_between_two_frames() {
+    let camera = Camera::default();
+    let mut scenes = Vec::new();
+    let mut shifts = Vec::new();
+    for k in 0..30u64 {
+        let a = random_scene(&camera, &SceneRanges::default(), 2000 + k);
+        let mut b = a.clone();
+        // The same ruler moved by a known sub-pixel amount, fresh noise.
+        let shift = [
+            ((k * 37) % 100) as f64 / 23.0 - 2.1,
+            ((k * 53) % 100) as f64 / 31.0 - 1.6,
+        ];
+        b.intersection_px = [
+            a.intersection_px[0] + shift[0],
+            a.intersection_px[1] + shift[1],
+        ];
+        b.seed = a.seed + 10_000;
+        scenes.push(a);
+        scenes.push(b);
+        shifts.push(shift);
+    }
+    let results = run(&scenes);
+    let (mut du, mut dv) = (Vec::new(), Vec::new());
+    for (pair, shift) in results.chunks(2).zip(&shifts) {
+        let (ma, mb) = (&pair[0].1, &pair[1].1);
+        du.push(mb.intersection_px[0] - ma.intersection_px[0] - shift[0]);
+        dv.push(mb.intersection_px[1] - ma.intersection_px[1] - shift[1]);
+    }
+    let (su, sv) = (stats(&du), stats(&dv));
+    eprintln!(
+        "displacement error (px): u rms {:.4}, v rms {:.4}",
+        su.rms, sv.rms
+    );
+    assert!(su.rms <= 0.02 && sv.rms <= 0.02);
+}
+
+#[test]
+fn magnification_is_measured_not_assumed() {
+    // Frames made through a 2.03× lens, measured with the nominal 2.0×.
+    let nominal = Camera::default();
+    let actual = Camera {
+        magnification: 2.03,
+        ..Camera::default()
+    };
+    let ruler = RulerSpec::default();
+    let mags: Vec<f64> = (0..12u64)
+        .into_par_iter()
+        .map(|k| {
+            let s = random_scene(&actual, &SceneRanges::default(), 3000 + k);
+            let (img, _) = render(&actual, &ruler, &s).unwrap();
+            measure(&img, &nominal, &ruler)
+                .unwrap()
+                .magnification
+                .unwrap()
+        })
+        .collect();
+    for m in &mags {
+        assert!((m / 2.03 - 1.0).abs() <= 5e-4, "measured {m}");
+    }
+}
