@@ -13,15 +13,27 @@
 //! 2. [`identify`] — truncated-SVD least squares on a streaming QR factor,
 //!    the iteration, and the identifiability report (rank, null space by
 //!    name, per-parameter identifiability, O1–O5, standard deviations).
-//! 3. [`synth`] — synthetic data, starting with the paper's simulated
-//!    experiment.
-//! 4. [`report`] — text and JSON for people and files.
+//! 3. [`optics`] — camera and ruler descriptions, pixels to µm.
+//! 4. [`ruler`] — one frame: the centre graduation mark's line intersected
+//!    with the ruler edge's line, sub-pixel, in µm, with its uncertainty;
+//!    debug overlays; folder batches.
+//! 5. [`synth`] — synthetic data: the paper's simulated experiment, and
+//!    honest synthetic ruler frames with their truth.
+//! 6. [`report`] — text and JSON for people and files ([`io`] writes files
+//!    atomically for every stage).
 //!
 //! # Conventions
 //!
 //! * **Units.** SI inside the kinematics: metres and radians; parameters
 //!   carry their unit in their field name (`a_m`, `alpha_rad`). Degrees only
-//!   at the edges (robot files, tables). Measurements will be in µm.
+//!   at the edges (robot files, tables). Image measurements in µm and px.
+//! * **Pixels.** Pixel (i, j) covers `[i, i+1) × [j, j+1)`, u to the right,
+//!   v down; its centre is `(i + 0.5, j + 0.5)`. The renderer and the
+//!   measurement use this one convention. Object-plane µm are
+//!   `x = u·4.30`, `y = v·4.15` for the paper's camera (non-square pixels:
+//!   lines are fitted in µm). Directions are angles from +x towards +y
+//!   (clockwise on screen); the ruler lies on the +90° side of the edge
+//!   direction.
 //! * **Transforms.** `[R p; 0 1]` mapping child to parent coordinates
 //!   (the paper writes `[1 0; p R]`: the same matrix, other ordering).
 //!   `Frame` `i` of a robot is the DH frame {i}; {0} is the base, placed in

@@ -71,3 +71,129 @@ fn usage_errors_exit_2_and_failures_exit_1() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("paper.json"), "{stderr}");
 }
+
+#[test]
+fn synth_then_measure_a_folder_with_a_bad_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("frames");
+    let out = straightedge()
+        .args(["synth", "ruler", "--count", "4", "--seed", "7", "--out"])
+        .arg(&frames)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frames.join("truth.json")).unwrap()).unwrap();
+    assert_eq!(truth["frames"].as_array().unwrap().len(), 4);
+
+    // All good: exit 0, one row per frame, close to the truth.
+    let csv = dir.path().join("results.csv");
+    let overlays = dir.path().join("overlays");
+    let out = straightedge()
+        .arg("measure")
+        .arg(&frames)
+        .arg("--out")
+        .arg(&csv)
+        .arg("--overlays")
+        .arg(&overlays)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut rows = csv_rows(&text);
+    let header = rows.remove(0);
+    for col in [
+        "frame",
+        "status",
+        "error",
+        "u_px",
+        "v_px",
+        "x_um",
+        "y_um",
+        "sigma_u_px",
+        "sigma_v_px",
+        "mark_angle_deg",
+        "edge_angle_deg",
+        "magnification",
+    ] {
+        assert!(header.contains(&col.to_string()), "missing column {col}");
+    }
+    assert_eq!(rows.len(), 4);
+    for (row, t) in rows.iter().zip(truth["frames"].as_array().unwrap()) {
+        assert_eq!(row[0], t["frame"].as_str().unwrap());
+        assert_eq!(row[1], "ok");
+        let u: f64 = row[3].parse().unwrap();
+        let v: f64 = row[4].parse().unwrap();
+        assert!((u - t["intersection_px"][0].as_f64().unwrap()).abs() < 0.04);
+        assert!((v - t["intersection_px"][1].as_f64().unwrap()).abs() < 0.04);
+    }
+    assert_eq!(std::fs::read_dir(&overlays).unwrap().count(), 4);
+
+    // A damaged frame: exit 1, every frame still listed in name order.
+    std::fs::write(frames.join("frame_00001b.png"), "garbage").unwrap();
+    let out = straightedge()
+        .arg("measure")
+        .arg(&frames)
+        .arg("--out")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("frame_00001b.png"));
+    let rows = csv_rows(&std::fs::read_to_string(&csv).unwrap());
+    let names: Vec<&str> = rows[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "frame_00000.png",
+            "frame_00001.png",
+            "frame_00001b.png",
+            "frame_00002.png",
+            "frame_00003.png"
+        ]
+    );
+    assert_eq!(rows[3][1], "failed");
+    assert!(rows[3][2].contains("cannot decode"), "{}", rows[3][2]);
+
+    // No such folder, or a bad camera file: usage errors.
+    let out = straightedge()
+        .args(["measure", "/nonexistent/frames", "--out", "x.csv"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let cam = dir.path().join("camera.toml");
+    std::fs::write(
+        &cam,
+        "size_px = [752, 582]\ncell_um = [8.6, -1.0]\nmagnification = 2.0\n",
+    )
+    .unwrap();
+    let out = straightedge()
+        .arg("measure")
+        .arg(&frames)
+        .arg("--out")
+        .arg(&csv)
+        .arg("--camera")
+        .arg(&cam)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cell_um"));
+}
+
+fn csv_rows(text: &str) -> Vec<Vec<String>> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(text.as_bytes());
+    r.records()
+        .map(|rec| rec.unwrap().iter().map(String::from).collect())
+        .collect()
+}

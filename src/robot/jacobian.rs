@@ -3,12 +3,12 @@
 //!
 //! Two independent constructions:
 //!
-//! * [`position_columns`] — the 3×N position Jacobian by direct
+//! * `position_columns` — the 3×N position Jacobian by direct
 //!   differentiation (Section 6), in closed form from the world frames:
 //!   `∂p/∂φᵢ = zᵢ₋₁ × (p − oᵢ₋₁)`, `∂p/∂dᵢ = zᵢ₋₁`, `∂p/∂aᵢ = x'ᵢ`,
 //!   `∂p/∂αᵢ = x'ᵢ × (p − oᵢ)`, `∂p/∂βᵢ = yᵢ × (p − oᵢ)`, where `x'ᵢ` is the
 //!   common-normal direction `ⁱ⁻¹R·Rz(θᵢ)·x̂` (equal to `xᵢ` when β = 0).
-//! * [`pose_columns`] — the 6×N pose-error Jacobian by the
+//! * `pose_columns` — the 6×N pose-error Jacobian by the
 //!   differential-transformation method (Eqs 33–58): per link the error
 //!   twist of `δⁱ⁻¹Tᵢ` in its own frame, carried to the end effector with
 //!   `Uᵢ₊₁` (Eq 42) and summed as in Eq 50.

@@ -181,12 +181,13 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
             offs.push((n[0] * p[0] + n[1] * p[1], *m));
         }
     }
+    if offs.is_empty() {
+        return None;
+    }
+    // (A perfectly sharp edge may give one offset only: hi = lo is fine.)
     let (lo, hi) = offs
         .iter()
         .fold((f64::MAX, f64::MIN), |a, o| (a.0.min(o.0), a.1.max(o.0)));
-    if offs.is_empty() || hi <= lo {
-        return None;
-    }
     let bins = ((hi - lo) / 2.0) as usize + 1;
     let mut oh = vec![0.0; bins];
     for (o, m) in &offs {

@@ -7,7 +7,7 @@
 //! then every image column (or row) that crosses a feature is fitted with
 //! a sub-pixel model ([`profile`]) — an edge model for the edge, a
 //! symmetric bar model for a mark — and the points, converted to µm, are
-//! fitted with robust total least squares ([`line`]).
+//! fitted with robust total least squares (the `line` module).
 
 pub mod batch;
 pub mod coarse;
