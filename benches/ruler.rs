@@ -41,6 +41,28 @@ fn bench(c: &mut Criterion) {
             })
         },
     );
+    // OpenCV on one thread too, for a fair comparison.
+    #[cfg(feature = "opencv")]
+    opencv::core::set_num_threads(1).unwrap();
+    #[cfg(feature = "opencv")]
+    group.bench_function(
+        BenchmarkId::new(
+            "reference_opencv_canny_fitline",
+            "8 regression frames, mean",
+        ),
+        |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    for f in &frames {
+                        black_box(
+                            straightedge::ruler::reference::measure_reference(f, &camera, &ruler)
+                                .unwrap(),
+                        );
+                    }
+                })
+            })
+        },
+    );
     let dir = tempfile::tempdir().unwrap();
     for k in 0..32u64 {
         let (img, _) = render(

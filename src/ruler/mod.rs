@@ -14,6 +14,8 @@ pub mod coarse;
 pub mod line;
 pub mod overlay;
 pub mod profile;
+#[cfg(feature = "opencv")]
+pub mod reference;
 
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
