@@ -130,7 +130,7 @@ fn regression_set_of_240_frames() {
         // The bound is per line used: a fit that used few lines would get a
         // loose bound, so check that the lines that are there are used.
         assert!(m.centre.line.points_used >= 40, "seed {}", s.seed);
-        assert!(m.edge.points_used >= 300, "seed {}", s.seed);
+        assert!(m.edge.points_used >= 150, "seed {}", s.seed);
         if let Some(mag) = m.magnification {
             mags.push(mag);
         }

@@ -98,12 +98,16 @@ pub struct CoarseEdge {
     pub normal: [f64; 2],
     /// `normal · p = offset_um` on the edge.
     pub offset_um: f64,
-    /// Gradient weight supporting it, as a fraction of the expected.
+    /// Gradient weight supporting it, as a fraction of what an edge across
+    /// the whole view would give.
     pub support: f64,
+    /// Fraction of all gradient weight along the normal that lies on this
+    /// edge (the rest: mark ends, dust; for noise almost all of it).
+    pub concentration: f64,
 }
 
 /// Spacing of the coarse gradient samples (px).
-const GRID: usize = 3;
+const GRID: usize = 4;
 
 /// Finds the edge: the dominant gradient direction whose opposite is weak
 /// (mark sides come in opposite pairs, the edge does not), then the offset
@@ -113,9 +117,11 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     let [pw, ph] = camera.pixel_um();
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
-    // 3×3 Sobel gradients on a GRID-px grid (DN per µm).
+    // 3×3 Sobel gradients on a GRID-px grid, in integers; the threshold is
+    // tested on the squared magnitude so that most samples cost no root.
     let mut grads: Vec<([f64; 2], [f64; 2], f64)> = Vec::new();
     let thr = 0.08 * contrast;
+    let (sx, sy) = (1.0 / (8.0 * pw), 1.0 / (8.0 * ph));
     for v in (2..h - 2).step_by(GRID) {
         let (r0, r1, r2) = (
             &raw[(v - 1) * w..v * w],
@@ -123,19 +129,22 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
             &raw[(v + 1) * w..(v + 2) * w],
         );
         for u in (2..w - 2).step_by(GRID) {
-            let p = |r: &[u8], a: usize| r[a] as f64;
-            let gx = (p(r0, u + 1) + 2.0 * p(r1, u + 1) + p(r2, u + 1)
-                - p(r0, u - 1)
-                - 2.0 * p(r1, u - 1)
-                - p(r2, u - 1))
-                / (8.0 * pw);
-            let gy = (p(r2, u - 1) + 2.0 * p(r2, u) + p(r2, u + 1)
-                - p(r0, u - 1)
-                - 2.0 * p(r0, u)
-                - p(r0, u + 1))
-                / (8.0 * ph);
-            let m = (gx * gx + gy * gy).sqrt();
-            if m * pw > thr {
+            let q = |r: &[u8], a: usize| r[a] as i32;
+            let ix = q(r0, u + 1) + 2 * q(r1, u + 1) + q(r2, u + 1)
+                - q(r0, u - 1)
+                - 2 * q(r1, u - 1)
+                - q(r2, u - 1);
+            let iy = q(r2, u - 1) + 2 * q(r2, u) + q(r2, u + 1)
+                - q(r0, u - 1)
+                - 2 * q(r0, u)
+                - q(r0, u + 1);
+            if ix == 0 && iy == 0 {
+                continue;
+            }
+            let (gx, gy) = (ix as f64 * sx, iy as f64 * sy);
+            let m2 = gx * gx + gy * gy;
+            if m2 * pw * pw > thr * thr {
+                let m = m2.sqrt();
                 grads.push((
                     [(u as f64 + 0.5) * pw, (v as f64 + 0.5) * ph],
                     [gx / m, gy / m],
@@ -222,6 +231,7 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
         } else {
             0.0
         },
+        concentration: peak_w / offs.iter().map(|o| o.1).sum::<f64>().max(f64::MIN_POSITIVE),
     })
 }
 

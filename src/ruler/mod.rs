@@ -221,9 +221,13 @@ pub fn measure(
     let contrast = lv.bright_dn - lv.dark_dn;
     let ce = coarse::edge(img, camera, &lv)
         .ok_or_else(|| FrameError::NoEdge("no strong gradients".into()))?;
-    if ce.support < 0.12 {
+    // A real edge carries at least ~16 % of the gradient along its normal
+    // (the rest: mark ends); in noise the best line carries about 1 %.
+    if ce.concentration < 0.05 || ce.support < 0.05 {
         return Err(FrameError::NoEdge(format!(
-            "the strongest straight boundary has {:.0} % of the gradient an edge across the view would have",
+            "no straight boundary: the best line carries {:.1} % of the gradient along its normal and {:.0} % of \
+             what an edge across the view would",
+            100.0 * ce.concentration,
             100.0 * ce.support
         )));
     }
@@ -372,10 +376,16 @@ pub fn measure(
     let pitch = ruler.pitch_mm * 1000.0;
     let mut marks: Vec<(MarkMeasurement, Vec<[f64; 2]>)> = Vec::new();
     let mut centre = None;
-    for (i, cm) in coarse_marks.iter().enumerate() {
-        // Every line for the centre mark; every other one suffices for the
-        // rest (their intersections feed the magnification and the report).
-        let stride = if i == centre_i { 1 } else { 2 };
+    // The centre mark first, on every line and with its own blur and width;
+    // the others (their intersections feed the magnification and the
+    // report) on every third line with the centre mark's shape — one ruler,
+    // one lens.
+    let mut order: Vec<usize> = (0..coarse_marks.len()).collect();
+    order.sort_by_key(|&i| i != centre_i);
+    let mut shape = None;
+    for i in order {
+        let cm = &coarse_marks[i];
+        let stride = if i == centre_i { 1 } else { 3 };
         let fitted = measure_mark(
             &scan,
             foot_of(cm.s_um),
@@ -386,14 +396,16 @@ pub fn measure(
             &lv,
             &edge,
             stride,
+            shape,
         );
         match fitted {
-            Some(mut m) => {
-                m.0.k = ((cm.s_um - coarse_marks[centre_i].s_um) / pitch).round() as i64;
+            Some((mut m, pts, model)) => {
+                m.k = ((cm.s_um - coarse_marks[centre_i].s_um) / pitch).round() as i64;
                 if i == centre_i {
-                    centre = Some(m.clone());
+                    centre = Some((m.clone(), pts.clone()));
+                    shape = Some(model);
                 }
-                marks.push(m);
+                marks.push((m, pts));
             }
             None if i == centre_i => {
                 return Err(FrameError::NoMarks(
@@ -469,7 +481,8 @@ fn measure_mark(
     lv: &coarse::Levels,
     edge: &LineFit,
     stride: usize,
-) -> Option<(MarkMeasurement, Vec<[f64; 2]>)> {
+    shape: Option<Model>,
+) -> Option<(MarkMeasurement, Vec<[f64; 2]>, Model)> {
     let (pw, ph) = (scan.pw, scan.ph);
     let mid = 0.5 * (lv.dark_dn + lv.bright_dn);
     // Visible length: walk along the centre line until it brightens or
@@ -517,17 +530,22 @@ fn measure_mark(
         }
     }
     let mut line = ScanLine::default();
-    let mut shape_lines = Vec::new();
-    for &(i, c) in candidates.iter().step_by((candidates.len() / 8).max(1)) {
-        if scan.take(axis, i, c - half, c + half, &mut line) {
-            shape_lines.push((line.clone(), c));
+    let model = match shape {
+        Some(m) => m,
+        None => {
+            let mut shape_lines = Vec::new();
+            for &(i, c) in candidates.iter().step_by((candidates.len() / 8).max(1)) {
+                if scan.take(axis, i, c - half, c + half, &mut line) {
+                    shape_lines.push((line.clone(), c));
+                }
+            }
+            let guess = Model::Bar {
+                s: 1.5 / cos.max(0.3),
+                h: h_px,
+            };
+            estimate_shape(&shape_lines, guess).unwrap_or(guess)
         }
-    }
-    let guess = Model::Bar {
-        s: 1.5 / cos.max(0.3),
-        h: h_px,
     };
-    let model = estimate_shape(&shape_lines, guess).unwrap_or(guess);
     let (s, h) = match model {
         Model::Bar { s, h } => (s, h),
         _ => return None,
@@ -579,5 +597,6 @@ fn measure_mark(
             width_um: 2.0 * h * pix * cos,
         },
         pts_px,
+        model,
     ))
 }

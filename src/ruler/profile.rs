@@ -33,19 +33,20 @@ fn erfc_precise(x: f64) -> f64 {
     if x >= 0.0 { r } else { 2.0 - r }
 }
 
-/// `(Φ, φ)` at the nodes of a symmetric grid, interleaved for locality.
+/// `(Φ(xᵢ), Φ(xᵢ₊₁) − Φ(xᵢ))` at the nodes xᵢ of a symmetric grid: one
+/// load gives the segment's value and slope.
 fn table() -> &'static [[f64; 2]] {
     static TABLE: OnceLock<Vec<[f64; 2]>> = OnceLock::new();
     TABLE.get_or_init(|| {
         let n = (2.0 * TABLE_HALF_RANGE * TABLE_STEPS_PER_UNIT) as usize + 1;
-        (0..n)
+        let cdf: Vec<f64> = (0..n)
             .map(|i| {
                 let x = -TABLE_HALF_RANGE + i as f64 / TABLE_STEPS_PER_UNIT;
-                [
-                    0.5 * erfc_precise(-x / std::f64::consts::SQRT_2),
-                    (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt(),
-                ]
+                0.5 * erfc_precise(-x / std::f64::consts::SQRT_2)
             })
+            .collect();
+        (0..n)
+            .map(|i| [cdf[i], cdf.get(i + 1).map_or(0.0, |next| next - cdf[i])])
             .collect()
     })
 }
@@ -67,9 +68,8 @@ pub fn normal_cdf_pdf(x: f64) -> (f64, f64) {
     let t = table();
     let pos = (x + TABLE_HALF_RANGE) * TABLE_STEPS_PER_UNIT;
     let i = (pos as usize).min(t.len() - 2);
-    let u = pos - i as f64;
-    let (a, b) = (t[i][0], t[i + 1][0]);
-    (a + u * (b - a), (b - a) * TABLE_STEPS_PER_UNIT)
+    let [v, d] = t[i];
+    (v + (pos - i as f64) * d, d * TABLE_STEPS_PER_UNIT)
 }
 
 /// The samples of one scan line: positions of the pixel centres along the
