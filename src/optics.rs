@@ -83,6 +83,14 @@ impl Camera {
         [self.size_px[0] as f64 * w, self.size_px[1] as f64 * h]
     }
 
+    /// Checks the description; the message names the field.
+    pub fn check(&self) -> Result<(), String> {
+        self.validate(Path::new("camera")).map_err(|e| match e {
+            OpticsError::Invalid { problem, .. } => problem,
+            other => other.to_string(),
+        })
+    }
+
     fn validate(&self, path: &Path) -> Result<(), OpticsError> {
         let bad = |problem: String| OpticsError::Invalid {
             path: path.to_path_buf(),
@@ -166,6 +174,14 @@ impl RulerSpec {
         } else {
             self.mark_length_mm
         }
+    }
+
+    /// Checks the description; the message names the field.
+    pub fn check(&self) -> Result<(), String> {
+        self.validate(Path::new("ruler")).map_err(|e| match e {
+            OpticsError::Invalid { problem, .. } => problem,
+            other => other.to_string(),
+        })
     }
 
     fn validate(&self, path: &Path) -> Result<(), OpticsError> {

@@ -178,6 +178,72 @@ fn noise_free_phase_sweep_has_no_bias() {
     );
 }
 
+/// Least-squares fit of `a0 + Σₖ₌₁³ (aₖ cos 2πkφ + bₖ sin 2πkφ)` to errors
+/// at phases φ (px): the smooth, periodic part of the error, i.e. the bias.
+fn harmonic_bias(phases: &[f64], errors: &[f64]) -> f64 {
+    let basis = |phi: f64| -> Vec<f64> {
+        let mut b = vec![1.0];
+        for k in 1..=3 {
+            let w = 2.0 * std::f64::consts::PI * k as f64 * phi;
+            b.push(w.cos());
+            b.push(w.sin());
+        }
+        b
+    };
+    let a = nalgebra::DMatrix::from_fn(phases.len(), 7, |i, j| basis(phases[i])[j]);
+    let y = nalgebra::DVector::from_column_slice(errors);
+    let coef = a.clone().svd(true, true).solve(&y, 1e-12).unwrap();
+    (0..400)
+        .map(|i| {
+            let b = basis(i as f64 / 400.0);
+            b.iter()
+                .zip(coef.iter())
+                .map(|(x, c)| x * c)
+                .sum::<f64>()
+                .abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn phase_bias_at_axis_aligned_and_diagonal_angles() {
+    // Lines parallel to the pixel grid sample one phase on every row, so
+    // noise-free 8-bit frames carry the same rounding error on every line
+    // (up to 0.011 px at 0°: information rounding has removed, not a bias
+    // of the estimator). The bias is the expectation: measured here with
+    // 0.6 DN of read noise to dither the rounding, 3 seeds per phase, and
+    // the periodic part of the error against phase fitted with three
+    // harmonics.
+    let camera = Camera::default();
+    let mut scenes = Vec::new();
+    let mut phases = Vec::new();
+    for (angle, axis) in [(0.0, 1usize), (90.0, 0), (45.0, 0)] {
+        for k in 0..40 {
+            for seed in 0..3 {
+                let mut s = RulerScene::centred(&camera);
+                s.angle_deg = angle;
+                s.read_noise_dn = 0.6;
+                s.electrons_per_dn = 0.0;
+                s.intersection_px[axis] += k as f64 / 40.0;
+                s.seed = 7000 + 100 * k + seed;
+                scenes.push(s);
+                phases.push(k as f64 / 40.0);
+            }
+        }
+    }
+    let results = run(&scenes);
+    let (eu, ev) = errors(&results);
+    for (i, angle) in [0.0, 90.0, 45.0].iter().enumerate() {
+        let r = i * 120..(i + 1) * 120;
+        let (bu, bv) = (
+            harmonic_bias(&phases[r.clone()], &eu[r.clone()]),
+            harmonic_bias(&phases[r.clone()], &ev[r]),
+        );
+        eprintln!("angle {angle}°: largest bias over the phase: u {bu:.4} px, v {bv:.4} px");
+        assert!(bu <= 0.003 && bv <= 0.003, "bias ≤ 0.003 px at {angle}°");
+    }
+}
+
 #[test]
 fn defocus_disk_psf() {
     // A blur the measurement does not model: uniform disks of 1.6–3 px.

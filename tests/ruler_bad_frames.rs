@@ -144,3 +144,39 @@ fn wrong_size_bit_depth_and_damaged_files() {
         .unwrap();
     assert!(load_frame(&pgm).is_ok());
 }
+
+#[test]
+fn unusable_camera_and_ruler_descriptions_are_errors() {
+    // A camera that declares a 16 × 1 sensor, with a matching image.
+    let cam = Camera {
+        size_px: [16, 1],
+        ..Camera::default()
+    };
+    let img = GrayImage::from_fn(16, 1, |x, _| Luma([if x < 8 { 200 } else { 10 }]));
+    assert!(matches!(
+        measure(&img, &cam, &RulerSpec::default()),
+        Err(FrameError::Setup(_))
+    ));
+    let bad_ruler = RulerSpec {
+        pitch_mm: 0.0,
+        ..RulerSpec::default()
+    };
+    let frame = GrayImage::from_pixel(752, 582, Luma([100]));
+    assert!(matches!(
+        measure(&frame, &camera(), &bad_ruler),
+        Err(FrameError::Setup(_))
+    ));
+    // The renderer refuses them too, and a disk below a fine cell is no blur.
+    let s = RulerScene::centred(&camera());
+    assert!(render(&camera(), &bad_ruler, &s).is_err());
+    let mut tiny = s.clone();
+    tiny.psf = straightedge::synth::ruler::Psf::Disk { radius_um: 0.01 };
+    let (img, _) = render(&camera(), &RulerSpec::default(), &tiny).unwrap();
+    assert!(img.pixels().any(|p| p[0] > 100), "not a black frame");
+}
+
+#[test]
+fn alternating_columns_are_not_blank() {
+    let img = GrayImage::from_fn(752, 582, |x, _| Luma([if x % 2 == 0 { 0 } else { 200 }]));
+    assert!(!matches!(measure_img(&img), Err(FrameError::Blank(_))));
+}

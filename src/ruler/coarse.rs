@@ -21,12 +21,13 @@ pub struct Levels {
 }
 
 /// Otsu's two-class split of the histogram and the class medians, from
-/// every other pixel of every other row (plenty for the statistics).
+/// every other row (plenty for the statistics; whole rows, so that a
+/// pattern of alternating columns is not mistaken for a blank frame).
 pub fn levels(img: &GrayImage) -> Levels {
     let mut hist = [0u64; 256];
     let w = img.width() as usize;
     for row in img.as_raw().chunks(w.max(1)).step_by(2) {
-        for p in row.iter().step_by(2) {
+        for p in row {
             hist[*p as usize] += 1;
         }
     }
@@ -122,13 +123,13 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     let mut grads: Vec<([f64; 2], [f64; 2], f64)> = Vec::new();
     let thr = 0.08 * contrast;
     let (sx, sy) = (1.0 / (8.0 * pw), 1.0 / (8.0 * ph));
-    for v in (2..h - 2).step_by(GRID) {
+    for v in (2..h.saturating_sub(2)).step_by(GRID) {
         let (r0, r1, r2) = (
             &raw[(v - 1) * w..v * w],
             &raw[v * w..(v + 1) * w],
             &raw[(v + 1) * w..(v + 2) * w],
         );
-        for u in (2..w - 2).step_by(GRID) {
+        for u in (2..w.saturating_sub(2)).step_by(GRID) {
             let q = |r: &[u8], a: usize| r[a] as i32;
             let ix = q(r0, u + 1) + 2 * q(r1, u + 1) + q(r2, u + 1)
                 - q(r0, u - 1)
@@ -168,12 +169,11 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
         .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
     // Refine: mean direction of gradients within ±8° of the peak.
     let a0 = (best as f64 + 0.5).to_radians();
+    let (c0, s0) = (a0.cos(), a0.sin());
+    let cos8 = 8f64.to_radians().cos();
     let (mut sx, mut sy) = (0.0, 0.0);
     for (_, g, m) in &grads {
-        let da = (g[1].atan2(g[0]) - a0 + std::f64::consts::PI)
-            .rem_euclid(2.0 * std::f64::consts::PI)
-            - std::f64::consts::PI;
-        if da.abs() < 8f64.to_radians() {
+        if g[0] * c0 + g[1] * s0 > cos8 {
             sx += m * g[0];
             sy += m * g[1];
         }

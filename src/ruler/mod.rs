@@ -53,6 +53,9 @@ pub enum FrameError {
     /// No graduation marks found.
     #[error("no graduation marks found: {0}")]
     NoMarks(String),
+    /// The camera or ruler description cannot be used.
+    #[error("bad camera or ruler description: {0}")]
+    Setup(String),
 }
 
 /// One graduation mark measured.
@@ -203,6 +206,8 @@ pub fn measure(
     camera: &Camera,
     ruler: &RulerSpec,
 ) -> Result<FrameMeasurement, FrameError> {
+    camera.check().map_err(FrameError::Setup)?;
+    ruler.check().map_err(FrameError::Setup)?;
     let got = [img.width(), img.height()];
     if got != camera.size_px {
         return Err(FrameError::WrongSize {
@@ -566,7 +571,31 @@ fn measure_mark(
             continue;
         }
         let start = prev.map(|(_, f)| (f.level_dn, f.contrast_dn));
-        if let Some(f) = fit(&line, model, c, start, None)
+        let mut result = fit(&line, model, c, start, None);
+        // The window must be centred on the bar for the symmetric model to
+        // be unbiased: when the fit moved away from the window's centre
+        // (the first line, starting from the coarse position), fit again in
+        // a window centred on the result.
+        if let Some(f) = result
+            && (f.position_px - c).abs() > 0.25
+            && (f.position_px - c).abs() < 0.5 * h
+            && scan.take(
+                axis,
+                i,
+                f.position_px - half,
+                f.position_px + half,
+                &mut line,
+            )
+        {
+            result = fit(
+                &line,
+                model,
+                f.position_px,
+                Some((f.level_dn, f.contrast_dn)),
+                None,
+            );
+        }
+        if let Some(f) = result
             && f.contrast_dn > 0.3 * contrast
             && (f.position_px - c).abs() < 0.5 * h
         {

@@ -281,15 +281,17 @@ pub fn estimate_shape(lines: &[(ScanLine, f64)], guess: Model) -> Option<Model> 
 
 /// Median (reorders the slice). NaN-free input expected.
 pub fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
     let n = v.len();
     if n == 0 {
         return f64::NAN;
     }
+    // Selection, not a sort: this runs in every robust reweighting.
+    let (lower, &mut hi, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
     if n % 2 == 1 {
-        v[n / 2]
+        hi
     } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+        let lo = lower.iter().copied().fold(f64::MIN, f64::max);
+        0.5 * (lo + hi)
     }
 }
 
@@ -425,7 +427,9 @@ mod tests {
             .map(|_| (sampled(bar, 15.81, 160.0, 120.0), 15.0))
             .collect();
         match estimate_shape(&lines, Model::Bar { s: 1.5, h: 5.0 }).unwrap() {
-            Model::Bar { s, h } => assert!((s - 1.1).abs() < 1e-5 && (h - 5.5).abs() < 1e-5),
+            Model::Bar { s, h } => {
+                assert!((s - 1.1).abs() < 1e-5 && (h - 5.5).abs() < 1e-5, "{s} {h}")
+            }
             other => panic!("{other:?}"),
         }
     }

@@ -247,6 +247,8 @@ pub fn render(
     scene: &RulerScene,
 ) -> Result<(GrayImage, RulerTruth), SceneError> {
     scene.validate()?;
+    camera.check().map_err(SceneError)?;
+    ruler.check().map_err(SceneError)?;
     let f = scene.supersample;
     let [pw, ph] = camera.pixel_um();
     let (cw, ch) = (pw / f as f64, ph / f as f64);
@@ -531,6 +533,10 @@ fn disk_blur(g: &mut Grid, rx: f64, ry: f64) {
             .collect();
         total += weights.iter().sum::<f64>();
         rows.push((j, full, partial));
+    }
+    if total <= 0.0 {
+        // A disk smaller than a fine cell: no blur at this resolution.
+        return;
     }
     let (nx, ny) = (g.nx, g.ny);
     // Prefix sums per row, with clamped borders.
