@@ -126,7 +126,19 @@ pub fn measure_frames(
                 .unwrap_or_default();
             let img = load_frame(path);
             let outcome = match img.as_ref() {
-                Ok(g) => measure(g, camera, ruler),
+                // The measurement returns errors rather than panicking; should
+                // a defect panic anyway, this frame fails and the batch goes on.
+                Ok(g) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    measure(g, camera, ruler)
+                }))
+                .unwrap_or_else(|p| {
+                    let msg = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "panic".to_string());
+                    Err(FrameError::Internal(msg))
+                }),
                 Err(e) => Err(e.clone()),
             };
             if let Some(dir) = &options.overlays {

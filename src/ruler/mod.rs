@@ -56,6 +56,10 @@ pub enum FrameError {
     /// The camera or ruler description cannot be used.
     #[error("bad camera or ruler description: {0}")]
     Setup(String),
+    /// A defect of this program met on this frame (reported, not hidden,
+    /// and the batch goes on).
+    #[error("internal error while measuring: {0}")]
+    Internal(String),
 }
 
 /// One graduation mark measured.
