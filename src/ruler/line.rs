@@ -165,6 +165,97 @@ fn weighted_tls(points: &[LinePoint], robust: &[f64], hint: [f64; 2]) -> Option<
     })
 }
 
+/// Refits lines known to be parallel (graduation marks, ruled by one
+/// engine) with one common direction: weighted total least squares on the
+/// pooled within-line scatter, each line through its own weighted centroid,
+/// keeping each fit's robust rejections. The common direction is determined
+/// by all lines together, so the offset of each line far from its centroid
+/// (at the ruler edge) is better determined than from its own points.
+pub fn refit_parallel(groups: &[(&[LinePoint], &LineFit)]) -> Option<Vec<LineFit>> {
+    if groups.len() < 2 {
+        return None;
+    }
+    let hint = groups[0].1.direction;
+    let mut stats = Vec::with_capacity(groups.len());
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (pts, fit) in groups {
+        if pts.len() != fit.used.len() {
+            return None;
+        }
+        let w: Vec<f64> = pts
+            .iter()
+            .zip(&fit.used)
+            .map(|(p, &u)| {
+                if u {
+                    1.0 / (p.sigma_um * p.sigma_um)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let sw: f64 = w.iter().sum();
+        if sw <= 0.0 {
+            return None;
+        }
+        let cx = pts.iter().zip(&w).map(|(p, w)| w * p.p_um[0]).sum::<f64>() / sw;
+        let cy = pts.iter().zip(&w).map(|(p, w)| w * p.p_um[1]).sum::<f64>() / sw;
+        for (p, w) in pts.iter().zip(&w) {
+            let (dx, dy) = (p.p_um[0] - cx, p.p_um[1] - cy);
+            sxx += w * dx * dx;
+            sxy += w * dx * dy;
+            syy += w * dy * dy;
+        }
+        stats.push((w, sw, [cx, cy]));
+    }
+    let phi = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let mut d = [phi.cos(), phi.sin()];
+    if d[0] * hint[0] + d[1] * hint[1] < 0.0 {
+        d = [-d[0], -d[1]];
+    }
+    let nrm = [-d[1], d[0]];
+    let (mut chi2, mut along2, mut eff) = (0.0, 0.0, 0.0);
+    let mut per_line = Vec::with_capacity(groups.len());
+    for ((pts, fit), (w, _, c)) in groups.iter().zip(&stats) {
+        let (mut res2, mut n_used) = (0.0, 0.0f64);
+        for ((p, w), &u) in pts.iter().zip(w).zip(&fit.used) {
+            let (dx, dy) = (p.p_um[0] - c[0], p.p_um[1] - c[1]);
+            let dist = nrm[0] * dx + nrm[1] * dy;
+            chi2 += w * dist * dist;
+            along2 += w * (d[0] * dx + d[1] * dy).powi(2);
+            if u {
+                res2 += dist * dist;
+                n_used += 1.0;
+                eff += 1.0;
+            }
+        }
+        per_line.push((res2 / n_used.max(1.0)).sqrt());
+    }
+    if along2 <= 0.0 {
+        return None;
+    }
+    // One direction plus one offset per line.
+    let dof = eff - 1.0 - groups.len() as f64;
+    let factor = if dof > 0.5 { chi2 / dof } else { 1.0 };
+    Some(
+        groups
+            .iter()
+            .zip(&stats)
+            .zip(per_line)
+            .map(|(((_, fit), (_, sw, c)), rms)| LineFit {
+                point_um: *c,
+                direction: d,
+                angle_deg: d[1].atan2(d[0]).to_degrees(),
+                sigma_offset_um: (factor / sw).sqrt(),
+                sigma_angle_rad: (factor / along2).sqrt(),
+                points_used: fit.points_used,
+                points_rejected: fit.points_rejected,
+                residual_rms_um: rms,
+                used: fit.used.clone(),
+            })
+            .collect(),
+    )
+}
+
 /// Intersection of two lines given by point and direction; `None` when
 /// they are (nearly) parallel.
 fn cross_point(pa: [f64; 2], da: [f64; 2], pb: [f64; 2], db: [f64; 2]) -> Option<[f64; 2]> {

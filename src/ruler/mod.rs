@@ -384,11 +384,10 @@ pub fn measure(
         .0;
     let pitch = ruler.pitch_mm * 1000.0;
     let mut marks: Vec<(MarkMeasurement, Vec<[f64; 2]>)> = Vec::new();
-    let mut centre = None;
+    let mut mark_points: Vec<Vec<LinePoint>> = Vec::new();
     // The centre mark first, on every line and with its own blur and width;
-    // the others (their intersections feed the magnification and the
-    // report) on every third line with the centre mark's shape — one ruler,
-    // one lens.
+    // the others on every third line with the centre mark's shape — one
+    // ruler, one lens.
     let mut order: Vec<usize> = (0..coarse_marks.len()).collect();
     order.sort_by_key(|&i| i != centre_i);
     let mut shape = None;
@@ -408,13 +407,13 @@ pub fn measure(
             shape,
         );
         match fitted {
-            Some((mut m, pts, model)) => {
+            Some((mut m, pts_px_m, pts, model)) => {
                 m.k = ((cm.s_um - coarse_marks[centre_i].s_um) / pitch).round() as i64;
                 if i == centre_i {
-                    centre = Some((m.clone(), pts.clone()));
                     shape = Some(model);
                 }
-                marks.push((m, pts));
+                marks.push((m, pts_px_m));
+                mark_points.push(pts);
             }
             None if i == centre_i => {
                 return Err(FrameError::NoMarks(
@@ -424,11 +423,23 @@ pub fn measure(
             None => {}
         }
     }
-    let Some((centre, centre_points_px)) = centre else {
-        return Err(FrameError::NoMarks(
-            "the centre mark could not be fitted".into(),
-        ));
-    };
+    // The marks are ruled parallel: one common direction for all of them.
+    let groups: Vec<(&[LinePoint], &LineFit)> = mark_points
+        .iter()
+        .zip(&marks)
+        .map(|(p, (m, _))| (p.as_slice(), &m.line))
+        .collect();
+    if let Some(lines) = line::refit_parallel(&groups) {
+        for ((m, _), l) in marks.iter_mut().zip(lines) {
+            if let Some((p, _)) = intersect(&l, &edge) {
+                m.intersection_um = p;
+                m.intersection_px = [p[0] / pw, p[1] / ph];
+                m.line = l;
+            }
+        }
+    }
+    // The centre mark was measured first.
+    let (centre, centre_points_px) = marks[0].clone();
     let (p, cov) = intersect(&centre.line, &edge)
         .ok_or_else(|| FrameError::NoMarks("centre mark parallel to the edge".into()))?;
     marks.sort_by_key(|(m, _)| m.k);
@@ -477,6 +488,10 @@ fn magnification(
     )
 }
 
+/// A mark fitted alone: its measurement, its points in px (for the overlay)
+/// and in µm (for the joint fit), and the shape model used.
+type FittedMark = (MarkMeasurement, Vec<[f64; 2]>, Vec<LinePoint>, Model);
+
 /// Fits one mark whose centre meets the edge near `foot` (µm), running into
 /// the ruler along `n`.
 #[allow(clippy::too_many_arguments)]
@@ -491,7 +506,7 @@ fn measure_mark(
     edge: &LineFit,
     stride: usize,
     shape: Option<Model>,
-) -> Option<(MarkMeasurement, Vec<[f64; 2]>, Model)> {
+) -> Option<FittedMark> {
     let (pw, ph) = (scan.pw, scan.ph);
     let mid = 0.5 * (lv.dark_dn + lv.bright_dn);
     // Visible length: walk along the centre line until it brightens or
@@ -630,6 +645,7 @@ fn measure_mark(
             width_um: 2.0 * h * pix * cos,
         },
         pts_px,
+        pts,
         model,
     ))
 }
