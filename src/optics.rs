@@ -85,10 +85,7 @@ impl Camera {
 
     /// Checks the description; the message names the field.
     pub fn check(&self) -> Result<(), String> {
-        self.validate(Path::new("camera")).map_err(|e| match e {
-            OpticsError::Invalid { problem, .. } => problem,
-            other => other.to_string(),
-        })
+        problem_only(self.validate(Path::new("camera")))
     }
 
     fn validate(&self, path: &Path) -> Result<(), OpticsError> {
@@ -178,10 +175,7 @@ impl RulerSpec {
 
     /// Checks the description; the message names the field.
     pub fn check(&self) -> Result<(), String> {
-        self.validate(Path::new("ruler")).map_err(|e| match e {
-            OpticsError::Invalid { problem, .. } => problem,
-            other => other.to_string(),
-        })
+        problem_only(self.validate(Path::new("ruler")))
     }
 
     fn validate(&self, path: &Path) -> Result<(), OpticsError> {
@@ -216,6 +210,14 @@ impl RulerSpec {
         r.validate(path)?;
         Ok(r)
     }
+}
+
+/// A validation result without the (placeholder) path.
+fn problem_only(r: Result<(), OpticsError>) -> Result<(), String> {
+    r.map_err(|e| match e {
+        OpticsError::Invalid { problem, .. } => problem,
+        other => other.to_string(),
+    })
 }
 
 fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, OpticsError> {

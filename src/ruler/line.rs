@@ -258,7 +258,12 @@ pub fn refit_parallel(groups: &[(&[LinePoint], &LineFit)]) -> Option<Vec<LineFit
 
 /// Intersection of two lines given by point and direction; `None` when
 /// they are (nearly) parallel.
-fn cross_point(pa: [f64; 2], da: [f64; 2], pb: [f64; 2], db: [f64; 2]) -> Option<[f64; 2]> {
+pub(crate) fn cross_point(
+    pa: [f64; 2],
+    da: [f64; 2],
+    pb: [f64; 2],
+    db: [f64; 2],
+) -> Option<[f64; 2]> {
     let det = da[0] * (-db[1]) - da[1] * (-db[0]);
     if det.abs() < 1e-9 {
         return None;

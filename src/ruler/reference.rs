@@ -11,6 +11,7 @@ use image::GrayImage;
 use opencv::core::{Mat, MatTraitConstManual, Point2f, Vec4f, Vector};
 use opencv::imgproc;
 
+use super::line::cross_point;
 use super::{FrameError, coarse};
 use crate::optics::{Camera, RulerSpec};
 
@@ -37,16 +38,6 @@ fn fit(points: &[[f64; 2]]) -> Result<([f64; 2], [f64; 2]), FrameError> {
         [line[2] as f64, line[3] as f64],
         [line[0] as f64, line[1] as f64],
     ))
-}
-
-fn cross(pa: [f64; 2], da: [f64; 2], pb: [f64; 2], db: [f64; 2]) -> Option<[f64; 2]> {
-    let det = da[0] * (-db[1]) - da[1] * (-db[0]);
-    if det.abs() < 1e-9 {
-        return None;
-    }
-    let (rx, ry) = (pb[0] - pa[0], pb[1] - pa[1]);
-    let ta = (rx * (-db[1]) - ry * (-db[0])) / det;
-    Some([pa[0] + ta * da[0], pa[1] + ta * da[1]])
 }
 
 /// The centre-mark ∩ edge intersection (px) by Canny + fitLine.
@@ -118,9 +109,9 @@ pub fn measure_reference(
     let (pe, de) = fit(&edge_pts)?;
     let (pl, dl) = fit(&left).map_err(|e| FrameError::NoMarks(e.to_string()))?;
     let (pr, dr) = fit(&right).map_err(|e| FrameError::NoMarks(e.to_string()))?;
-    let a = cross(pe, de, pl, dl)
+    let a = cross_point(pe, de, pl, dl)
         .ok_or_else(|| FrameError::NoMarks("mark side parallel to the edge".into()))?;
-    let b = cross(pe, de, pr, dr)
+    let b = cross_point(pe, de, pr, dr)
         .ok_or_else(|| FrameError::NoMarks("mark side parallel to the edge".into()))?;
     Ok(camera.to_px(0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])))
 }
