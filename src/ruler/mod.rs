@@ -178,6 +178,26 @@ impl Scan<'_> {
         }
     }
 
+    /// Keeps the fitted position of line `i` as a line point (µm, with its
+    /// perpendicular σ: the scan-axis σ times `um_per_px_across`) and as a
+    /// pixel point for the overlay.
+    fn record(
+        &self,
+        axis: Axis,
+        i: usize,
+        f: &ScanFit,
+        um_per_px_across: f64,
+        pts: &mut Vec<LinePoint>,
+        pts_px: &mut Vec<[f64; 2]>,
+    ) {
+        let p = self.point_um(axis, i, f.position_px);
+        pts.push(LinePoint {
+            p_um: p,
+            sigma_um: f.sigma_px * um_per_px_across,
+        });
+        pts_px.push([p[0] / self.pw, p[1] / self.ph]);
+    }
+
     /// Where line `i` crosses the line through `p` (µm) with direction `d`:
     /// the scan position (px), if it does.
     fn crossing(&self, axis: Axis, i: usize, p: [f64; 2], d: [f64; 2]) -> Option<f64> {
@@ -326,12 +346,7 @@ pub fn measure(
             && (f.position_px - c).abs() < 3.0
         {
             prev = Some((coarse_c, f));
-            let p = scan.point_um(axis, i, f.position_px);
-            pts.push(LinePoint {
-                p_um: p,
-                sigma_um: f.sigma_px * pix * cos,
-            });
-            pts_px.push([p[0] / pw, p[1] / ph]);
+            scan.record(axis, i, &f, pix * cos, &mut pts, &mut pts_px);
         }
     }
     if pts.len() < 20 {
@@ -619,12 +634,7 @@ fn measure_mark(
             && (f.position_px - c).abs() < 0.5 * h
         {
             prev = Some((coarse_c, f));
-            let p = scan.point_um(axis, i, f.position_px);
-            pts.push(LinePoint {
-                p_um: p,
-                sigma_um: f.sigma_px * pix * cos,
-            });
-            pts_px.push([p[0] / pw, p[1] / ph]);
+            scan.record(axis, i, &f, pix * cos, &mut pts, &mut pts_px);
         }
     }
     if pts.len() < 15 / stride {
