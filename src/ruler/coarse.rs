@@ -21,15 +21,29 @@ pub struct Levels {
 }
 
 /// Otsu's two-class split of the histogram and the class medians, from
-/// every other row (plenty for the statistics; whole rows, so that a
-/// pattern of alternating columns is not mistaken for a blank frame).
+/// every fourth row (over 100 000 pixels: plenty for the statistics; whole
+/// rows, so that a pattern of alternating columns is not mistaken for a
+/// blank frame).
 pub fn levels(img: &GrayImage) -> Levels {
-    let mut hist = [0u64; 256];
+    // Four partial histograms: neighbouring pixels mostly share a bin, and
+    // one histogram would make every increment wait for the previous one.
+    let mut parts = [[0u64; 256]; 4];
     let w = img.width() as usize;
-    for row in img.as_raw().chunks(w.max(1)).step_by(2) {
-        for p in row {
-            hist[*p as usize] += 1;
+    for row in img.as_raw().chunks(w.max(1)).step_by(4) {
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            parts[0][q[0] as usize] += 1;
+            parts[1][q[1] as usize] += 1;
+            parts[2][q[2] as usize] += 1;
+            parts[3][q[3] as usize] += 1;
         }
+        for p in quads.remainder() {
+            parts[0][*p as usize] += 1;
+        }
+    }
+    let mut hist = [0u64; 256];
+    for (i, h) in hist.iter_mut().enumerate() {
+        *h = parts.iter().map(|p| p[i]).sum();
     }
     let total: u64 = hist.iter().sum();
     let total_f = total.max(1) as f64;
@@ -107,8 +121,8 @@ pub struct CoarseEdge {
     pub concentration: f64,
 }
 
-/// Spacing of the coarse gradient samples (px).
-const GRID: usize = 4;
+/// Spacing of the coarse gradient lattice (px): one sample per GRID² px.
+const GRID: usize = 6;
 
 /// Finds the edge: the dominant gradient direction whose opposite is weak
 /// (mark sides come in opposite pairs, the edge does not), then the offset
@@ -118,33 +132,45 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     let [pw, ph] = camera.pixel_um();
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
-    // 3×3 Sobel gradients on a GRID-px grid, in integers; the threshold is
-    // tested on the squared magnitude so that most samples cost no root.
+    // 3×3 Sobel gradients on a sparse lattice, in integers. One sample per GRID × GRID cell at a hashed offset within the cell (a
+    // jittered grid): a plain grid misses an edge parallel to the pixel
+    // rows or columns that falls between its lines, and any regular
+    // pattern misses lines along one of its own directions.
     let mut grads: Vec<([f64; 2], [f64; 2], f64)> = Vec::new();
     let thr = 0.08 * contrast;
     let (sx, sy) = (1.0 / (8.0 * pw), 1.0 / (8.0 * ph));
-    for v in (2..h.saturating_sub(2)).step_by(GRID) {
-        let (r0, r1, r2) = (
-            &raw[(v - 1) * w..v * w],
-            &raw[v * w..(v + 1) * w],
-            &raw[(v + 1) * w..(v + 2) * w],
-        );
-        for u in (2..w.saturating_sub(2)).step_by(GRID) {
-            let q = |r: &[u8], a: usize| r[a] as i32;
-            let ix = q(r0, u + 1) + 2 * q(r1, u + 1) + q(r2, u + 1)
-                - q(r0, u - 1)
-                - 2 * q(r1, u - 1)
-                - q(r2, u - 1);
-            let iy = q(r2, u - 1) + 2 * q(r2, u) + q(r2, u + 1)
-                - q(r0, u - 1)
-                - 2 * q(r0, u)
-                - q(r0, u + 1);
-            if ix == 0 && iy == 0 {
+    // The test |g|·pw > thr on squared integers, so that the flat ruler and
+    // background (almost every sample) cost one branch and no root; thr2 is
+    // positive so that a zero gradient never passes.
+    let (kx, ky) = ((sx * pw).powi(2), (sy * pw).powi(2));
+    let thr2 = (thr * thr).max(1e-9);
+    for j in 0..h.saturating_sub(4) / GRID + 1 {
+        for i in 0..w.saturating_sub(4) / GRID + 1 {
+            let hash = (i as u32).wrapping_mul(0x9e37_79b1) ^ (j as u32).wrapping_mul(0x85eb_ca77);
+            let hash = hash ^ (hash >> 15);
+            let (u, v) = (
+                2 + GRID * i + (hash as usize % GRID),
+                2 + GRID * j + ((hash >> 8) as usize % GRID),
+            );
+            if u + 2 >= w || v + 2 >= h {
                 continue;
             }
-            let (gx, gy) = (ix as f64 * sx, iy as f64 * sy);
-            let m2 = gx * gx + gy * gy;
-            if m2 * pw * pw > thr * thr {
+            // The 3×3 neighbourhood in one slice: one bounds check, and the
+            // offsets below are provably inside it.
+            let k = (v - 1) * w + u - 1;
+            let Some(win) = raw.get(k..k + 2 * w + 3) else {
+                continue;
+            };
+            let p = |o: usize| win[o] as i32;
+            let (a0, a1, a2) = (p(0), p(1), p(2));
+            let (b0, b2) = (p(w), p(w + 2));
+            let (c0, c1, c2) = (p(2 * w), p(2 * w + 1), p(2 * w + 2));
+            let ix = a2 + 2 * b2 + c2 - a0 - 2 * b0 - c0;
+            let iy = c0 + 2 * c1 + c2 - a0 - 2 * a1 - a2;
+            let m2 = (ix * ix) as f64 * kx + (iy * iy) as f64 * ky;
+            if m2 > thr2 {
+                let (gx, gy) = (ix as f64 * sx, iy as f64 * sy);
+                let m2 = gx * gx + gy * gy;
                 let m = m2.sqrt();
                 grads.push((
                     [(u as f64 + 0.5) * pw, (v as f64 + 0.5) * ph],
@@ -184,10 +210,10 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     }
     let n = [sx / norm, sy / norm];
     // Offset: histogram of n·p for gradients along n, 2 µm bins.
-    let mut offs: Vec<(f64, f64)> = Vec::new();
+    let mut offs: Vec<(f64, f64, [f64; 2])> = Vec::new();
     for (p, g, m) in &grads {
         if g[0] * n[0] + g[1] * n[1] > 0.97 {
-            offs.push((n[0] * p[0] + n[1] * p[1], *m));
+            offs.push((n[0] * p[0] + n[1] * p[1], *m, *p));
         }
     }
     if offs.is_empty() {
@@ -199,7 +225,7 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
         .fold((f64::MAX, f64::MIN), |a, o| (a.0.min(o.0), a.1.max(o.0)));
     let bins = ((hi - lo) / 2.0) as usize + 1;
     let mut oh = vec![0.0; bins];
-    for (o, m) in &offs {
+    for (o, m, _) in &offs {
         oh[(((o - lo) / 2.0) as usize).min(bins - 1)] += m;
     }
     let sm = |i: usize| -> f64 {
@@ -211,21 +237,55 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
         .map(|i| (i, sm(i)))
         .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
     let centre = lo + (peak as f64 + 0.5) * 2.0;
-    let (mut so, mut sw) = (0.0, 0.0);
-    for (o, m) in &offs {
-        if (o - centre).abs() < 8.0 {
-            so += o * m;
-            sw += m;
-        }
+    // The line through the samples on the edge, weighted by gradient: their
+    // positions span the view, so its direction is good to a small fraction
+    // of a degree, where the mean gradient orientation is good to about one
+    // degree.
+    let on_edge: Vec<([f64; 2], f64)> = offs
+        .iter()
+        .filter(|(o, _, _)| (o - centre).abs() < 8.0)
+        .map(|&(_, m, p)| (p, m))
+        .collect();
+    let sw: f64 = on_edge.iter().map(|e| e.1).sum();
+    let mean = on_edge.iter().fold([0.0; 2], |a, (p, m)| {
+        [a[0] + m * p[0] / sw, a[1] + m * p[1] / sw]
+    });
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (p, m) in &on_edge {
+        let (dx, dy) = (p[0] - mean[0], p[1] - mean[1]);
+        sxx += m * dx * dx;
+        sxy += m * dx * dy;
+        syy += m * dy * dy;
     }
+    // Principal axis of the scatter: the edge direction; its normal, turned
+    // like the gradient, replaces n when the samples are spread along a line.
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let spread_ok = {
+        let (l1, l2) = (
+            0.5 * (sxx + syy) + (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt(),
+            0.5 * (sxx + syy) - (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt(),
+        );
+        on_edge.len() >= 5 && l1 > 100.0 * l2.max(0.0) && l1 > 0.0
+    };
+    let n = if spread_ok {
+        let m = [-theta.sin(), theta.cos()];
+        if m[0] * n[0] + m[1] * n[1] >= 0.0 {
+            m
+        } else {
+            [-m[0], -m[1]]
+        }
+    } else {
+        n
+    };
+    let offset_um = n[0] * mean[0] + n[1] * mean[1];
     // What a full-length step would give: its gradient integrates to the
     // contrast across the edge, sampled once per GRID × GRID px.
     let [fw, fh] = camera.field_um();
-    let length = edge_length_in_view(n, so / sw, fw, fh);
+    let length = edge_length_in_view(n, offset_um, fw, fh);
     let expected = contrast * length / ((GRID * GRID) as f64 * pw * ph);
     Some(CoarseEdge {
         normal: n,
-        offset_um: so / sw,
+        offset_um,
         support: if expected > 0.0 {
             peak_w / expected
         } else {
@@ -282,7 +342,7 @@ pub fn marks(
     let base = [e.offset_um * n[0], e.offset_um * n[1]];
     let s_centre = t[0] * fw / 2.0 + t[1] * fh / 2.0;
     let count = (2.0 * diag / step) as usize;
-    let depths: Vec<f64> = (0..6).map(|k| 150.0 + 50.0 * k as f64).collect();
+    let depths: Vec<f64> = (0..4).map(|k| 150.0 + 250.0 / 3.0 * k as f64).collect();
     let mut prof: Vec<Option<f64>> = Vec::with_capacity(count);
     let s0 = s_centre - diag;
     for i in 0..count {

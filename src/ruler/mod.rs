@@ -302,7 +302,7 @@ pub fn measure(
     }
     let mut line = ScanLine::default();
     let mut shape_lines = Vec::new();
-    for &(i, c) in candidates.iter().step_by((candidates.len() / 12).max(1)) {
+    for &(i, c) in candidates.iter().step_by((candidates.len() / 8).max(1)) {
         if scan.take(axis, i, c - half, c + half, &mut line) {
             if falling {
                 line.y.iter_mut().for_each(|y| *y = -*y);
@@ -341,7 +341,7 @@ pub fn measure(
         // No illumination trend for the edge: a trend is even about an edge
         // where the position is odd, so it cannot bias it, while fitting it
         // would cost precision.
-        if let Some(f) = fit(&line, edge_model, c, start, Some(0.0))
+        if let Some(f) = fit(&line, edge_model, c, start, false)
             && f.contrast_dn > 0.3 * contrast
             && (f.position_px - c).abs() < 3.0
         {
@@ -524,22 +524,25 @@ fn measure_mark(
 ) -> Option<FittedMark> {
     let (pw, ph) = (scan.pw, scan.ph);
     let mid = 0.5 * (lv.dark_dn + lv.bright_dn);
-    // Visible length: walk along the centre line until it brightens or
-    // leaves the image.
+    // Visible length: walk along the centre line in 8 µm strides until it
+    // brightens or leaves the image, then in 2 µm steps past the last dark
+    // sample.
+    let dark_at = |d: f64| {
+        let p = [foot[0] + d * n[0], foot[1] + d * n[1]];
+        matches!(coarse::sample(scan.img, p[0] / pw, p[1] / ph), Some(v) if v < mid)
+    };
     let mut length = 0.0;
     let mut d = 30.0;
-    loop {
-        let p = [foot[0] + d * n[0], foot[1] + d * n[1]];
-        match coarse::sample(scan.img, p[0] / pw, p[1] / ph) {
-            Some(v) if v < mid => {
-                length = d;
-                d += 2.0;
-            }
-            _ => break,
+    while d <= 3000.0 && dark_at(d) {
+        length = d;
+        d += 8.0;
+    }
+    if length > 0.0 {
+        let mut d = length + 2.0;
+        while d < length + 8.0 && dark_at(d) {
+            d += 2.0;
         }
-        if d > 3000.0 {
-            break;
-        }
+        length = d - 2.0;
     }
     if length < 120.0 {
         return None;
@@ -605,7 +608,7 @@ fn measure_mark(
             continue;
         }
         let start = prev.map(|(_, f)| (f.level_dn, f.contrast_dn));
-        let mut result = fit(&line, model, c, start, None);
+        let mut result = fit(&line, model, c, start, true);
         // The window must be centred on the bar for the symmetric model to
         // be unbiased: when the fit moved away from the window's centre
         // (the first line, starting from the coarse position), fit again in
@@ -626,7 +629,7 @@ fn measure_mark(
                 model,
                 f.position_px,
                 Some((f.level_dn, f.contrast_dn)),
-                None,
+                true,
             );
         }
         if let Some(f) = result

@@ -13,6 +13,8 @@ use std::sync::OnceLock;
 
 use nalgebra::{SMatrix, SVector};
 
+/// A per-line fit stops after a position step smaller than this (px).
+const STOP_PX: f64 = 5e-3;
 const TABLE_HALF_RANGE: f64 = 8.0;
 const TABLE_STEPS_PER_UNIT: f64 = 128.0;
 
@@ -57,15 +59,21 @@ fn table() -> &'static [[f64; 2]] {
 /// exactly, or Gauss–Newton would settle where the model's true gradient is
 /// not zero. The nodes are symmetric about 0, so the interpolant is exactly
 /// as symmetric as Φ and the symmetric models keep their positions unbiased.
-#[inline]
+#[inline(always)]
 pub fn normal_cdf_pdf(x: f64) -> (f64, f64) {
+    lookup(table(), x)
+}
+
+/// [`normal_cdf_pdf`] on a table already at hand (the hot loops fetch it
+/// once per fit, not once per sample).
+#[inline(always)]
+fn lookup(t: &[[f64; 2]], x: f64) -> (f64, f64) {
     if x <= -TABLE_HALF_RANGE {
         return (0.0, 0.0);
     }
     if x >= TABLE_HALF_RANGE {
         return (1.0, 0.0);
     }
-    let t = table();
     let pos = (x + TABLE_HALF_RANGE) * TABLE_STEPS_PER_UNIT;
     let i = (pos as usize).min(t.len() - 2);
     let [v, d] = t[i];
@@ -125,30 +133,65 @@ impl Model {
     /// Value and gradient with respect to (a, b, c, g) at x. The profile is
     /// multiplied by `1 + g·(x − c)`: an illumination gradient along the
     /// scan, which scales the reflectance (levels and contrast alike).
-    #[inline]
+    #[cfg(test)]
     fn eval(&self, x: f64, a: f64, b: f64, c: f64, g: f64) -> (f64, [f64; 4]) {
-        let t = x - c;
-        let light = 1.0 + g * t;
-        let (base, db, dc) = match *self {
-            Model::Edge { s } => {
-                let (cdf, pdf) = normal_cdf_pdf(t / s);
-                (a + b * cdf, cdf, -b * pdf / s)
-            }
-            Model::Bar { s, h } => {
-                let (c1, p1) = normal_cdf_pdf((t + h) / s);
-                let (c2, p2) = normal_cdf_pdf((t - h) / s);
-                (a - b * (c1 - c2), -(c1 - c2), b * (p1 - p2) / s)
-            }
+        Prepared::new(*self).eval(x - c, a, b, g)
+    }
+}
+
+/// A model ready for the hot loops: 1/s precomputed, the Φ table at hand.
+struct Prepared {
+    tab: &'static [[f64; 2]],
+    inv_s: f64,
+    h: f64,
+    bar: bool,
+}
+
+impl Prepared {
+    fn new(model: Model) -> Self {
+        let (s, h, bar) = match model {
+            Model::Edge { s } => (s, 0.0, false),
+            Model::Bar { s, h } => (s, h, true),
         };
+        Prepared {
+            tab: table(),
+            inv_s: 1.0 / s,
+            h,
+            bar,
+        }
+    }
+
+    /// The unit profile u at t = x − c and its derivative with respect to
+    /// c: the model is `a + b·u` (edge u = Φ(t/s); bar
+    /// u = −[Φ((t + h)/s) − Φ((t − h)/s)]).
+    #[inline(always)]
+    fn unit(&self, t: f64) -> (f64, f64) {
+        if self.bar {
+            let (c1, p1) = lookup(self.tab, (t + self.h) * self.inv_s);
+            let (c2, p2) = lookup(self.tab, (t - self.h) * self.inv_s);
+            (c2 - c1, (p1 - p2) * self.inv_s)
+        } else {
+            let (cdf, pdf) = lookup(self.tab, t * self.inv_s);
+            (cdf, -pdf * self.inv_s)
+        }
+    }
+
+    /// Value and gradient with respect to (a, b, c, g) at t = x − c, with
+    /// the illumination trend.
+    #[inline(always)]
+    fn eval(&self, t: f64, a: f64, b: f64, g: f64) -> (f64, [f64; 4]) {
+        let (u, du) = self.unit(t);
+        let base = a + b * u;
+        let light = 1.0 + g * t;
         (
             base * light,
-            [light, db * light, dc * light - base * g, base * t],
+            [light, u * light, b * du * light - base * g, base * t],
         )
     }
 }
 
-/// Fits (a, b, c) of `model` to `line`, and the illumination trend g unless
-/// `trend` fixes it, starting at position `c0` (and at level and contrast
+/// Fits (a, b, c) of `model` to `line`, and the illumination trend g when
+/// `with_trend` (otherwise g = 0), starting at position `c0` (and at level and contrast
 /// `start`, when known from a neighbouring line). Returns `None` when the
 /// fit does not converge or the data do not look like the model (contrast
 /// of the wrong sign, position outside the data).
@@ -157,7 +200,7 @@ pub fn fit(
     model: Model,
     c0: f64,
     start: Option<(f64, f64)>,
-    trend: Option<f64>,
+    with_trend: bool,
 ) -> Option<ScanFit> {
     let n = line.x.len();
     if n < 6 {
@@ -180,8 +223,12 @@ pub fn fit(
             }
         }
     };
+    let pm = Prepared::new(model);
+    if !with_trend {
+        return fit_held(line, &pm, a, b, c0);
+    }
     let mut c = c0;
-    let mut g = trend.unwrap_or(0.0);
+    let mut g = 0.0;
     let (xmin, xmax) = (line.x[0], line.x[n - 1]);
     let mut converged = false;
     let mut jtj = SMatrix::<f64, 4, 4>::zeros();
@@ -193,7 +240,7 @@ pub fn fit(
         let mut v = [0.0; 4];
         ss = 0.0;
         for (&x, &y) in line.x.iter().zip(&line.y) {
-            let (f, d) = model.eval(x, a, b, c, g);
+            let (f, d) = pm.eval(x - c, a, b, g);
             let r = y - f;
             ss += r * r;
             m[0] += d[0] * d[0];
@@ -211,14 +258,6 @@ pub fn fit(
             v[2] += d[2] * r;
             v[3] += d[3] * r;
         }
-        if trend.is_some() {
-            // g held: its row and column drop out of the system.
-            m[3] = 0.0;
-            m[6] = 0.0;
-            m[8] = 0.0;
-            m[9] = 1.0;
-            v[3] = 0.0;
-        }
         jtj = SMatrix::<f64, 4, 4>::new(
             m[0], m[1], m[2], m[3], m[1], m[4], m[5], m[6], m[2], m[5], m[7], m[8], m[3], m[6],
             m[8], m[9],
@@ -226,32 +265,128 @@ pub fn fit(
         let step = jtj.cholesky()?.solve(&SVector::<f64, 4>::from(v));
         a += step[0];
         b += step[1];
-        c += step[2].clamp(-2.0, 2.0);
         g += step[3];
-        if !(c.is_finite() && c > xmin && c < xmax) {
-            return None;
-        }
-        // Gauss–Newton converges quadratically here: after a step of
-        // 1e-3 px the remaining error is about 1e-6 px.
-        if step[2].abs() < 1e-3 {
+        if advance(&mut c, step[2], xmin, xmax)? {
             converged = true;
             break;
         }
     }
+    let cov_cc = jtj.try_inverse()?[(2, 2)];
+    finish(converged, [a, b, c, g], ss, n, 4, cov_cc)
+}
+
+/// Moves the position by the Gauss–Newton step `dc` (clamped to ±2 px):
+/// `None` when it leaves the data, `Some(true)` when the fit has converged.
+/// Gauss–Newton converges quadratically here: after a step below STOP_PX
+/// the remaining error is of order STOP_PX² (≈1e-5 px), far below the
+/// noise and the 0.003 px bias budget.
+#[inline]
+fn advance(c: &mut f64, dc: f64, xmin: f64, xmax: f64) -> Option<bool> {
+    *c += dc.clamp(-2.0, 2.0);
+    if !(c.is_finite() && *c > xmin && *c < xmax) {
+        return None;
+    }
+    Some(dc.abs() < STOP_PX)
+}
+
+/// The result of a converged fit of `unknowns` parameters with (a, b, c, g)
+/// = `p`, residual sum of squares `ss` over `n` samples and (JᵀJ)⁻¹ at the
+/// position `cov_cc`.
+fn finish(
+    converged: bool,
+    p: [f64; 4],
+    ss: f64,
+    n: usize,
+    unknowns: usize,
+    cov_cc: f64,
+) -> Option<ScanFit> {
+    let [a, b, c, g] = p;
     if !converged || b <= 0.0 {
         return None;
     }
-    let dof = (n - if trend.is_some() { 3 } else { 4 }) as f64;
-    let var = ss / dof;
-    let cov = jtj.try_inverse()?;
+    let var = ss / (n - unknowns) as f64;
     Some(ScanFit {
         position_px: c,
-        sigma_px: (var * cov[(2, 2)]).max(0.0).sqrt(),
+        sigma_px: (var * cov_cc).max(0.0).sqrt(),
         contrast_dn: b,
         level_dn: a,
         residual_rms_dn: (ss / n as f64).sqrt(),
         trend_per_px: g,
     })
+}
+
+/// [`fit`] without the illumination trend: three unknowns (a, b, c),
+/// the 3×3 normal equations solved in closed form. This is the edge's fit
+/// on every scan line, the hottest loop of the measurement.
+fn fit_held(line: &ScanLine, pm: &Prepared, a0: f64, b0: f64, c0: f64) -> Option<ScanFit> {
+    let n = line.x.len();
+    let (mut a, mut b, mut c) = (a0, b0, c0);
+    let (xmin, xmax) = (line.x[0], line.x[n - 1]);
+    let mut m = [0.0; 6];
+    let mut ss = 0.0;
+    let mut converged = false;
+    for _ in 0..12 {
+        // d(model)/d(a, b, c) = (1, u, b·u'): the sums of 1 and of r need
+        // no per-sample product.
+        m = [n as f64, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut v = [0.0; 3];
+        ss = 0.0;
+        for (&x, &y) in line.x.iter().zip(&line.y) {
+            let (u, du) = pm.unit(x - c);
+            let dc = b * du;
+            let r = y - (a + b * u);
+            ss += r * r;
+            m[1] += u;
+            m[2] += dc;
+            m[3] += u * u;
+            m[4] += u * dc;
+            m[5] += dc * dc;
+            v[0] += r;
+            v[1] += u * r;
+            v[2] += dc * r;
+        }
+        let step = solve3(&m, &v)?;
+        a += step[0];
+        b += step[1];
+        if advance(&mut c, step[2], xmin, xmax)? {
+            converged = true;
+            break;
+        }
+    }
+    // (JᵀJ)⁻¹ at (c, c): the cofactor of m_cc over the determinant.
+    let cov_cc = (m[0] * m[3] - m[1] * m[1]) / det3(&m);
+    finish(converged, [a, b, c, 0.0], ss, n, 3, cov_cc)
+}
+
+/// Determinant of the symmetric 3×3 matrix stored as its upper triangle
+/// `[m00, m01, m02, m11, m12, m22]`.
+#[inline]
+fn det3(m: &[f64; 6]) -> f64 {
+    m[0] * (m[3] * m[5] - m[4] * m[4]) - m[1] * (m[1] * m[5] - m[4] * m[2])
+        + m[2] * (m[1] * m[4] - m[3] * m[2])
+}
+
+/// Solves the symmetric positive definite 3×3 system (upper triangle as in
+/// [`det3`]) by Cramer's rule; `None` when it is singular or not positive
+/// definite.
+#[inline]
+fn solve3(m: &[f64; 6], v: &[f64; 3]) -> Option<[f64; 3]> {
+    let det = det3(m);
+    // Positive definite: leading minors positive.
+    if !(m[0] > 0.0 && m[0] * m[3] - m[1] * m[1] > 0.0 && det > 0.0) {
+        return None;
+    }
+    let c00 = m[3] * m[5] - m[4] * m[4];
+    let c01 = m[2] * m[4] - m[1] * m[5];
+    let c02 = m[1] * m[4] - m[2] * m[3];
+    let c11 = m[0] * m[5] - m[2] * m[2];
+    let c12 = m[1] * m[2] - m[0] * m[4];
+    let c22 = m[0] * m[3] - m[1] * m[1];
+    Some([
+        (c00 * v[0] + c01 * v[1] + c02 * v[2]) / det,
+        (c01 * v[0] + c11 * v[1] + c12 * v[2]) / det,
+        (c02 * v[0] + c12 * v[1] + c22 * v[2]) / det,
+    ])
 }
 
 /// Estimates the blur (and for a bar the half-width) of a feature along the
@@ -298,7 +433,7 @@ pub fn median(v: &mut [f64]) -> f64 {
 /// Full fit with the shape parameters free: returns (s, h) (h = 0 for an
 /// edge), by damped Gauss–Newton (Levenberg–Marquardt) on 4 or 5 unknowns.
 fn fit_shape(line: &ScanLine, guess: Model, c0: f64) -> Option<(f64, f64)> {
-    let first = fit(line, guess, c0, None, Some(0.0))?;
+    let first = fit(line, guess, c0, None, false)?;
     let is_bar = matches!(guess, Model::Bar { .. });
     let (s0, h0) = match guess {
         Model::Edge { s } => (s, 0.0),
@@ -327,27 +462,27 @@ fn fit_shape(line: &ScanLine, guess: Model, c0: f64) -> Option<(f64, f64)> {
             (a + b * cdf, [1.0, cdf, -b * pdf / s, -b * pdf * z / s, 0.0])
         }
     };
-    let cost = |p: &[f64; 5]| -> f64 {
-        line.x
-            .iter()
-            .zip(&line.y)
-            .map(|(&x, &y)| (y - eval(p, x).0).powi(2))
-            .sum()
-    };
-    let mut current = cost(&p);
-    let mut lambda = 1e-3;
-    for _ in 0..30 {
+    // Cost, JᵀJ and Jᵀr at p in one pass: a trial that is accepted already
+    // carries the normal equations of the next step.
+    let normal = |p: &[f64; 5]| {
         let mut jtj = SMatrix::<f64, 5, 5>::zeros();
         let mut jtr = SVector::<f64, 5>::zeros();
+        let mut cost = 0.0;
         for (&x, &y) in line.x.iter().zip(&line.y) {
-            let (f, g) = eval(&p, x);
+            let (f, g) = eval(p, x);
             let g = SVector::<f64, 5>::from(g);
             jtj += g * g.transpose();
             jtr += g * (y - f);
+            cost += (y - f) * (y - f);
         }
         if !is_bar {
             jtj[(4, 4)] = 1.0;
         }
+        (cost, jtj, jtr)
+    };
+    let (mut current, mut jtj, mut jtr) = normal(&p);
+    let mut lambda = 1e-3;
+    for _ in 0..30 {
         let mut damped = jtj;
         for k in 0..5 {
             damped[(k, k)] *= 1.0 + lambda;
@@ -359,11 +494,11 @@ fn fit_shape(line: &ScanLine, guess: Model, c0: f64) -> Option<(f64, f64)> {
         }
         trial[3] = trial[3].max(0.05);
         trial[4] = if is_bar { trial[4].max(0.5) } else { 0.0 };
-        let c = cost(&trial);
+        let (c, jtj_t, jtr_t) = normal(&trial);
         if c <= current {
-            let small = step[2].abs() < 1e-5 && step[3].abs() < 1e-5 * p[3];
+            let small = step[2].abs() < 1e-3 && step[3].abs() < 1e-3 * p[3];
             p = trial;
-            current = c;
+            (current, jtj, jtr) = (c, jtj_t, jtr_t);
             lambda = (lambda * 0.3).max(1e-9);
             if small {
                 return (p[3].is_finite() && p[1] > 0.0).then_some((p[3], p[4]));
@@ -411,24 +546,29 @@ mod tests {
     #[test]
     fn noise_free_models_are_recovered() {
         let edge = Model::Edge { s: 1.2 };
-        let f = fit(
-            &sampled(edge, 14.37, 40.0, 120.0),
-            edge,
-            14.0,
-            None,
-            Some(0.0),
-        )
-        .unwrap();
-        assert!((f.position_px - 14.37).abs() < 1e-7);
+        let f = fit(&sampled(edge, 14.37, 40.0, 120.0), edge, 14.0, None, false).unwrap();
+        // The fit stops after a step below STOP_PX, leaving an error of
+        // order STOP_PX² (bound: 1e-4 px).
+        assert!(
+            (f.position_px - 14.37).abs() < 1e-4,
+            "{}",
+            f.position_px - 14.37
+        );
         let bar = Model::Bar { s: 1.1, h: 5.5 };
-        let f = fit(&sampled(bar, 15.81, 160.0, 120.0), bar, 15.0, None, None).unwrap();
-        assert!((f.position_px - 15.81).abs() < 1e-7);
+        let f = fit(&sampled(bar, 15.81, 160.0, 120.0), bar, 15.0, None, true).unwrap();
+        assert!(
+            (f.position_px - 15.81).abs() < 1e-4,
+            "{}",
+            f.position_px - 15.81
+        );
         let lines: Vec<(ScanLine, f64)> = (0..5)
             .map(|_| (sampled(bar, 15.81, 160.0, 120.0), 15.0))
             .collect();
         match estimate_shape(&lines, Model::Bar { s: 1.5, h: 5.0 }).unwrap() {
             Model::Bar { s, h } => {
-                assert!((s - 1.1).abs() < 1e-5 && (h - 5.5).abs() < 1e-5, "{s} {h}")
+                // LM stops after steps below 1e-3 (relative): the shape is
+                // then good to ~1e-5, bound 1e-4.
+                assert!((s - 1.1).abs() < 1e-4 && (h - 5.5).abs() < 1e-4, "{s} {h}")
             }
             other => panic!("{other:?}"),
         }
