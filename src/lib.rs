@@ -52,9 +52,15 @@
 #![deny(clippy::float_cmp)]
 #![warn(missing_docs)]
 
+pub mod campaign;
+pub mod controller;
+pub mod fuse;
 pub mod identify;
 pub mod io;
+pub mod laser;
+pub mod observe;
 pub mod optics;
+pub mod pipeline;
 pub mod report;
 pub mod robot;
 pub mod ruler;

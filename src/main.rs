@@ -13,8 +13,10 @@ use clap::{Parser, Subcommand};
 
 use straightedge::io::write_atomic;
 use straightedge::optics::{Camera, RulerSpec};
+use straightedge::pipeline;
 use straightedge::report::paper::experiment_text;
 use straightedge::ruler::batch::{BatchOptions, Outcome, list_frames, measure_frames, results_csv};
+use straightedge::synth::campaign as campaign_synth;
 use straightedge::synth::paper;
 use straightedge::synth::ruler::{SceneRanges, random_scene, render};
 
@@ -28,11 +30,54 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the main job on the embedded default data (for now: the paper's
-    /// simulated experiment).
-    #[command(after_help = "Example:\n  straightedge demo")]
+    /// The whole job on an embedded default: synthesise the paper's
+    /// campaign (315 frames), measure it, identify, print the summary.
+    #[command(
+        after_help = "Examples:\n  straightedge demo\n  straightedge demo --out /tmp/demo --design paper"
+    )]
     Demo {
-        /// Also write the full result as JSON.
+        /// Output folder (campaign and results).
+        #[arg(long, value_name = "DIR", default_value = "straightedge-demo")]
+        out: PathBuf,
+        /// Built-in design: paper (default), short, rich.
+        #[arg(long, default_value = "paper")]
+        design: String,
+        /// Also write the summary as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
+    /// Run a campaign: measure the frames, fuse the steps, identify.
+    #[command(
+        after_help = "Example:\n  straightedge run campaign/manifest.toml --out results/\n\n\
+        Writes frames.csv, steps.csv, identified.json into DIR. Exit status: 0\n\
+        all frames measured, 1 some frames failed (the rest still used), 2 a\n\
+        manifest or file that cannot be used."
+    )]
+    Run {
+        /// The campaign manifest (TOML).
+        manifest: PathBuf,
+        /// Output folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Write the overlays into DIR/overlays.
+        #[arg(long)]
+        overlays: bool,
+        /// Also write the summary as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
+    /// Identifiability of a campaign design before measuring (no frames).
+    #[command(
+        after_help = "Examples:\n  straightedge observe --design paper\n  straightedge observe --manifest campaign/manifest.toml"
+    )]
+    Observe {
+        /// Built-in design: paper, rich, short.
+        #[arg(long, default_value = "paper")]
+        design: String,
+        /// Take the poses from a campaign's controller logs instead.
+        #[arg(long, value_name = "FILE")]
+        manifest: Option<PathBuf>,
+        /// Also write the report as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
     },
@@ -86,6 +131,22 @@ enum Simulate {
 
 #[derive(Subcommand)]
 enum Synth {
+    /// A synthetic campaign: frames, lasers, controller logs, manifest,
+    /// truth.json, for a KR-15/2 with the paper's assigned DH errors.
+    #[command(
+        after_help = "Example:\n  straightedge synth campaign --out campaign/ --seed 1 --design paper"
+    )]
+    Campaign {
+        /// Output folder (created).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Seed of every random number.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Built-in design: paper, rich, short.
+        #[arg(long, default_value = "paper")]
+        design: String,
+    },
     /// Synthetic ruler frames (PNG) and their truth (truth.json).
     #[command(
         after_help = "Example:\n  straightedge synth ruler --out frames/ --count 20 --seed 1 --blur-px 0.8,1.5"
@@ -265,9 +326,104 @@ fn measure_dir(
     })
 }
 
+fn design(name: &str) -> anyhow::Result<campaign_synth::Design> {
+    campaign_synth::design_by_name(name).ok_or_else(|| {
+        UsageError(format!(
+            "--design: `{name}` (expected one of {})",
+            campaign_synth::DESIGNS.join(", ")
+        ))
+        .into()
+    })
+}
+
+fn synth_campaign(out: &Path, seed: u64, name: &str) -> anyhow::Result<()> {
+    let d = design(name)?;
+    let options = campaign_synth::SynthOptions {
+        seed,
+        ..Default::default()
+    };
+    let truth = campaign_synth::synthesize(out, &d, &options)?;
+    println!(
+        "wrote campaign `{}` to {}: {} lines, {} steps (largest defocus {:.0} µm)",
+        d.name,
+        out.display(),
+        d.lines.len(),
+        truth.steps.len(),
+        truth.max_defocus_um
+    );
+    Ok(())
+}
+
+fn run_campaign(
+    manifest: &Path,
+    out: &Path,
+    overlays: bool,
+    json: Option<&Path>,
+) -> anyhow::Result<ExitCode> {
+    let c = straightedge::campaign::load(manifest).map_err(|e| UsageError(e.to_string()))?;
+    let options = pipeline::RunOptions {
+        overlays,
+        progress: std::io::stderr().is_terminal(),
+        ..Default::default()
+    };
+    let result = pipeline::run(&c, out, &options)?;
+    print!("{}", pipeline::summary_text(&result.summary));
+    println!(
+        "wrote frames.csv, steps.csv, identified.json to {}",
+        out.display()
+    );
+    if let Some(j) = json {
+        write_atomic(j, serde_json::to_string_pretty(&result.summary)?.as_bytes())?;
+    }
+    Ok(if result.summary.frames_failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn demo(out: &Path, name: &str, json: Option<&Path>) -> anyhow::Result<ExitCode> {
+    let campaign_dir = out.join("campaign");
+    synth_campaign(&campaign_dir, 1, name)?;
+    run_campaign(
+        &campaign_dir.join("manifest.toml"),
+        &out.join("results"),
+        false,
+        json,
+    )
+}
+
+fn observe(name: &str, manifest: Option<&Path>, json: Option<&Path>) -> anyhow::Result<ExitCode> {
+    let report = match manifest {
+        Some(m) => {
+            straightedge::observe::from_manifest(m).map_err(|e| UsageError(e.to_string()))?
+        }
+        None => straightedge::observe::from_design(&design(name)?)?,
+    };
+    print!("{}", straightedge::observe::report_text(&report));
+    if let Some(j) = json {
+        write_atomic(j, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Demo { json } => simulate_paper(json),
+        Command::Demo { out, design, json } => demo(&out, &design, json.as_deref()),
+        Command::Run {
+            manifest,
+            out,
+            overlays,
+            json,
+        } => run_campaign(&manifest, &out, overlays, json.as_deref()),
+        Command::Observe {
+            design,
+            manifest,
+            json,
+        } => observe(&design, manifest.as_deref(), json.as_deref()),
+        Command::Synth {
+            what: Synth::Campaign { out, seed, design },
+        } => synth_campaign(&out, seed, &design).map(|_| ExitCode::SUCCESS),
         Command::Simulate {
             what: Simulate::Paper { json },
         } => simulate_paper(json),

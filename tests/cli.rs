@@ -45,8 +45,30 @@ fn demo_runs_with_no_arguments() {
         .arg("demo")
         .output()
         .unwrap();
-    assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("Table 1"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("frames: 315 measured, 0 failed"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("not identifiable"), "{stdout}");
+    let results = dir.path().join("straightedge-demo/results");
+    let mut names: Vec<String> = std::fs::read_dir(&results)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    // Written atomically: no temporary file left.
+    assert_eq!(names, ["frames.csv", "identified.json", "steps.csv"]);
+    assert!(
+        dir.path()
+            .join("straightedge-demo/campaign/manifest.toml")
+            .is_file()
+    );
 }
 
 #[test]

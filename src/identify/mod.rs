@@ -7,12 +7,14 @@ pub mod iterate;
 pub mod observe;
 pub mod points;
 pub mod qr;
+pub mod relative;
 pub mod solve;
 
 pub use iterate::{IterateOptions, IterateReport, Iteration, Termination, iterate};
 pub use observe::{Combination, Identifiability, Observability, ParameterReport, identifiability};
 pub use points::{PointMeasurement, PointProblem};
 pub use qr::TriangularFactor;
+pub use relative::{RelativeProblem, RelativeRow, RelativeStep};
 pub use solve::{ColumnScaling, LinearSolution, RankRule, solve};
 
 use crate::robot::RobotError;

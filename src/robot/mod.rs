@@ -5,6 +5,7 @@
 
 pub mod file;
 pub mod frame;
+pub mod ik;
 pub mod jacobian;
 pub mod link;
 pub mod model;

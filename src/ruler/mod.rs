@@ -111,6 +111,9 @@ pub struct FrameMeasurement {
     pub contrast_dn: f64,
     /// Edge blur (σ of the fitted edge model, µm).
     pub blur_um: f64,
+    /// Unit direction of the edge (µm coordinates) along which the marks'
+    /// numbers `k` grow; the ruler lies on its +90° side.
+    pub along_um: [f64; 2],
 }
 
 /// Scan axis: along image columns (v varies) or rows (u varies).
@@ -373,7 +376,13 @@ pub fn measure(
     } else {
         [-n_e[0], -n_e[1]]
     };
-    let t_e = edge.direction;
+    // The fitted direction, turned like the coarse one: marks are numbered
+    // along it and the ruler lies on its +90° side.
+    let t_e = if edge.direction[0] * t[0] + edge.direction[1] * t[1] >= 0.0 {
+        edge.direction
+    } else {
+        [-edge.direction[0], -edge.direction[1]]
+    };
     // The centre mark: the coarse mark whose foot is nearest the image
     // centre. If it cannot be fitted the frame fails: another mark would
     // silently shift the measurement by a pitch.
@@ -473,6 +482,7 @@ pub fn measure(
         spacing_um,
         contrast_dn: contrast,
         blur_um,
+        along_um: t_e,
     })
 }
 

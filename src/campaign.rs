@@ -1,0 +1,330 @@
+//! A measurement campaign: the manifest (TOML) that names the robot, the
+//! camera, the ruler, the measurement head and the lines, and loading every
+//! file it names with errors that say which file, which line and what.
+//!
+//! Paths in the manifest are relative to the manifest's folder.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::controller::{ControllerError, ControllerRow, read_controller_csv};
+use crate::laser::{LaserError, LaserRow, LaserSpec, read_laser_csv};
+use crate::optics::{Camera, OpticsError, RulerSpec};
+use crate::robot::file::load_robot;
+use crate::robot::{Robot, RobotError, preset};
+use crate::ruler::batch::list_frames;
+
+/// The measurement head on the flange: where each sensor measures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Head {
+    /// Where the camera's optical axis meets the ruler plane, in the flange
+    /// frame {6} (mm): the point whose x/y the frames measure.
+    pub camera_point_mm: [f64; 3],
+    /// The image's u axis (to the right) in the flange frame (unit vector).
+    pub camera_u_axis: [f64; 3],
+    /// The image's v axis (down) in the flange frame (unit vector).
+    pub camera_v_axis: [f64; 3],
+    /// The laser sensors (two: their mean gives z, their difference tilt).
+    pub lasers: Vec<LaserSpec>,
+}
+
+impl Head {
+    /// The camera point in the flange frame (m).
+    pub fn camera_point_m(&self) -> Vector3<f64> {
+        Vector3::from(self.camera_point_mm) * 1e-3
+    }
+
+    /// The mean of the laser spots in the flange frame (m): the point whose
+    /// z the mean laser height measures.
+    pub fn laser_point_m(&self) -> Vector3<f64> {
+        let n = self.lasers.len().max(1) as f64;
+        self.lasers
+            .iter()
+            .fold(Vector3::zeros(), |a, l| a + Vector3::from(l.position_mm))
+            * (1e-3 / n)
+    }
+
+    /// Checks the head; the message names the field.
+    pub fn check(&self) -> Result<(), String> {
+        let unit = |v: &[f64; 3], name: &str| -> Result<(), String> {
+            let n = Vector3::from(*v).norm();
+            if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
+                return Err(format!("head.{name}: {v:?} is not a unit vector"));
+            }
+            Ok(())
+        };
+        if self.camera_point_mm.iter().any(|x| !x.is_finite()) {
+            return Err("head.camera_point_mm: not finite".into());
+        }
+        unit(&self.camera_u_axis, "camera_u_axis")?;
+        unit(&self.camera_v_axis, "camera_v_axis")?;
+        let dot = Vector3::from(self.camera_u_axis).dot(&Vector3::from(self.camera_v_axis));
+        if dot.abs() > 1e-6 {
+            return Err("head: camera_u_axis and camera_v_axis are not perpendicular".into());
+        }
+        if self.lasers.len() != 2 {
+            return Err(format!(
+                "head.lasers: {} sensors given, the head has two",
+                self.lasers.len()
+            ));
+        }
+        for (i, l) in self.lasers.iter().enumerate() {
+            l.check().map_err(|e| format!("head.lasers[{i}]: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// The base axis a line runs along.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// Base x.
+    X,
+    /// Base y.
+    Y,
+}
+
+impl Axis {
+    /// Unit vector of the axis in the base frame.
+    pub fn unit(self) -> Vector3<f64> {
+        match self {
+            Axis::X => Vector3::x(),
+            Axis::Y => Vector3::y(),
+        }
+    }
+}
+
+/// One line of the campaign: a ruler along a base axis, stepped along.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineSpec {
+    /// Name used in reports.
+    pub name: String,
+    /// The base axis the ruler (and the motion) runs along.
+    pub axis: Axis,
+    /// Nominal step between frames (mm), signed along the axis.
+    pub step_mm: f64,
+    /// Folder of the frames, in file-name order.
+    pub frames: PathBuf,
+    /// Laser CSV (one row per frame).
+    pub lasers: PathBuf,
+    /// Controller log CSV (one row per frame).
+    pub controller: PathBuf,
+}
+
+/// The manifest file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Robot file (TOML), or the name of a built-in robot (`kr15-2`). Its
+    /// per-joint gain and offset map the controller's axis angles A1..A6 to
+    /// DH joint angles.
+    pub robot: String,
+    /// Camera file; the paper's camera when absent.
+    #[serde(default)]
+    pub camera: Option<PathBuf>,
+    /// Ruler file; the paper's ruler when absent.
+    #[serde(default)]
+    pub ruler: Option<PathBuf>,
+    /// The measurement head.
+    pub head: Head,
+    /// The lines.
+    #[serde(rename = "line")]
+    pub lines: Vec<LineSpec>,
+}
+
+/// What went wrong loading a campaign.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    /// The manifest cannot be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The manifest is not valid TOML for a manifest.
+    #[error("{path}: {problem}")]
+    Manifest {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong (with the line, from the TOML parser).
+        problem: String,
+    },
+    /// The robot file.
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    /// The camera or ruler file.
+    #[error(transparent)]
+    Optics(#[from] OpticsError),
+    /// A laser CSV.
+    #[error(transparent)]
+    Laser(#[from] LaserError),
+    /// A controller CSV.
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    /// Files of one line that do not agree with each other.
+    #[error("line `{line}`: {problem}")]
+    Inconsistent {
+        /// The line's name.
+        line: String,
+        /// What disagrees.
+        problem: String,
+    },
+}
+
+/// One line with everything loaded except the frames' pixels.
+#[derive(Clone, Debug)]
+pub struct LineData {
+    /// The line as the manifest gives it (paths resolved).
+    pub spec: LineSpec,
+    /// The frames, in file-name order.
+    pub frames: Vec<PathBuf>,
+    /// Laser rows, in frame order.
+    pub lasers: Vec<LaserRow>,
+    /// Controller rows, in frame order.
+    pub controller: Vec<ControllerRow>,
+}
+
+/// A loaded campaign.
+#[derive(Clone, Debug)]
+pub struct Campaign {
+    /// The manifest file.
+    pub path: PathBuf,
+    /// The manifest.
+    pub manifest: Manifest,
+    /// The nominal robot.
+    pub robot: Robot,
+    /// The camera.
+    pub camera: Camera,
+    /// The ruler.
+    pub ruler: RulerSpec,
+    /// The lines.
+    pub lines: Vec<LineData>,
+}
+
+/// Reads and checks a manifest without loading the files it names.
+pub fn read_manifest(path: &Path) -> Result<Manifest, CampaignError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CampaignError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let bad = |problem: String| CampaignError::Manifest {
+        path: path.to_path_buf(),
+        problem,
+    };
+    let m: Manifest = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    m.head.check().map_err(bad)?;
+    if m.lines.is_empty() {
+        return Err(bad("no [[line]] given".into()));
+    }
+    for (i, l) in m.lines.iter().enumerate() {
+        if !(l.step_mm.is_finite() && l.step_mm != 0.0) {
+            return Err(bad(format!(
+                "line[{i}] `{}`: step_mm {} must be a non-zero number",
+                l.name, l.step_mm
+            )));
+        }
+    }
+    Ok(m)
+}
+
+/// The robot a manifest names: a built-in name or a file relative to `dir`.
+pub fn load_manifest_robot(m: &Manifest, dir: &Path) -> Result<Robot, CampaignError> {
+    match preset::by_name(&m.robot) {
+        Some(r) => Ok(r),
+        None => Ok(load_robot(&dir.join(&m.robot))?),
+    }
+}
+
+/// Loads a campaign: the manifest, the robot, camera and ruler, and per
+/// line the frame list, the laser rows and the controller rows, checking
+/// that they describe the same frames.
+pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
+    let manifest = read_manifest(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let robot = load_manifest_robot(&manifest, dir)?;
+    let camera = match &manifest.camera {
+        Some(p) => Camera::load(&dir.join(p))?,
+        None => Camera::default(),
+    };
+    let ruler = match &manifest.ruler {
+        Some(p) => RulerSpec::load(&dir.join(p))?,
+        None => RulerSpec::default(),
+    };
+    let mut lines = Vec::new();
+    for l in &manifest.lines {
+        let mut spec = l.clone();
+        spec.frames = dir.join(&l.frames);
+        spec.lasers = dir.join(&l.lasers);
+        spec.controller = dir.join(&l.controller);
+        let inconsistent = |problem: String| CampaignError::Inconsistent {
+            line: l.name.clone(),
+            problem,
+        };
+        let frames = list_frames(&spec.frames)
+            .map_err(|e| inconsistent(format!("frames folder {}: {e}", spec.frames.display())))?;
+        let lasers = read_laser_csv(&spec.lasers, manifest.head.lasers.len())?;
+        let controller = read_controller_csv(&spec.controller)?;
+        if frames.len() != lasers.len() || frames.len() != controller.len() {
+            return Err(inconsistent(format!(
+                "{} frames in {}, {} rows in {}, {} rows in {}: one row per frame expected",
+                frames.len(),
+                spec.frames.display(),
+                lasers.len(),
+                spec.lasers.display(),
+                controller.len(),
+                spec.controller.display()
+            )));
+        }
+        // Rows name their frame: the same frames, in the same order.
+        for (k, f) in frames.iter().enumerate() {
+            let name = f
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            for (file, line, got) in [
+                (&spec.lasers, lasers[k].line, &lasers[k].frame),
+                (&spec.controller, controller[k].line, &controller[k].frame),
+            ] {
+                if *got != name {
+                    return Err(inconsistent(format!(
+                        "{} line {line}: frame `{got}` where the folder's frame {} is `{name}`",
+                        file.display(),
+                        k + 1
+                    )));
+                }
+            }
+        }
+        if frames.len() < 2 {
+            return Err(inconsistent(
+                "fewer than two frames: no step to measure".into(),
+            ));
+        }
+        lines.push(LineData {
+            spec,
+            frames,
+            lasers,
+            controller,
+        });
+    }
+    Ok(Campaign {
+        path: path.to_path_buf(),
+        manifest,
+        robot,
+        camera,
+        ruler,
+        lines,
+    })
+}
+
+/// The head's two measured points, flange frame (m): the camera point
+/// (x, y rows) and the mean laser spot (z rows), in that order.
+pub fn default_points(head: &Head) -> Vec<Vector3<f64>> {
+    vec![head.camera_point_m(), head.laser_point_m()]
+}

@@ -1,0 +1,286 @@
+//! Fusion: per step k → k+1 of a line, the measured move of the head in the
+//! base frame from the two frames and the two laser readings, the move the
+//! nominal model computes from the logged axis angles, and their
+//! difference — the relative position error — with its uncertainty.
+//!
+//! Along the ruler the move is `N·pitch` plus the shift of the centre mark
+//! (N from the commanded step), across it the shift of the edge, both in
+//! the ruler's own axes as each frame measures them (so the camera's yaw
+//! on the flange need not be known precisely) and scaled by the
+//! magnification measured over the campaign; z is the change of the mean
+//! laser height. The ruler's axes in the base frame come from the nominal
+//! camera orientation, snapped to the line's base axis (the grid plate
+//! aligns the edges with the base axes).
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::{Head, LineData};
+use crate::identify::{RelativeRow, RelativeStep};
+use crate::laser::heights;
+use crate::optics::{Camera, RulerSpec};
+use crate::robot::{Component, Robot};
+use crate::ruler::FrameMeasurement;
+
+/// One step of one line.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Line name.
+    pub line: String,
+    /// Step number k (frames k → k+1).
+    pub step: usize,
+    /// The two frames.
+    pub frames: [String; 2],
+    /// Measured move x, y (camera point) and z (laser point), base frame
+    /// (µm); `None` where not measured.
+    pub measured_um: [Option<f64>; 3],
+    /// Move the nominal model computes from the logged axis angles (µm).
+    pub computed_um: [f64; 3],
+    /// Relative position error, measured − computed (µm).
+    pub error_um: [Option<f64>; 3],
+    /// 1σ of the measured move (µm).
+    pub sigma_um: [Option<f64>; 3],
+    /// Graduations passed (N).
+    pub graduations: Option<i64>,
+    /// Why the step (or a component) is not used; empty when all is used.
+    pub excluded: Vec<String>,
+    /// Axis angles before and after (rad).
+    #[serde(skip)]
+    pub q_rad: [Vec<f64>; 2],
+}
+
+impl StepRecord {
+    /// Whether any component was measured.
+    pub fn used(&self) -> bool {
+        self.error_um.iter().any(|e| e.is_some())
+    }
+}
+
+/// Fusion settings of a campaign.
+#[derive(Clone, Debug)]
+pub struct FuseSetup<'a> {
+    /// Nominal robot.
+    pub robot: &'a Robot,
+    /// Camera (nominal magnification).
+    pub camera: &'a Camera,
+    /// Ruler.
+    pub ruler: &'a RulerSpec,
+    /// The head.
+    pub head: &'a Head,
+    /// Measured magnification of the lens (campaign median).
+    pub magnification: f64,
+}
+
+/// The frame's centre intersection relative to the image centre, in the
+/// frame's own ruler axes: (along t, along n), object µm, and their 1σ.
+fn ruler_coords(
+    m: &FrameMeasurement,
+    camera: &Camera,
+    scale: f64,
+) -> ([f64; 2], [f64; 2], [f64; 2]) {
+    let [fw, fh] = camera.field_um();
+    let d = [
+        m.intersection_um[0] - fw / 2.0,
+        m.intersection_um[1] - fh / 2.0,
+    ];
+    let t = m.along_um;
+    let n = [-t[1], t[0]];
+    let c = m.covariance_um2;
+    let var =
+        |e: [f64; 2]| e[0] * e[0] * c[0][0] + 2.0 * e[0] * e[1] * c[0][1] + e[1] * e[1] * c[1][1];
+    (
+        [
+            scale * (d[0] * t[0] + d[1] * t[1]),
+            scale * (d[0] * n[0] + d[1] * n[1]),
+        ],
+        [
+            scale * var(t).max(0.0).sqrt(),
+            scale * var(n).max(0.0).sqrt(),
+        ],
+        t,
+    )
+}
+
+/// Snaps a horizontal base direction to the nearest of ±x, ±y; `None` when
+/// it is more than `max_deg` from all of them.
+fn snap(v: &Vector3<f64>, max_deg: f64) -> Option<Vector3<f64>> {
+    let h = Vector3::new(v.x, v.y, 0.0);
+    let n = h.norm();
+    if n < 1e-9 {
+        return None;
+    }
+    let h = h / n;
+    let best = [Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y()]
+        .into_iter()
+        .max_by(|a, b| a.dot(&h).total_cmp(&b.dot(&h)))?;
+    (best.dot(&h) >= max_deg.to_radians().cos()).then_some(best)
+}
+
+/// Fuses one line. `frames[k]` is frame k's measurement or why it failed.
+pub fn fuse_line(
+    setup: &FuseSetup<'_>,
+    line: &LineData,
+    frames: &[Result<FrameMeasurement, String>],
+) -> Vec<StepRecord> {
+    let robot = setup.robot;
+    let cam_pt = setup.head.camera_point_m();
+    let las_pt = setup.head.laser_point_m();
+    let u_f = Vector3::from(setup.head.camera_u_axis);
+    let v_f = Vector3::from(setup.head.camera_v_axis);
+    let pitch_um = setup.ruler.pitch_mm * 1000.0;
+    let scale = setup.camera.magnification / setup.magnification;
+    let laser_sigma_um: f64 = {
+        let s: f64 = setup.head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
+        1e3 * s.sqrt() / setup.head.lasers.len().max(1) as f64
+    };
+    let name_of = |k: usize| {
+        line.frames[k]
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut out = Vec::new();
+    for k in 0..line.frames.len().saturating_sub(1) {
+        let qa = line.controller[k].q_rad();
+        let qb = line.controller[k + 1].q_rad();
+        let mut rec = StepRecord {
+            line: line.spec.name.clone(),
+            step: k,
+            frames: [name_of(k), name_of(k + 1)],
+            measured_um: [None; 3],
+            computed_um: [0.0; 3],
+            error_um: [None; 3],
+            sigma_um: [None; 3],
+            graduations: None,
+            excluded: Vec::new(),
+            q_rad: [qa.clone(), qb.clone()],
+        };
+        let (fa, fb, pa, pb) = match (
+            robot.point(&qa, &cam_pt),
+            robot.point(&qb, &cam_pt),
+            robot.point(&qa, &las_pt),
+            robot.point(&qb, &las_pt),
+        ) {
+            (Ok(a), Ok(b), Ok(c), Ok(d)) => (a, b, c, d),
+            _ => {
+                rec.excluded
+                    .push("the logged axis angles are not usable".into());
+                out.push(rec);
+                continue;
+            }
+        };
+        let dc = (fb - fa) * 1e6;
+        let dl = (pb - pa) * 1e6;
+        rec.computed_um = [dc.x, dc.y, dl.z];
+        // x and y from the two frames.
+        match (&frames[k], &frames[k + 1]) {
+            (Ok(ma), Ok(mb)) => {
+                let rot: Matrix3<f64> = match robot.flange(&qa) {
+                    Ok(f) => f.r,
+                    Err(_) => Matrix3::identity(),
+                };
+                let (ca, sa, ta) = ruler_coords(ma, setup.camera, scale);
+                let (cb, sb, _) = ruler_coords(mb, setup.camera, scale);
+                // The frame's ruler axes in the base frame, nominally.
+                let (u_b, v_b) = (rot * u_f, rot * v_f);
+                let t_b = u_b * ta[0] + v_b * ta[1];
+                let n_b = u_b * (-ta[1]) + v_b * ta[0];
+                match (snap(&t_b, 10.0), snap(&n_b, 10.0)) {
+                    (Some(t_b), Some(n_b)) if t_b.dot(&line.spec.axis.unit()).abs() > 0.5 => {
+                        let commanded = dc.dot(&t_b);
+                        let g = -(cb[0] - ca[0]);
+                        let n = ((commanded - g) / pitch_um).round();
+                        let along = n * pitch_um + g;
+                        if (along - commanded).abs() > 0.25 * pitch_um {
+                            rec.excluded.push(format!(
+                                "the fine part of the move along the ruler is ambiguous: {:.1} µm from the commanded {:.1} µm",
+                                along - commanded,
+                                commanded
+                            ));
+                        } else {
+                            let across = -(cb[1] - ca[1]);
+                            let moved = t_b * along + n_b * across;
+                            let s_along = sa[0].hypot(sb[0]);
+                            let s_across = sa[1].hypot(sb[1]);
+                            // Component sigmas: the ruler axes are base axes.
+                            let sx = if t_b.x.abs() > 0.5 { s_along } else { s_across };
+                            let sy = if t_b.y.abs() > 0.5 { s_along } else { s_across };
+                            rec.graduations = Some(n as i64);
+                            rec.measured_um[0] = Some(moved.x);
+                            rec.measured_um[1] = Some(moved.y);
+                            rec.sigma_um[0] = Some(sx);
+                            rec.sigma_um[1] = Some(sy);
+                        }
+                    }
+                    _ => rec.excluded.push(format!(
+                        "the ruler seen in frame {} does not run along base {:?}",
+                        rec.frames[0], line.spec.axis
+                    )),
+                }
+            }
+            (Err(e), _) => rec
+                .excluded
+                .push(format!("frame {} failed: {e}", rec.frames[0])),
+            (_, Err(e)) => rec
+                .excluded
+                .push(format!("frame {} failed: {e}", rec.frames[1])),
+        }
+        // z from the lasers.
+        let ha = heights(&setup.head.lasers, &line.lasers[k].volts);
+        let hb = heights(&setup.head.lasers, &line.lasers[k + 1].volts);
+        match (ha, hb) {
+            (Ok(ha), Ok(hb)) => match (ha.mean_mm, hb.mean_mm) {
+                (Some(a), Some(b)) => {
+                    rec.measured_um[2] = Some(1e3 * (b - a));
+                    rec.sigma_um[2] = Some(laser_sigma_um * std::f64::consts::SQRT_2);
+                }
+                _ => {
+                    for f in ha.flags.iter().chain(&hb.flags) {
+                        rec.excluded.push(format!("z not used: {f}"));
+                    }
+                }
+            },
+            (Err(e), _) | (_, Err(e)) => rec.excluded.push(format!("z not used: {e}")),
+        }
+        for c in 0..3 {
+            rec.error_um[c] = rec.measured_um[c].map(|m| m - rec.computed_um[c]);
+        }
+        out.push(rec);
+    }
+    out
+}
+
+/// The identification's steps from the fused records: rows x, y of the
+/// camera point (point 0) and z of the laser point (point 1), in m.
+pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
+    records
+        .iter()
+        .filter(|r| r.used())
+        .map(|r| RelativeStep {
+            q_from_rad: r.q_rad[0].clone(),
+            q_to_rad: r.q_rad[1].clone(),
+            rows: [Component::X, Component::Y, Component::Z]
+                .iter()
+                .enumerate()
+                .filter_map(|(c, comp)| {
+                    Some(RelativeRow {
+                        point: if c < 2 { 0 } else { 1 },
+                        component: *comp,
+                        measured_m: r.measured_um[c]? * 1e-6,
+                        sigma_m: r.sigma_um[c]? * 1e-6,
+                    })
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// The campaign's magnification: the median over the frames that measured
+/// one (`None` when none did).
+pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<f64> {
+    let mut m: Vec<f64> = frames.iter().filter_map(|f| f.magnification).collect();
+    if m.is_empty() {
+        return None;
+    }
+    Some(crate::ruler::profile::median(&mut m))
+}

@@ -1,0 +1,246 @@
+//! Identification from relative moves: how far points on the robot really
+//! moved between two configurations, against how far the model says.
+//!
+//! A relative measurement cannot see anything that moves both poses alike
+//! (constant offsets of the base, for one), so its rows are differences:
+//! `Δx = measured − (p(q_to) − p(q_from))` and `J = J(q_to) − J(q_from)`.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::IdentifyError;
+use super::qr::TriangularFactor;
+use crate::robot::jacobian::position_columns;
+use crate::robot::{Component, Frames, ParamSet, Robot};
+
+/// One measured component of one point's move.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RelativeRow {
+    /// Which point of the problem (index into `points_m`).
+    pub point: usize,
+    /// The world component measured (x, y or z).
+    pub component: Component,
+    /// The measured move along it (m).
+    pub measured_m: f64,
+    /// Its standard deviation (m); the row is weighted by `1/σ`.
+    pub sigma_m: f64,
+}
+
+/// One step: two configurations and what was measured of the move.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RelativeStep {
+    /// Controller joint values ψ before the move (rad).
+    pub q_from_rad: Vec<f64>,
+    /// Controller joint values ψ after the move (rad).
+    pub q_to_rad: Vec<f64>,
+    /// The measured components.
+    pub rows: Vec<RelativeRow>,
+}
+
+/// A relative-move identification problem.
+#[derive(Clone, Debug)]
+pub struct RelativeProblem<'a> {
+    /// The model being corrected (nominal parameters).
+    pub nominal: &'a Robot,
+    /// The parameters identified, in column order.
+    pub set: &'a ParamSet,
+    /// The measured points in the flange frame {n} (m): e.g. where the
+    /// camera's optical axis meets the ruler, and each laser's spot.
+    pub points_m: Vec<Vector3<f64>>,
+    /// The steps.
+    pub steps: &'a [RelativeStep],
+}
+
+/// Steps per parallel part (fixed, for reproducible results).
+const PARTS: usize = 8;
+
+impl RelativeProblem<'_> {
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.steps.iter().map(|s| s.rows.len()).sum()
+    }
+
+    fn check(&self) -> Result<(), IdentifyError> {
+        for (index, s) in self.steps.iter().enumerate() {
+            for r in &s.rows {
+                if r.point >= self.points_m.len() || !r.component.is_position() {
+                    return Err(IdentifyError::BadRows);
+                }
+                if !(r.sigma_m.is_finite() && r.sigma_m > 0.0) {
+                    return Err(IdentifyError::BadRowSigma {
+                        index,
+                        sigma_m: r.sigma_m,
+                    });
+                }
+                if !r.measured_m.is_finite() {
+                    return Err(IdentifyError::NonFiniteRow { index });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The robot at nominal + `delta`.
+    pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
+        Ok(self.nominal.perturbed(self.set, delta)?)
+    }
+
+    /// The moves `robot` predicts for every row, in step order (m).
+    pub fn predicted(&self, robot: &Robot) -> Result<Vec<f64>, IdentifyError> {
+        let kin = robot.kinematics();
+        let (mut fa, mut fb) = (Frames::default(), Frames::default());
+        let n = robot.dof();
+        let mut out = Vec::with_capacity(self.rows());
+        for (index, s) in self.steps.iter().enumerate() {
+            kin.frames_into(&s.q_from_rad, &mut fa)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            kin.frames_into(&s.q_to_rad, &mut fb)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            for r in &s.rows {
+                let p = &self.points_m[r.point];
+                let d = fb.frames[n].point(p) - fa.frames[n].point(p);
+                out.push(d[r.component.index()]);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Weighted rows of `steps` (first index `first`) into `block`, column
+    /// by column, Δx last.
+    fn block(
+        &self,
+        robot: &Robot,
+        steps: &[RelativeStep],
+        first: usize,
+        block: &mut Vec<f64>,
+    ) -> Result<usize, IdentifyError> {
+        let kin = robot.kinematics();
+        let n = self.set.len();
+        let k: usize = steps.iter().map(|s| s.rows.len()).sum();
+        block.clear();
+        block.resize(k * (n + 1), 0.0);
+        let (mut fa, mut fb) = (Frames::default(), Frames::default());
+        let dof = robot.dof();
+        let mut row0 = 0;
+        for (si, s) in steps.iter().enumerate() {
+            let index = first + si;
+            kin.frames_into(&s.q_from_rad, &mut fa)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            kin.frames_into(&s.q_to_rad, &mut fb)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            for (pi, p) in self.points_m.iter().enumerate() {
+                if !s.rows.iter().any(|r| r.point == pi) {
+                    continue;
+                }
+                let d = fb.frames[dof].point(p) - fa.frames[dof].point(p);
+                for (ri, r) in s.rows.iter().enumerate() {
+                    if r.point == pi {
+                        block[n * k + row0 + ri] =
+                            (r.measured_m - d[r.component.index()]) / r.sigma_m;
+                    }
+                }
+                for (frames, sign) in [(&fb, 1.0), (&fa, -1.0)] {
+                    position_columns(robot, frames, p, self.set, |col, v: Vector3<f64>| {
+                        for (ri, r) in s.rows.iter().enumerate() {
+                            if r.point == pi {
+                                block[col * k + row0 + ri] +=
+                                    sign * v[r.component.index()] / r.sigma_m;
+                            }
+                        }
+                    });
+                }
+            }
+            row0 += s.rows.len();
+        }
+        Ok(k)
+    }
+
+    /// The folded factor of `[J | Δx]` at nominal + `delta`, rows weighted
+    /// by `1/σ`.
+    pub fn factor(&self, delta: &[f64]) -> Result<TriangularFactor, IdentifyError> {
+        self.check()?;
+        if self.rows() == 0 {
+            return Err(IdentifyError::BadRows);
+        }
+        let robot = self.robot_at(delta)?;
+        let n = self.set.len();
+        let part = self.steps.len().div_ceil(PARTS).max(1);
+        let factors = self
+            .steps
+            .par_chunks(part)
+            .enumerate()
+            .map(|(p, steps)| {
+                let mut factor = TriangularFactor::new(n);
+                let mut block = Vec::new();
+                for (c, chunk) in steps.chunks(64).enumerate() {
+                    let k = self.block(&robot, chunk, p * part + c * 64, &mut block)?;
+                    factor.fold_columns(&mut block, k)?;
+                }
+                Ok(factor)
+            })
+            .collect::<Result<Vec<_>, IdentifyError>>()?;
+        let mut total = TriangularFactor::new(n);
+        for f in &factors {
+            total.merge(f)?;
+        }
+        Ok(total)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::preset::kr15_2;
+
+    #[test]
+    fn rows_are_differences_of_finite_differences() {
+        // J(q_to) − J(q_from) against central differences of the predicted
+        // move in every parameter.
+        let robot = kr15_2();
+        let set = ParamSet::geometric(&robot);
+        let steps = vec![RelativeStep {
+            q_from_rad: vec![0.1, -1.0, 0.5, 0.2, 0.8, 0.3],
+            q_to_rad: vec![0.2, -0.9, 0.4, 0.1, 0.9, 0.5],
+            rows: [Component::X, Component::Y, Component::Z]
+                .iter()
+                .map(|&c| RelativeRow {
+                    point: 0,
+                    component: c,
+                    measured_m: 0.0,
+                    sigma_m: 1.0,
+                })
+                .collect(),
+        }];
+        let problem = RelativeProblem {
+            nominal: &robot,
+            set: &set,
+            points_m: vec![Vector3::new(0.01, -0.02, 0.2)],
+            steps: &steps,
+        };
+        let mut block = Vec::new();
+        let k = problem.block(&robot, &steps, 0, &mut block).unwrap();
+        assert_eq!(k, 3);
+        let h = 1e-6;
+        for col in 0..set.len() {
+            let mut d = vec![0.0; set.len()];
+            d[col] = h;
+            let plus = problem.predicted(&problem.robot_at(&d).unwrap()).unwrap();
+            d[col] = -h;
+            let minus = problem.predicted(&problem.robot_at(&d).unwrap()).unwrap();
+            for r in 0..3 {
+                let fd = (plus[r] - minus[r]) / (2.0 * h);
+                let an = block[col * k + r];
+                assert!(
+                    (fd - an).abs() < 1e-7 * (1.0 + fd.abs()),
+                    "column {col} row {r}: {an} vs {fd}"
+                );
+            }
+        }
+        // Δx = measured − predicted.
+        let pred = problem.predicted(&robot).unwrap();
+        for r in 0..3 {
+            assert!((block[set.len() * k + r] + pred[r]).abs() < 1e-15);
+        }
+    }
+}

@@ -1,0 +1,525 @@
+//! Laser displacement sensors (MEL M5L/10, M52L/2): voltages to heights.
+//!
+//! A sensor's height is `height_mm = offset_mm + mm_per_v · volts`: the
+//! distance from the sensor to the flat surface below it, so it increases
+//! when the measurement head moves up. A reading outside the sensor's
+//! measuring range is flagged and never used.
+//!
+//! Laser readings come as a CSV file `frame,v1,…,vN` (V), one row per
+//! camera frame; every problem is reported with the file, the 1-based line
+//! and the column.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub(crate) mod table;
+
+/// Errors of laser files and readings.
+#[derive(Debug, thiserror::Error)]
+pub enum LaserError {
+    /// The file cannot be opened or read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The header line lacks a column or has one that does not belong.
+    #[error("{path}, line {line}: {problem}")]
+    Header {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the header.
+        line: usize,
+        /// Which column is missing, unexpected or repeated.
+        problem: String,
+    },
+    /// A row that cannot be read (wrong number of fields, empty field).
+    #[error("{path}, line {line}: {problem}")]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the row.
+        line: usize,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A field that is not a number.
+    #[error("{path}, line {line}, column {column}: `{text}` is not a number")]
+    NotANumber {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the row.
+        line: usize,
+        /// Column name from the header.
+        column: String,
+        /// The offending text.
+        text: String,
+    },
+    /// A voltage that is NaN or infinite.
+    #[error("{path}, line {line}, column {column}: `{text}` is not a finite voltage")]
+    NonFinite {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the row.
+        line: usize,
+        /// Column name from the header.
+        column: String,
+        /// The offending text.
+        text: String,
+    },
+    /// A file without data rows.
+    #[error("{path}, line {line}: the file has no data rows")]
+    Empty {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line where the first row was expected.
+        line: usize,
+    },
+    /// Readings and sensor descriptions do not pair up.
+    #[error("{got} laser readings for {expected} sensors")]
+    SensorCount {
+        /// Sensors described.
+        expected: usize,
+        /// Readings given.
+        got: usize,
+    },
+}
+
+impl LaserError {
+    fn from_problem(path: &Path, p: table::Problem) -> Self {
+        let path = path.to_path_buf();
+        match p {
+            table::Problem::Io(source) => LaserError::Io { path, source },
+            table::Problem::Header { line, problem } => LaserError::Header {
+                path,
+                line,
+                problem,
+            },
+            table::Problem::Malformed { line, problem } => LaserError::Malformed {
+                path,
+                line,
+                problem,
+            },
+            table::Problem::NotANumber { line, column, text } => LaserError::NotANumber {
+                path,
+                line,
+                column,
+                text,
+            },
+            table::Problem::NonFinite { line, column, text } => LaserError::NonFinite {
+                path,
+                line,
+                column,
+                text,
+            },
+            table::Problem::Empty { line } => LaserError::Empty { path, line },
+        }
+    }
+}
+
+/// The sensor types of the measurement head.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LaserModel {
+    /// MEL M5L/10: 1 V per 0.2 mm.
+    #[serde(rename = "M5L/10", alias = "M5L10")]
+    M5L10,
+    /// MEL M52L/2: 1 V per 0.5 mm.
+    #[serde(rename = "M52L/2", alias = "M52L2")]
+    M52L2,
+}
+
+impl LaserModel {
+    /// Sensitivity (mm per V).
+    pub fn mm_per_v(self) -> f64 {
+        match self {
+            LaserModel::M5L10 => 0.2,
+            LaserModel::M52L2 => 0.5,
+        }
+    }
+
+    /// The maker's name, as written in files: `M5L/10`, `M52L/2`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LaserModel::M5L10 => "M5L/10",
+            LaserModel::M52L2 => "M52L/2",
+        }
+    }
+
+    /// 1σ of one reading (mm) when the description gives none: 0.5 µm for
+    /// the M5L/10, 1.0 µm for the M52L/2.
+    pub fn default_noise_mm(self) -> f64 {
+        match self {
+            LaserModel::M5L10 => 0.0005,
+            LaserModel::M52L2 => 0.001,
+        }
+    }
+}
+
+impl std::fmt::Display for LaserModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One laser of the measurement head (`[[head.lasers]]` in a campaign
+/// manifest).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaserSpec {
+    /// Name used in messages, e.g. `L1`.
+    pub name: String,
+    /// Sensor type, which fixes the sensitivity.
+    pub model: LaserModel,
+    /// Height at 0 V (mm).
+    pub offset_mm: f64,
+    /// Valid measuring range `[lo, hi]` of the height (mm); readings outside
+    /// are out of range.
+    pub range_mm: [f64; 2],
+    /// The point on the head, in the robot's flange frame (mm), that the
+    /// laser's spot belongs to.
+    pub position_mm: [f64; 3],
+    /// 1σ of one reading (mm); the model's default when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_mm: Option<f64>,
+}
+
+impl LaserSpec {
+    /// Checks the description; the message names the laser and the field.
+    pub fn check(&self) -> Result<(), String> {
+        let name = &self.name;
+        if name.trim().is_empty() {
+            return Err("laser name is empty".to_string());
+        }
+        if !self.offset_mm.is_finite() {
+            return Err(format!(
+                "laser {name}: offset_mm {} is not finite",
+                self.offset_mm
+            ));
+        }
+        let [lo, hi] = self.range_mm;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(format!(
+                "laser {name}: range_mm [{lo}, {hi}] must be finite with lo < hi"
+            ));
+        }
+        if self.position_mm.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "laser {name}: position_mm {:?} is not finite",
+                self.position_mm
+            ));
+        }
+        if let Some(s) = self.noise_mm
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(format!("laser {name}: noise_mm {s} must be positive"));
+        }
+        Ok(())
+    }
+
+    /// Height (mm) for a reading of `volts` (V), in range or not.
+    pub fn height_mm(&self, volts: f64) -> f64 {
+        self.offset_mm + self.model.mm_per_v() * volts
+    }
+
+    /// Whether a height (mm) lies in the measuring range (ends included).
+    pub fn in_range(&self, height_mm: f64) -> bool {
+        let [lo, hi] = self.range_mm;
+        height_mm >= lo && height_mm <= hi
+    }
+
+    /// 1σ of one reading (mm): `noise_mm`, else the model's default.
+    pub fn sigma_mm(&self) -> f64 {
+        self.noise_mm
+            .unwrap_or_else(|| self.model.default_noise_mm())
+    }
+
+    /// The spot's point on the head in the flange frame (m), for use as a
+    /// tool point.
+    pub fn position_m(&self) -> [f64; 3] {
+        self.position_mm.map(|v| v * 1e-3)
+    }
+}
+
+/// The voltage (V) at which `spec` reads `height_mm` (mm); the inverse of
+/// [`LaserSpec::height_mm`], for simulators.
+pub fn volts_for_height(spec: &LaserSpec, height_mm: f64) -> f64 {
+    (height_mm - spec.offset_mm) / spec.model.mm_per_v()
+}
+
+/// One row of a laser CSV file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LaserRow {
+    /// 1-based line in the CSV file.
+    pub line: usize,
+    /// Frame label, matching the camera frame.
+    pub frame: String,
+    /// Voltages of sensors 1..N (V), in header order `v1..vN`.
+    pub volts: Vec<f64>,
+}
+
+/// Reads a laser CSV file with header `frame,v1,…,vN` (exactly `sensors`
+/// voltage columns, in any order; V).
+pub fn read_laser_csv(path: &Path, sensors: usize) -> Result<Vec<LaserRow>, LaserError> {
+    let names: Vec<String> = (1..=sensors).map(|i| format!("v{i}")).collect();
+    let columns: Vec<&str> = names.iter().map(String::as_str).collect();
+    let expected = if sensors == 0 {
+        "frame".to_string()
+    } else {
+        format!("frame, v1..v{sensors}")
+    };
+    let unknown = |c: &str| format!("unexpected column `{c}` (expected {expected})");
+    let rows =
+        table::read(path, &columns, &unknown).map_err(|p| LaserError::from_problem(path, p))?;
+    Ok(rows
+        .into_iter()
+        .map(|r| LaserRow {
+            line: r.line,
+            frame: r.frame,
+            volts: r.values,
+        })
+        .collect())
+}
+
+/// Heights of one reading of the head.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Heights {
+    /// Height per sensor (mm); `None` when out of range or not finite.
+    pub heights_mm: Vec<Option<f64>>,
+    /// Mean height of the sensors (mm); `None` if any sensor is out of
+    /// range.
+    pub mean_mm: Option<f64>,
+    /// Tilt from sensors 1 and 2 (rad), `atan2(h2 − h1, d12)` with `d12`
+    /// the horizontal distance between their spots: positive when the head
+    /// stands higher above the surface at laser 2 than at laser 1. `None`
+    /// with fewer than two sensors or when either is out of range.
+    pub tilt_rad: Option<f64>,
+    /// Human-readable problems, e.g. `laser L2: 11.3 mm outside its range
+    /// 0–10 mm`.
+    pub flags: Vec<String>,
+}
+
+/// Heights (mm) and tilt (rad) of one reading: `volts[i]` (V) of sensor
+/// `specs[i]`.
+///
+/// The tilt is about the horizontal axis perpendicular to the line joining
+/// the spots of lasers 1 and 2; "horizontal" is the flange x–y plane, the
+/// lasers measuring along the flange z axis. Its sign: positive when laser 2
+/// reads the larger height.
+pub fn heights(specs: &[LaserSpec], volts: &[f64]) -> Result<Heights, LaserError> {
+    if specs.len() != volts.len() {
+        return Err(LaserError::SensorCount {
+            expected: specs.len(),
+            got: volts.len(),
+        });
+    }
+    let mut flags = Vec::new();
+    let heights_mm: Vec<Option<f64>> = specs
+        .iter()
+        .zip(volts)
+        .map(|(s, &v)| {
+            let h = s.height_mm(v);
+            if !h.is_finite() {
+                flags.push(format!("laser {}: reading {v} V is not finite", s.name));
+                None
+            } else if !s.in_range(h) {
+                flags.push(format!(
+                    "laser {}: {} mm outside its range {}–{} mm",
+                    s.name,
+                    short(h),
+                    short(s.range_mm[0]),
+                    short(s.range_mm[1])
+                ));
+                None
+            } else {
+                Some(h)
+            }
+        })
+        .collect();
+    let valid: Option<Vec<f64>> = heights_mm.iter().copied().collect();
+    let mean_mm = valid
+        .filter(|h| !h.is_empty())
+        .map(|h| h.iter().sum::<f64>() / h.len() as f64);
+    let tilt_rad = match (specs, heights_mm.as_slice()) {
+        ([s1, s2, ..], [Some(h1), Some(h2), ..]) => {
+            let dx = s2.position_mm[0] - s1.position_mm[0];
+            let dy = s2.position_mm[1] - s1.position_mm[1];
+            let d = dx.hypot(dy);
+            // Spots closer than a micrometre give no usable lever arm.
+            if d > 1e-3 {
+                Some((h2 - h1).atan2(d))
+            } else {
+                flags.push(format!(
+                    "lasers {} and {}: spots at the same horizontal position, no tilt",
+                    s1.name, s2.name
+                ));
+                None
+            }
+        }
+        _ => None,
+    };
+    Ok(Heights {
+        heights_mm,
+        mean_mm,
+        tilt_rad,
+        flags,
+    })
+}
+
+/// A number for messages: four decimals, trailing zeros dropped.
+fn short(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    match s {
+        "-0" | "" => "0".to_string(),
+        s => s.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(name: &str, model: LaserModel, offset_mm: f64, x_mm: f64) -> LaserSpec {
+        LaserSpec {
+            name: name.to_string(),
+            model,
+            offset_mm,
+            range_mm: [0.0, 10.0],
+            position_mm: [x_mm, 0.0, 0.0],
+            noise_mm: None,
+        }
+    }
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn volts_to_height_for_both_models() {
+        // M5L/10: 2.0 mm + 0.2 mm/V · 3.0 V = 2.6 mm.
+        let a = spec("L1", LaserModel::M5L10, 2.0, 0.0);
+        assert!(close(a.height_mm(3.0), 2.6, 1e-12));
+        // M52L/2: 1.0 mm + 0.5 mm/V · 4.0 V = 3.0 mm.
+        let b = spec("L2", LaserModel::M52L2, 1.0, 40.0);
+        assert!(close(b.height_mm(4.0), 3.0, 1e-12));
+        let h = heights(&[a, b], &[3.0, 4.0]).unwrap();
+        assert!(close(h.heights_mm[0].unwrap(), 2.6, 1e-12));
+        assert!(close(h.heights_mm[1].unwrap(), 3.0, 1e-12));
+        assert!(close(h.mean_mm.unwrap(), 2.8, 1e-12));
+        assert!(h.flags.is_empty());
+    }
+
+    #[test]
+    fn volts_for_height_inverts_height() {
+        for model in [LaserModel::M5L10, LaserModel::M52L2] {
+            let s = spec("L1", model, -1.25, 0.0);
+            for v in [-10.0, -0.3, 0.0, 2.5, 9.75] {
+                assert!(close(volts_for_height(&s, s.height_mm(v)), v, 1e-12));
+            }
+        }
+    }
+
+    #[test]
+    fn out_of_range_is_flagged_not_used() {
+        let a = spec("L1", LaserModel::M5L10, 0.0, 0.0);
+        let b = spec("L2", LaserModel::M5L10, 0.0, 40.0);
+        // 56.5 V · 0.2 mm/V = 11.3 mm, above the 10 mm range.
+        let h = heights(&[a, b], &[5.0, 56.5]).unwrap();
+        assert!(close(h.heights_mm[0].unwrap(), 1.0, 1e-12));
+        assert_eq!(h.heights_mm[1], None);
+        assert_eq!(h.mean_mm, None);
+        assert_eq!(h.tilt_rad, None);
+        assert_eq!(h.flags, ["laser L2: 11.3 mm outside its range 0–10 mm"]);
+        let h = heights(&[spec("L1", LaserModel::M5L10, 0.0, 0.0)], &[f64::NAN]).unwrap();
+        assert_eq!(h.heights_mm, [None]);
+        assert_eq!(h.flags.len(), 1);
+    }
+
+    #[test]
+    fn tilt_of_spots_40_mm_apart() {
+        let a = spec("L1", LaserModel::M5L10, 0.0, 10.0);
+        let mut b = spec("L2", LaserModel::M5L10, 0.0, 0.0);
+        // 40 mm apart in the flange x–y plane, z offset ignored.
+        b.position_mm = [10.0 + 24.0, 32.0, 7.0];
+        let h1 = 5.0;
+        let h2 = 5.04;
+        let v = [volts_for_height(&a, h1), volts_for_height(&b, h2)];
+        let h = heights(&[a.clone(), b.clone()], &v).unwrap();
+        let t = h.tilt_rad.unwrap();
+        assert!(close(t, 1e-3_f64.atan(), 1e-12), "{t}");
+        assert!(close(t, 1e-3, 1e-9));
+        // Laser 2 lower: the sign turns.
+        let v = [volts_for_height(&a, h2), volts_for_height(&b, h1)];
+        assert!(close(
+            heights(&[a, b], &v).unwrap().tilt_rad.unwrap(),
+            -t,
+            1e-12
+        ));
+    }
+
+    #[test]
+    fn counts_must_agree_and_same_spot_gives_no_tilt() {
+        let a = spec("L1", LaserModel::M5L10, 0.0, 0.0);
+        let e = heights(std::slice::from_ref(&a), &[1.0, 2.0]).unwrap_err();
+        assert_eq!(e.to_string(), "2 laser readings for 1 sensors");
+        let h = heights(&[a.clone(), a], &[1.0, 2.0]).unwrap();
+        assert_eq!(h.tilt_rad, None);
+        assert!(h.mean_mm.is_some());
+        assert_eq!(h.flags.len(), 1);
+    }
+
+    #[test]
+    fn spec_reads_from_toml_with_either_model_name() {
+        #[derive(Deserialize)]
+        struct Head {
+            lasers: Vec<LaserSpec>,
+        }
+        #[derive(Deserialize)]
+        struct Manifest {
+            head: Head,
+        }
+        let text = r#"
+            [[head.lasers]]
+            name = "L1"
+            model = "M5L/10"
+            offset_mm = 2.0
+            range_mm = [0.0, 2.0]
+            position_mm = [0.0, -20.0, 0.0]
+
+            [[head.lasers]]
+            name = "L2"
+            model = "M52L2"
+            offset_mm = 1.0
+            range_mm = [0.0, 5.0]
+            position_mm = [0.0, 20.0, 0.0]
+            noise_mm = 0.002
+        "#;
+        let m: Manifest = toml::from_str(text).unwrap();
+        let [a, b] = m.head.lasers.as_slice() else {
+            panic!("two lasers expected");
+        };
+        assert_eq!(a.model, LaserModel::M5L10);
+        assert_eq!(b.model, LaserModel::M52L2);
+        assert!(close(a.sigma_mm(), 0.0005, 1e-15));
+        assert!(close(b.sigma_mm(), 0.002, 1e-15));
+        assert!(a.check().is_ok() && b.check().is_ok());
+        assert!(toml::to_string(a).unwrap().contains("\"M5L/10\""));
+        let bad = text.replace("noise_mm", "noise");
+        assert!(toml::from_str::<Manifest>(&bad).is_err());
+        let mut c = a.clone();
+        c.range_mm = [3.0, 1.0];
+        assert!(c.check().unwrap_err().contains("range_mm"));
+    }
+
+    #[test]
+    fn short_numbers() {
+        assert_eq!(short(11.3), "11.3");
+        assert_eq!(short(0.0), "0");
+        assert_eq!(short(-0.00001), "0");
+        assert_eq!(short(10.0), "10");
+        assert_eq!(short(0.12346), "0.1235");
+    }
+}

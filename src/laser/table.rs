@@ -1,0 +1,227 @@
+//! CSV files of a `frame` label and named numeric columns, with every
+//! problem located by line and column; shared with [`crate::controller`].
+
+use std::path::Path;
+
+/// What went wrong, without the file (the caller adds it).
+#[derive(Debug)]
+pub(crate) enum Problem {
+    Io(std::io::Error),
+    Header {
+        line: usize,
+        problem: String,
+    },
+    Malformed {
+        line: usize,
+        problem: String,
+    },
+    NotANumber {
+        line: usize,
+        column: String,
+        text: String,
+    },
+    NonFinite {
+        line: usize,
+        column: String,
+        text: String,
+    },
+    Empty {
+        line: usize,
+    },
+}
+
+/// One data row: its line, its frame label and the numeric columns in
+/// the order asked for.
+pub(crate) struct Row {
+    pub line: usize,
+    pub frame: String,
+    pub values: Vec<f64>,
+}
+
+const FRAME: &str = "frame";
+
+/// Reads `path`: a header naming `frame` and every one of `columns`
+/// (any order, names matched without regard to case); `unknown` words
+/// the problem of a column that is not expected.
+pub(crate) fn read(
+    path: &Path,
+    columns: &[&str],
+    unknown: &dyn Fn(&str) -> String,
+) -> Result<Vec<Row>, Problem> {
+    // Read whole (logs are small) to count lines ourselves: csv's
+    // record positions point before any blank lines it skipped.
+    let bytes = std::fs::read(path).map_err(Problem::Io)?;
+    let lines = Lines::new(&bytes);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        // Field counts are checked here, to say which line and how many.
+        .flexible(true)
+        .from_reader(bytes.as_slice());
+    let header = rdr.headers().map_err(|e| csv_problem(e, &lines))?.clone();
+    let header_line = lines.of(header.position());
+    if header.iter().all(str::is_empty) {
+        return Err(Problem::Empty { line: header_line });
+    }
+    let index = column_index(&header, header_line, columns, unknown)?;
+    let width = header.len();
+    let mut rows = Vec::new();
+    for record in rdr.records() {
+        let record = record.map_err(|e| csv_problem(e, &lines))?;
+        // Lines of only spaces or commas, as spreadsheets leave at the end.
+        if record.iter().all(str::is_empty) {
+            continue;
+        }
+        let line = lines.of(record.position());
+        if record.len() != width {
+            return Err(Problem::Malformed {
+                line,
+                problem: format!("{} fields, the header has {width}", record.len()),
+            });
+        }
+        let frame = record[index[0]].to_string();
+        if frame.is_empty() {
+            return Err(Problem::Malformed {
+                line,
+                problem: "column frame is empty".to_string(),
+            });
+        }
+        let mut values = Vec::with_capacity(columns.len());
+        for (&name, &i) in columns.iter().zip(&index[1..]) {
+            let text = &record[i];
+            if text.is_empty() {
+                return Err(Problem::Malformed {
+                    line,
+                    problem: format!("column {name} is empty"),
+                });
+            }
+            let v: f64 = text.parse().map_err(|_| Problem::NotANumber {
+                line,
+                column: name.to_string(),
+                text: text.to_string(),
+            })?;
+            if !v.is_finite() {
+                return Err(Problem::NonFinite {
+                    line,
+                    column: name.to_string(),
+                    text: text.to_string(),
+                });
+            }
+            values.push(v);
+        }
+        rows.push(Row {
+            line,
+            frame,
+            values,
+        });
+    }
+    if rows.is_empty() {
+        return Err(Problem::Empty {
+            line: header_line + 1,
+        });
+    }
+    Ok(rows)
+}
+
+/// Header position of `frame` then of each of `columns`.
+fn column_index(
+    header: &csv::StringRecord,
+    line: usize,
+    columns: &[&str],
+    unknown: &dyn Fn(&str) -> String,
+) -> Result<Vec<usize>, Problem> {
+    let wanted: Vec<&str> = std::iter::once(FRAME)
+        .chain(columns.iter().copied())
+        .collect();
+    let mut index: Vec<Option<usize>> = vec![None; wanted.len()];
+    for (i, raw) in header.iter().enumerate() {
+        // Spreadsheets on Windows start the file with a byte-order mark.
+        let name = raw.trim_start_matches('\u{feff}').trim();
+        let Some(k) = wanted.iter().position(|w| w.eq_ignore_ascii_case(name)) else {
+            let problem = if name.is_empty() {
+                format!("column {} of the header has no name", i + 1)
+            } else {
+                unknown(name)
+            };
+            return Err(Problem::Header { line, problem });
+        };
+        if index[k].is_some() {
+            return Err(Problem::Header {
+                line,
+                problem: format!("column `{}` appears twice", wanted[k]),
+            });
+        }
+        index[k] = Some(i);
+    }
+    index
+        .iter()
+        .zip(&wanted)
+        .map(|(i, w)| {
+            i.ok_or_else(|| Problem::Header {
+                line,
+                problem: format!("missing column `{w}`"),
+            })
+        })
+        .collect()
+}
+
+/// 1-based line numbers of byte offsets.
+struct Lines<'a> {
+    text: &'a [u8],
+    newlines: Vec<usize>,
+}
+
+impl<'a> Lines<'a> {
+    fn new(bytes: &'a [u8]) -> Self {
+        Lines {
+            text: bytes,
+            newlines: (0..bytes.len()).filter(|&i| bytes[i] == b'\n').collect(),
+        }
+    }
+
+    /// The line of the first non-blank byte at or after `pos`.
+    fn of(&self, pos: Option<&csv::Position>) -> usize {
+        let start = pos
+            .and_then(|p| usize::try_from(p.byte()).ok())
+            .unwrap_or(0);
+        let first = self
+            .text
+            .get(start..)
+            .and_then(|t| t.iter().position(|b| !b.is_ascii_whitespace()))
+            .map_or(self.text.len(), |k| start + k);
+        self.newlines.partition_point(|&n| n < first) + 1
+    }
+}
+
+fn csv_problem(e: csv::Error, lines: &Lines<'_>) -> Problem {
+    let line = lines.of(e.position());
+    match e.into_kind() {
+        csv::ErrorKind::Io(io) => Problem::Io(io),
+        csv::ErrorKind::Utf8 { .. } => Problem::Malformed {
+            line,
+            problem: "not valid UTF-8 text".to_string(),
+        },
+        other => Problem::Malformed {
+            line,
+            problem: format!("{other:?}"),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_skip_blank_lines_before_a_record() {
+        let text = b"h\r\n\r\n  \nrow\n";
+        let lines = Lines::new(text);
+        let mut pos = csv::Position::new();
+        assert_eq!(lines.of(Some(&pos)), 1);
+        pos.set_byte(3);
+        assert_eq!(lines.of(Some(&pos)), 4);
+        pos.set_byte(text.len() as u64);
+        assert_eq!(lines.of(Some(&pos)), 5);
+        assert_eq!(lines.of(None), 1);
+    }
+}

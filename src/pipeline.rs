@@ -1,0 +1,422 @@
+//! The whole job on a campaign: measure every frame, fuse the steps,
+//! identify the DH errors from the relative moves, and write frames.csv,
+//! steps.csv and identified.json (each atomically).
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::Campaign;
+use crate::fuse::{FuseSetup, StepRecord, campaign_magnification, fuse_line, relative_steps};
+use crate::identify::{
+    ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
+    RelativeProblem, RelativeStep, identifiability, iterate,
+};
+use crate::io::{WriteError, write_atomic};
+use crate::robot::{ParamSet, Robot};
+use crate::ruler::batch::{BatchOptions, FrameResult, Outcome, measure_frames, results_csv};
+
+/// Why a run stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Output could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The identification failed.
+    #[error("identification: {0}")]
+    Identify(#[from] IdentifyError),
+    /// Nothing left to identify from.
+    #[error("no usable steps: {0}")]
+    NoSteps(String),
+}
+
+/// One identified parameter.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct IdentifiedParameter {
+    /// Name.
+    pub name: String,
+    /// Nominal value (rad or m).
+    pub nominal: f64,
+    /// Identified error (rad or m).
+    pub error: f64,
+    /// 1σ of the estimate (rad or m).
+    pub sigma: f64,
+    /// Identifiability 0..1.
+    pub identifiability: f64,
+    /// Determined alone.
+    pub identifiable: bool,
+}
+
+/// Everything `identified.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Identified {
+    /// Per parameter.
+    pub parameters: Vec<IdentifiedParameter>,
+    /// The identification's report (rank, combinations, O1–O5, σ).
+    pub identifiability: Identifiability,
+    /// The iteration.
+    pub iteration: IterateReport,
+}
+
+/// The run's summary.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Frames measured.
+    pub frames_measured: usize,
+    /// Frames that failed, with why.
+    pub frames_failed: Vec<(String, String)>,
+    /// Steps used.
+    pub steps_used: usize,
+    /// Steps (or components) not used, with why.
+    pub steps_excluded: Vec<(String, usize, String)>,
+    /// Magnification measured over the campaign.
+    pub magnification: f64,
+    /// Rows of the identification.
+    pub rows: usize,
+    /// Rank reached.
+    pub rank: usize,
+    /// Unknowns.
+    pub unknowns: usize,
+    /// Why the iteration stopped.
+    pub termination: String,
+    /// Iterations.
+    pub iterations: usize,
+    /// RMS of the relative errors x, y, z before calibration (µm).
+    pub rms_before_um: [f64; 3],
+    /// RMS of measured − calibrated prediction, x, y, z (µm).
+    pub rms_after_um: [f64; 3],
+    /// Named combinations the campaign cannot see.
+    pub not_identifiable: Vec<String>,
+    /// Per line: does the controller log agree with nominal forward
+    /// kinematics of its axis angles?
+    pub log_checks: Vec<String>,
+}
+
+/// Everything a run produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// Per frame.
+    pub frames: Vec<FrameResult>,
+    /// Per step.
+    pub steps: Vec<StepRecord>,
+    /// The identification.
+    pub identified: Identified,
+    /// The calibrated robot (nominal + identified errors).
+    pub calibrated: Robot,
+    /// The summary.
+    pub summary: RunSummary,
+}
+
+/// Options of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Overlays into `<out>/overlays` when set.
+    pub overlays: bool,
+    /// Progress bar.
+    pub progress: bool,
+    /// Rank rule of the identification (unit-norm columns).
+    pub rank_rule: RankRule,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            overlays: false,
+            progress: false,
+            rank_rule: RankRule::Relative(1e-3),
+        }
+    }
+}
+
+/// The iteration settings of a campaign identification.
+pub fn iterate_options(rule: &RankRule) -> IterateOptions {
+    IterateOptions {
+        rank_rule: rule.clone(),
+        scaling: ColumnScaling::UnitNorm,
+        fit_tolerance: 0.0,
+        step_tolerance: 1e-11,
+        max_iterations: 10,
+        divergence_factor: 1e3,
+    }
+}
+
+/// The two measured points of the head: the camera point (x, y) and the
+/// laser point (z), flange frame (m).
+pub fn head_points(c: &Campaign) -> Vec<Vector3<f64>> {
+    crate::campaign::default_points(&c.manifest.head)
+}
+
+/// RMS per component of `values` (µm) where present.
+fn rms3(values: impl Iterator<Item = [Option<f64>; 3]>) -> [f64; 3] {
+    let mut s = [0.0; 3];
+    let mut n = [0usize; 3];
+    for v in values {
+        for c in 0..3 {
+            if let Some(x) = v[c] {
+                s[c] += x * x;
+                n[c] += 1;
+            }
+        }
+    }
+    [0, 1, 2].map(|c| {
+        if n[c] > 0 {
+            (s[c] / n[c] as f64).sqrt()
+        } else {
+            0.0
+        }
+    })
+}
+
+/// Residuals measured − predicted by `robot` per step, x, y, z (µm).
+pub fn residuals_um(
+    robot: &Robot,
+    set: &ParamSet,
+    points: &[Vector3<f64>],
+    steps: &[RelativeStep],
+) -> Result<Vec<[Option<f64>; 3]>, IdentifyError> {
+    let problem = RelativeProblem {
+        nominal: robot,
+        set,
+        points_m: points.to_vec(),
+        steps,
+    };
+    let pred = problem.predicted(robot)?;
+    let mut out = Vec::new();
+    let mut i = 0;
+    for s in steps {
+        let mut r = [None; 3];
+        for row in &s.rows {
+            r[row.component.index()] = Some(1e6 * (row.measured_m - pred[i]));
+            i += 1;
+        }
+        out.push(r);
+    }
+    Ok(out)
+}
+
+/// Runs the whole job and writes the outputs into `out`.
+pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunResult, RunError> {
+    std::fs::create_dir_all(out).map_err(|source| WriteError {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let batch = BatchOptions {
+        overlays: options.overlays.then(|| out.join("overlays")),
+        progress: options.progress,
+    };
+    let mut all_frames = Vec::new();
+    let mut per_line = Vec::new();
+    for line in &campaign.lines {
+        let results = measure_frames(&line.frames, &campaign.camera, &campaign.ruler, &batch)?;
+        per_line.push(results.clone());
+        all_frames.extend(results);
+    }
+    let ok: Vec<_> = all_frames
+        .iter()
+        .filter_map(|f| match &f.outcome {
+            Outcome::Ok { measurement } => Some(measurement.as_ref()),
+            Outcome::Failed { .. } => None,
+        })
+        .collect();
+    let magnification = campaign_magnification(&ok).unwrap_or(campaign.camera.magnification);
+    let setup = FuseSetup {
+        robot: &campaign.robot,
+        camera: &campaign.camera,
+        ruler: &campaign.ruler,
+        head: &campaign.manifest.head,
+        magnification,
+    };
+    let mut steps = Vec::new();
+    for (line, results) in campaign.lines.iter().zip(&per_line) {
+        let frames: Vec<_> = results
+            .iter()
+            .map(|r| match &r.outcome {
+                Outcome::Ok { measurement } => Ok(measurement.as_ref().clone()),
+                Outcome::Failed { error } => Err(error.to_string()),
+            })
+            .collect();
+        steps.extend(fuse_line(&setup, line, &frames));
+    }
+    write_atomic(&out.join("frames.csv"), results_csv(&all_frames).as_bytes())?;
+    write_atomic(&out.join("steps.csv"), steps_csv(&steps).as_bytes())?;
+    let rel = relative_steps(&steps);
+    if rel.is_empty() {
+        return Err(RunError::NoSteps(format!(
+            "{} steps, none measured",
+            steps.len()
+        )));
+    }
+    let set = ParamSet::geometric(&campaign.robot);
+    let points = head_points(campaign);
+    let problem = RelativeProblem {
+        nominal: &campaign.robot,
+        set: &set,
+        points_m: points.clone(),
+        steps: &rel,
+    };
+    let iopts = iterate_options(&options.rank_rule);
+    let report = iterate(&vec![0.0; set.len()], |d| problem.factor(d), &iopts)?;
+    let factor = problem.factor(&report.estimate)?;
+    let names = set.names();
+    let ident = identifiability(
+        &factor,
+        &names,
+        &options.rank_rule,
+        &iopts.scaling,
+        Some(1.0),
+    )?;
+    let calibrated = problem.robot_at(&report.estimate)?;
+    let nominal_values = campaign.robot.values(&set).map_err(IdentifyError::from)?;
+    let parameters = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| IdentifiedParameter {
+            name: name.clone(),
+            nominal: nominal_values[i],
+            error: report.estimate[i],
+            sigma: ident.per_parameter[i].std,
+            identifiability: ident.per_parameter[i].identifiability,
+            identifiable: ident.per_parameter[i].identifiable,
+        })
+        .collect();
+    let before = rms3(steps.iter().filter(|s| s.used()).map(|s| s.error_um));
+    let after = rms3(residuals_um(&calibrated, &set, &points, &rel)?.into_iter());
+    let summary = RunSummary {
+        frames_measured: ok.len(),
+        frames_failed: all_frames
+            .iter()
+            .filter_map(|f| match &f.outcome {
+                Outcome::Failed { error } => Some((f.frame.clone(), error.to_string())),
+                Outcome::Ok { .. } => None,
+            })
+            .collect(),
+        steps_used: rel.len(),
+        steps_excluded: steps
+            .iter()
+            .flat_map(|s| {
+                s.excluded
+                    .iter()
+                    .map(|e| (s.line.clone(), s.step, e.clone()))
+            })
+            .collect(),
+        magnification,
+        rows: factor.rows(),
+        rank: ident.rank,
+        unknowns: set.len(),
+        termination: report.termination.describe().to_string(),
+        iterations: report.iterations.len(),
+        rms_before_um: before,
+        rms_after_um: after,
+        not_identifiable: ident.null_space.iter().map(|c| c.text.clone()).collect(),
+        log_checks: campaign
+            .lines
+            .iter()
+            .map(|l| {
+                let verdict =
+                    match crate::controller::check_log(&campaign.robot, &l.controller, 0.01, 0.001)
+                    {
+                        Ok(c) => c.message,
+                        Err(e) => e.to_string(),
+                    };
+                format!("{}: {verdict}", l.spec.name)
+            })
+            .collect(),
+    };
+    let identified = Identified {
+        parameters,
+        identifiability: ident,
+        iteration: report,
+    };
+    let json = serde_json::to_string_pretty(&identified).map_err(|e| WriteError {
+        path: out.join("identified.json"),
+        source: std::io::Error::other(e),
+    })?;
+    write_atomic(&out.join("identified.json"), json.as_bytes())?;
+    Ok(RunResult {
+        frames: all_frames,
+        steps,
+        identified,
+        calibrated,
+        summary,
+    })
+}
+
+/// steps.csv: per step and component the measured and computed move, the
+/// error and its σ (µm), and why anything was not used.
+pub fn steps_csv(steps: &[StepRecord]) -> String {
+    let mut s = String::from(
+        "line,step,frame_from,frame_to,graduations,measured_x_um,measured_y_um,measured_z_um,computed_x_um,computed_y_um,computed_z_um,error_x_um,error_y_um,error_z_um,sigma_x_um,sigma_y_um,sigma_z_um,excluded\n",
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
+    for r in steps {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{},{},{},{},{},{},\"{}\"\n",
+            r.line,
+            r.step,
+            r.frames[0],
+            r.frames[1],
+            r.graduations.map_or(String::new(), |n| n.to_string()),
+            opt(r.measured_um[0]),
+            opt(r.measured_um[1]),
+            opt(r.measured_um[2]),
+            r.computed_um[0],
+            r.computed_um[1],
+            r.computed_um[2],
+            opt(r.error_um[0]),
+            opt(r.error_um[1]),
+            opt(r.error_um[2]),
+            opt(r.sigma_um[0]),
+            opt(r.sigma_um[1]),
+            opt(r.sigma_um[2]),
+            r.excluded.join("; ").replace('"', "'")
+        ));
+    }
+    s
+}
+
+/// The summary for people.
+pub fn summary_text(s: &RunSummary) -> String {
+    let mut t = String::new();
+    t.push_str(&format!(
+        "frames: {} measured, {} failed\n",
+        s.frames_measured,
+        s.frames_failed.len()
+    ));
+    for (f, e) in &s.frames_failed {
+        t.push_str(&format!("  failed {f}: {e}\n"));
+    }
+    t.push_str(&format!(
+        "steps: {} used; {} exclusions\n",
+        s.steps_used,
+        s.steps_excluded.len()
+    ));
+    for (l, k, e) in s.steps_excluded.iter().take(10) {
+        t.push_str(&format!("  {l} step {k}: {e}\n"));
+    }
+    for c in &s.log_checks {
+        t.push_str(&format!("controller log {c}\n"));
+    }
+    t.push_str(&format!("magnification measured: {:.5}\n", s.magnification));
+    t.push_str(&format!(
+        "identification: {} rows, rank {} of {} unknowns, {} iterations ({})\n",
+        s.rows, s.rank, s.unknowns, s.iterations, s.termination
+    ));
+    t.push_str(&format!(
+        "relative error RMS x/y/z: before {:.3} / {:.3} / {:.3} µm, after {:.3} / {:.3} / {:.3} µm\n",
+        s.rms_before_um[0],
+        s.rms_before_um[1],
+        s.rms_before_um[2],
+        s.rms_after_um[0],
+        s.rms_after_um[1],
+        s.rms_after_um[2]
+    ));
+    t.push_str(&format!(
+        "not identifiable from this campaign ({} combinations):\n",
+        s.not_identifiable.len()
+    ));
+    for c in &s.not_identifiable {
+        t.push_str(&format!("  {c}\n"));
+    }
+    t
+}

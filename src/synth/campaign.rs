@@ -1,0 +1,608 @@
+//! Synthetic campaigns: a KR-15/2 with assigned DH errors steps along ruled
+//! straight edges; every frame is rendered from the actual camera pose
+//! relative to the ruler, the lasers read the actual heights with noise,
+//! and the controller logs what its nominal model computes.
+//!
+//! Commanded poses come from the design (`LIN_REL` steps at constant tool
+//! orientation); the joint values from nominal inverse kinematics, each
+//! started from the previous one; the actual poses from forward kinematics
+//! of the robot with the errors at those joint values.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::{Axis, Head};
+use crate::laser::{LaserModel, LaserSpec};
+use crate::optics::Camera;
+use crate::robot::frame::{Frame, rot_x, rot_z};
+use crate::robot::ik::{IkError, solve_pose};
+use crate::robot::{ParamSet, Robot};
+
+/// One line of a design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LineDesign {
+    /// Name (also the line's folder).
+    pub name: String,
+    /// Base axis of the ruler and the motion.
+    pub axis: Axis,
+    /// Camera point at the first frame (base frame, m).
+    pub start_m: [f64; 3],
+    /// Steps (frames − 1).
+    pub steps: usize,
+    /// Step along the axis (mm, signed).
+    pub step_mm: f64,
+    /// Tool yaw about the vertical (deg); 0: flange x along base x.
+    pub yaw_deg: f64,
+    /// Start the inverse kinematics in the flipped wrist (A5 < 0).
+    pub wrist_flipped: bool,
+}
+
+/// A campaign design: the lines, in order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Design {
+    /// Name (`paper`, `rich`).
+    pub name: String,
+    /// The lines.
+    pub lines: Vec<LineDesign>,
+}
+
+/// Names of the built-in designs.
+pub const DESIGNS: &[&str] = &["paper", "rich", "short"];
+
+/// The paper's campaign: two lines in y (80 steps of 10 mm), three in x
+/// (50 steps), tool pointing down at one orientation and one height, the
+/// edges on the 25 mm grid plate.
+pub fn paper_design() -> Design {
+    let mut lines = Vec::new();
+    for (i, x) in [0.875, 1.125].iter().enumerate() {
+        lines.push(LineDesign {
+            name: format!("y{}", i + 1),
+            axis: Axis::Y,
+            start_m: [*x, -0.4, 0.3],
+            steps: 80,
+            step_mm: 10.0,
+            yaw_deg: 0.0,
+            wrist_flipped: false,
+        });
+    }
+    for (i, y) in [-0.25, 0.0, 0.25].iter().enumerate() {
+        lines.push(LineDesign {
+            name: format!("x{}", i + 1),
+            axis: Axis::X,
+            start_m: [0.75, *y, 0.3],
+            steps: 50,
+            step_mm: 10.0,
+            yaw_deg: 0.0,
+            wrist_flipped: false,
+        });
+    }
+    Design {
+        name: "paper".into(),
+        lines,
+    }
+}
+
+/// A richer design the KR-15/2 reaches with the same straight edges: the
+/// paper's lines at four tool yaws, three heights (edges on gauge blocks)
+/// and both wrist configurations, shortened to keep the frame count.
+pub fn rich_design() -> Design {
+    let mut lines = Vec::new();
+    let yaws = [0.0, 90.0, 180.0, 270.0];
+    let heights = [0.15, 0.3, 0.45];
+    let mut k = 0;
+    for (hi, z) in heights.iter().enumerate() {
+        for (yi, yaw) in yaws.iter().enumerate() {
+            let flipped = (hi + yi) % 2 == 1;
+            let (axis, start) = if (hi + yi) % 2 == 0 {
+                (Axis::Y, [0.8 + 0.1 * hi as f64, -0.3, *z])
+            } else {
+                (Axis::X, [0.7, -0.2 + 0.1 * yi as f64, *z])
+            };
+            k += 1;
+            lines.push(LineDesign {
+                name: format!("r{k:02}"),
+                axis,
+                start_m: start,
+                steps: 24,
+                step_mm: 25.0,
+                yaw_deg: *yaw,
+                wrist_flipped: flipped,
+            });
+        }
+    }
+    Design {
+        name: "rich".into(),
+        lines,
+    }
+}
+
+/// The paper's five lines, shortened (for tests and the quick demo): 2 × 16
+/// steps in y, 3 × 10 in x.
+pub fn short_design() -> Design {
+    let mut d = paper_design();
+    for l in &mut d.lines {
+        l.steps = if l.axis == Axis::Y { 16 } else { 10 };
+    }
+    d.name = "short".into();
+    d
+}
+
+/// A built-in design by name.
+pub fn design_by_name(name: &str) -> Option<Design> {
+    match name {
+        "paper" => Some(paper_design()),
+        "rich" => Some(rich_design()),
+        "short" => Some(short_design()),
+        _ => None,
+    }
+}
+
+/// The head of the synthetic campaigns: camera point 0.2 m along z₆ (the
+/// paper's EE point), image u along x₆ and v along y₆, two lasers 30 mm to
+/// either side of the camera on x₆, their spots on the flat beside the
+/// ruler.
+pub fn default_head() -> Head {
+    let laser = |name: &str, model: LaserModel, x: f64, offset: f64, range: [f64; 2]| LaserSpec {
+        name: name.into(),
+        model,
+        offset_mm: offset,
+        range_mm: range,
+        position_mm: [x, 25.0, 200.0],
+        noise_mm: None,
+    };
+    Head {
+        camera_point_mm: [0.0, 0.0, 200.0],
+        camera_u_axis: [1.0, 0.0, 0.0],
+        camera_v_axis: [0.0, 1.0, 0.0],
+        lasers: vec![
+            laser("L1", LaserModel::M5L10, -30.0, 1.0, [1.0, 3.0]),
+            laser("L2", LaserModel::M52L2, 30.0, 0.0, [0.0, 5.0]),
+        ],
+    }
+}
+
+/// Flange orientation with the tool pointing down and yawed by `yaw` (rad):
+/// z₆ along −z, x₆ at `yaw` from base x.
+pub fn down(yaw_rad: f64) -> Matrix3<f64> {
+    rot_z(yaw_rad) * rot_x(std::f64::consts::PI)
+}
+
+/// Joint values near which the arm reaches a pose above the plate with the
+/// tool down: elbow up, wrist normal or flipped.
+fn reference_q(flipped: bool) -> Vec<f64> {
+    let d = std::f64::consts::PI / 180.0;
+    if flipped {
+        vec![0.0, -60.0 * d, 60.0 * d, 180.0 * d, 30.0 * d, 180.0 * d]
+    } else {
+        vec![0.0, -60.0 * d, 60.0 * d, 0.0, -30.0 * d, 0.0]
+    }
+}
+
+/// Nominal joint values for the commanded camera poses of one line, by
+/// inverse kinematics: first along a path from a reference configuration
+/// to the start (so the chosen wrist configuration is kept), then from each
+/// step to the next.
+pub fn line_joints(robot: &Robot, line: &LineDesign) -> Result<Vec<Vec<f64>>, IkError> {
+    let r = down(line.yaw_deg.to_radians());
+    let start = Vector3::from(line.start_m);
+    let mut q = reference_q(line.wrist_flipped);
+    let from = robot.tool_pose(&q).map_err(|_| IkError::NonFinite)?;
+    // Continuation from the reference pose to the start pose.
+    let w = crate::robot::ik::rotation_vector(&(r * from.r.transpose()));
+    for i in 1..=40 {
+        let f = i as f64 / 40.0;
+        let rot = nalgebra::Rotation3::from_scaled_axis(w * f).into_inner() * from.r;
+        let target = Frame {
+            r: rot,
+            p: from.p + (start - from.p) * f,
+        };
+        q = solve_pose(robot, &target, &q)?;
+    }
+    let dir = match line.axis {
+        Axis::X => Vector3::x(),
+        Axis::Y => Vector3::y(),
+    };
+    let mut out = Vec::with_capacity(line.steps + 1);
+    for k in 0..=line.steps {
+        let target = Frame {
+            r,
+            p: start + dir * (line.step_mm * 1e-3 * k as f64),
+        };
+        q = solve_pose(robot, &target, &q)?;
+        out.push(q.clone());
+    }
+    Ok(out)
+}
+
+/// Maps a design to the relative steps `observe` needs: per step, the joint
+/// values before and after (nominal IK), no measurements.
+pub fn design_joints(robot: &Robot, design: &Design) -> Result<Vec<Vec<Vec<f64>>>, IkError> {
+    design.lines.iter().map(|l| line_joints(robot, l)).collect()
+}
+
+/// The robot with `errors` (in the order of `set`) added.
+pub fn actual_robot(nominal: &Robot, set: &ParamSet, errors: &[f64]) -> Option<Robot> {
+    nominal.perturbed(set, errors).ok()
+}
+
+/// What the camera of an actual pose sees: the ruler graduation nearest
+/// the image centre, where its foot on the edge appears (px) and the
+/// scene's edge angle.
+#[derive(Clone, Copy, Debug)]
+pub struct View {
+    /// The graduation's number on the ruler (along the ruler's direction).
+    pub graduation: i64,
+    /// Its foot in the image (px).
+    pub intersection_px: [f64; 2],
+    /// Edge direction in the image, with the ruler on its +90° side (deg).
+    pub angle_deg: f64,
+    /// Height of the camera point above the ruler plane (m): defocus.
+    pub defocus_m: f64,
+}
+
+/// A ruler placed on the plate: graduation 0's foot `origin_m`, numbers
+/// growing along `along`, the ruler body on the side `into`.
+#[derive(Clone, Copy, Debug)]
+pub struct RulerPlacement {
+    /// Foot of graduation 0 (base, m).
+    pub origin_m: Vector3<f64>,
+    /// Direction of growing graduation numbers (base, unit, horizontal).
+    pub along: Vector3<f64>,
+    /// Direction into the ruler (base, unit, horizontal).
+    pub into: Vector3<f64>,
+    /// Pitch (m).
+    pub pitch_m: f64,
+}
+
+impl RulerPlacement {
+    /// What the camera at `pose` (actual camera point and flange rotation)
+    /// with image axes `u_f`, `v_f` (flange frame) sees, for a camera of
+    /// `camera` (true magnification).
+    pub fn view(
+        &self,
+        pose: &Frame,
+        u_f: &Vector3<f64>,
+        v_f: &Vector3<f64>,
+        camera: &Camera,
+    ) -> View {
+        let u = pose.r * u_f;
+        let v = pose.r * v_f;
+        let rel = pose.p - self.origin_m;
+        let j = (rel.dot(&self.along) / self.pitch_m).round() as i64;
+        let foot = self.origin_m + self.along * (j as f64 * self.pitch_m);
+        let d = foot - pose.p;
+        let [pw, ph] = camera.pixel_um();
+        let [fw, fh] = camera.field_um();
+        let x_um = fw / 2.0 + 1e6 * u.dot(&d);
+        let y_um = fh / 2.0 + 1e6 * v.dot(&d);
+        // Scene convention: the ruler on the +90° side of the edge
+        // direction t, i.e. n = (−t_y, t_x); so t = (n_y, −n_x).
+        let n_img = [u.dot(&self.into), v.dot(&self.into)];
+        let t = [n_img[1], -n_img[0]];
+        View {
+            graduation: j,
+            intersection_px: [x_um / pw, y_um / ph],
+            angle_deg: t[1].atan2(t[0]).to_degrees(),
+            defocus_m: rel.z,
+        }
+    }
+
+    /// The scene's mark number for graduation `j` seen in a view whose
+    /// edge direction is `angle_deg`: the scene numbers marks along its t,
+    /// which is the ruler's direction or its opposite.
+    pub fn scene_index(
+        &self,
+        j: i64,
+        pose: &Frame,
+        u_f: &Vector3<f64>,
+        v_f: &Vector3<f64>,
+        angle_deg: f64,
+    ) -> i64 {
+        let u = pose.r * u_f;
+        let v = pose.r * v_f;
+        let a = [u.dot(&self.along), v.dot(&self.along)];
+        let t = [angle_deg.to_radians().cos(), angle_deg.to_radians().sin()];
+        if a[0] * t[0] + a[1] * t[1] >= 0.0 {
+            j
+        } else {
+            -j
+        }
+    }
+}
+
+/// Options of a synthetic campaign.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SynthOptions {
+    /// The DH errors of the actual robot, in the order of the 24 geometric
+    /// parameters (rad, m); the paper's Table 3 "assigned" by default.
+    pub errors: Vec<f64>,
+    /// The lens's true magnification (the nominal is 2.0): the measurement
+    /// must find it from the mark spacing.
+    pub true_magnification: f64,
+    /// Edge blur at focus (σ, px).
+    pub blur_px: f64,
+    /// Defocus blur: σ grows by this many µm per µm of height error.
+    pub defocus_um_per_um: f64,
+    /// Fine cells per pixel side in the renderer (exact area coverage).
+    pub supersample: usize,
+    /// Seed of every random number.
+    pub seed: u64,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions {
+            errors: crate::synth::paper::ASSIGNED.to_vec(),
+            true_magnification: 2.006,
+            blur_px: 1.0,
+            defocus_um_per_um: 0.06,
+            supersample: 2,
+            seed: 1,
+        }
+    }
+}
+
+/// The truth of one step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrueStep {
+    /// Line name.
+    pub line: String,
+    /// Step number k (frames k → k+1).
+    pub step: usize,
+    /// Actual minus nominal move: x, y of the camera point, z of the laser
+    /// point (µm).
+    pub error_um: [f64; 3],
+}
+
+/// What `truth.json` holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CampaignTruth {
+    /// The design.
+    pub design: Design,
+    /// Parameter names, in the order of `errors`.
+    pub parameters: Vec<String>,
+    /// The assigned errors (rad, m).
+    pub errors: Vec<f64>,
+    /// The lens's true magnification.
+    pub true_magnification: f64,
+    /// Per step.
+    pub steps: Vec<TrueStep>,
+    /// Largest height error of the camera point against the ruler plane
+    /// (µm): the defocus the frames carry.
+    pub max_defocus_um: f64,
+}
+
+/// Why a synthetic campaign could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    /// A line cannot be reached.
+    #[error("line `{line}`: {source}")]
+    Ik {
+        /// Line name.
+        line: String,
+        /// The failure.
+        source: IkError,
+    },
+    /// A frame could not be rendered.
+    #[error("line `{line}` frame {frame}: {problem}")]
+    Render {
+        /// Line name.
+        line: String,
+        /// Frame number.
+        frame: usize,
+        /// What went wrong.
+        problem: String,
+    },
+    /// Wrong options.
+    #[error("synthetic campaign: {0}")]
+    Options(String),
+    /// Output could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::io::WriteError),
+}
+
+/// Writes a synthetic campaign into `out`: `manifest.toml`, `robot.toml`,
+/// per line `<line>/frames/*.png`, `<line>/lasers.csv`,
+/// `<line>/controller.csv`, and `truth.json`. Returns the truth.
+pub fn synthesize(
+    out: &std::path::Path,
+    design: &Design,
+    options: &SynthOptions,
+) -> Result<CampaignTruth, SynthError> {
+    use crate::controller::{row_from_pose, write_controller_csv};
+    use crate::io::write_atomic;
+    use crate::laser::volts_for_height;
+    use crate::optics::RulerSpec;
+    use crate::synth::ruler::{Psf, RulerScene, render};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use rayon::prelude::*;
+
+    let nominal = crate::robot::preset::kr15_2();
+    let set = ParamSet::geometric(&nominal);
+    if options.errors.len() != set.len() {
+        return Err(SynthError::Options(format!(
+            "{} errors given for {} parameters",
+            options.errors.len(),
+            set.len()
+        )));
+    }
+    let actual = actual_robot(&nominal, &set, &options.errors)
+        .ok_or_else(|| SynthError::Options("errors make the robot non-finite".into()))?;
+    let head = default_head();
+    let ruler = RulerSpec::default();
+    let true_camera = Camera {
+        magnification: options.true_magnification,
+        ..Camera::default()
+    };
+    let u_f = Vector3::from(head.camera_u_axis);
+    let v_f = Vector3::from(head.camera_v_axis);
+    let cam_pt = head.camera_point_m();
+    let las_pt = head.laser_point_m();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(options.seed ^ 0xca3a_16e5);
+    let mut truth_steps = Vec::new();
+    let mut max_defocus: f64 = 0.0;
+    let mut manifest_lines = Vec::new();
+    for (li, line) in design.lines.iter().enumerate() {
+        let qs = line_joints(&nominal, line).map_err(|source| SynthError::Ik {
+            line: line.name.clone(),
+            source,
+        })?;
+        let dir = out.join(&line.name);
+        let frames_dir = dir.join("frames");
+        std::fs::create_dir_all(&frames_dir).map_err(|source| crate::io::WriteError {
+            path: frames_dir.clone(),
+            source,
+        })?;
+        // The engineer lays the ruler so that its edge passes just beside
+        // the first frame's camera point, graduations growing with the
+        // motion, the body on the +90° side (base z up); and focuses there.
+        let axis = line.axis.unit();
+        let along = axis * line.step_mm.signum();
+        let into = Vector3::z().cross(&along);
+        let pose0 = actual
+            .tool_pose(&qs[0])
+            .map_err(|e| SynthError::Options(e.to_string()))?;
+        let placement = RulerPlacement {
+            // Edge 60 µm from the camera point, graduation 0 0.2 mm behind.
+            origin_m: pose0.p - into * 60e-6 - along * 0.2e-3,
+            along,
+            into,
+            pitch_m: ruler.pitch_mm * 1e-3,
+        };
+        let flat_z = actual
+            .point(&qs[0], &las_pt)
+            .map_err(|e| SynthError::Options(e.to_string()))?
+            .z;
+        let mut scenes = Vec::new();
+        let mut laser_csv = String::from("frame,v1,v2\n");
+        let mut log = Vec::new();
+        // Actual and nominal camera and laser points of the previous frame.
+        let mut prev: Option<[Vector3<f64>; 4]> = None;
+        for (k, q) in qs.iter().enumerate() {
+            let name = format!("frame_{k:04}.png");
+            let pose = actual
+                .tool_pose(q)
+                .map_err(|e| SynthError::Options(e.to_string()))?;
+            let npose = nominal
+                .tool_pose(q)
+                .map_err(|e| SynthError::Options(e.to_string()))?;
+            let view = placement.view(&pose, &u_f, &v_f, &true_camera);
+            max_defocus = max_defocus.max(view.defocus_m.abs() * 1e6);
+            let defocus_um = options.defocus_um_per_um * view.defocus_m.abs() * 1e6;
+            let sigma_um = (options.blur_px * true_camera.pixel_um()[0]).hypot(defocus_um);
+            let mut scene = RulerScene::centred(&true_camera);
+            scene.intersection_px = view.intersection_px;
+            scene.angle_deg = view.angle_deg;
+            scene.centre_index =
+                placement.scene_index(view.graduation, &pose, &u_f, &v_f, view.angle_deg);
+            scene.psf = Psf::Gaussian { sigma_um };
+            scene.ruler_dn = 150.0;
+            scene.gradient_per_mm = [0.01, -0.005];
+            scene.seed = options.seed.wrapping_mul(1_000_003) ^ ((li as u64) << 20) ^ k as u64;
+            scene.supersample = options.supersample;
+            scenes.push((name.clone(), scene));
+            // Lasers: the distance to the flat grows as the head rises.
+            let mut volts = Vec::new();
+            for l in &head.lasers {
+                let spot = actual
+                    .point(q, &Vector3::from(l.position_m()))
+                    .map_err(|e| SynthError::Options(e.to_string()))?;
+                let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
+                let noise = Normal::new(0.0, l.sigma_mm())
+                    .map_err(|e| SynthError::Options(e.to_string()))?;
+                let h = mid + 1e3 * (spot.z - flat_z) + noise.sample(&mut rng);
+                volts.push(volts_for_height(l, h));
+            }
+            laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", volts[0], volts[1]));
+            log.push(row_from_pose(&name, q, &npose));
+            // The truth of the step just made.
+            let a_c = pose.p;
+            let a_l = actual
+                .point(q, &las_pt)
+                .map_err(|e| SynthError::Options(e.to_string()))?;
+            let n_c = nominal
+                .point(q, &cam_pt)
+                .map_err(|e| SynthError::Options(e.to_string()))?;
+            let n_l = nominal
+                .point(q, &las_pt)
+                .map_err(|e| SynthError::Options(e.to_string()))?;
+            if let Some([pa_c, pa_l, pn_c, pn_l]) = prev {
+                let ec = (a_c - pa_c) - (n_c - pn_c);
+                let el = (a_l - pa_l) - (n_l - pn_l);
+                truth_steps.push(TrueStep {
+                    line: line.name.clone(),
+                    step: k - 1,
+                    error_um: [ec.x * 1e6, ec.y * 1e6, el.z * 1e6],
+                });
+            }
+            prev = Some([a_c, a_l, n_c, n_l]);
+        }
+        let ruler_ref = &ruler;
+        let cam_ref = &true_camera;
+        scenes
+            .par_iter()
+            .enumerate()
+            .map(|(k, (name, scene))| {
+                let (img, _) =
+                    render(cam_ref, ruler_ref, scene).map_err(|e| SynthError::Render {
+                        line: line.name.clone(),
+                        frame: k,
+                        problem: e.to_string(),
+                    })?;
+                let mut png = Vec::new();
+                img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+                    .map_err(|e| SynthError::Render {
+                        line: line.name.clone(),
+                        frame: k,
+                        problem: e.to_string(),
+                    })?;
+                write_atomic(&frames_dir.join(name), &png)?;
+                Ok(())
+            })
+            .collect::<Result<Vec<()>, SynthError>>()?;
+        write_atomic(&dir.join("lasers.csv"), laser_csv.as_bytes())?;
+        write_atomic(
+            &dir.join("controller.csv"),
+            write_controller_csv(&log).as_bytes(),
+        )?;
+        manifest_lines.push(crate::campaign::LineSpec {
+            name: line.name.clone(),
+            axis: line.axis,
+            step_mm: line.step_mm,
+            frames: format!("{}/frames", line.name).into(),
+            lasers: format!("{}/lasers.csv", line.name).into(),
+            controller: format!("{}/controller.csv", line.name).into(),
+        });
+    }
+    write_atomic(
+        &out.join("robot.toml"),
+        crate::robot::file::robot_to_toml(&nominal).as_bytes(),
+    )?;
+    let manifest = crate::campaign::Manifest {
+        robot: "robot.toml".into(),
+        camera: None,
+        ruler: None,
+        head,
+        lines: manifest_lines,
+    };
+    let manifest = format!(
+        "# Synthetic campaign `{}` (seed {}). Paths are relative to this file.\n{}",
+        design.name,
+        options.seed,
+        toml::to_string(&manifest).map_err(|e| SynthError::Options(e.to_string()))?
+    );
+    write_atomic(&out.join("manifest.toml"), manifest.as_bytes())?;
+    let truth = CampaignTruth {
+        design: design.clone(),
+        parameters: set.names(),
+        errors: options.errors.clone(),
+        true_magnification: options.true_magnification,
+        steps: truth_steps,
+        max_defocus_um: max_defocus,
+    };
+    let json =
+        serde_json::to_string_pretty(&truth).map_err(|e| SynthError::Options(e.to_string()))?;
+    write_atomic(&out.join("truth.json"), json.as_bytes())?;
+    Ok(truth)
+}
