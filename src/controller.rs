@@ -7,7 +7,7 @@
 //! model and the axis values cannot be used as the joint values ψ as they
 //! are.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -19,66 +19,9 @@ use crate::robot::{Robot, RobotError};
 /// Errors of controller logs.
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
-    /// The file cannot be opened or read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// The header line lacks a column or has one that does not belong.
-    #[error("{path}, line {line}: {problem}")]
-    Header {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the header.
-        line: usize,
-        /// Which column is missing, unknown or repeated.
-        problem: String,
-    },
-    /// A row that cannot be read (wrong number of fields, empty field).
-    #[error("{path}, line {line}: {problem}")]
-    Malformed {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the row.
-        line: usize,
-        /// What is wrong.
-        problem: String,
-    },
-    /// A field that is not a number.
-    #[error("{path}, line {line}, column {column}: `{text}` is not a number")]
-    NotANumber {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the row.
-        line: usize,
-        /// Column name, e.g. `A3` or `X`.
-        column: String,
-        /// The offending text.
-        text: String,
-    },
-    /// A value that is NaN or infinite.
-    #[error("{path}, line {line}, column {column}: `{text}` is not a finite value")]
-    NonFinite {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the row.
-        line: usize,
-        /// Column name.
-        column: String,
-        /// The offending text.
-        text: String,
-    },
-    /// A file without data rows.
-    #[error("{path}, line {line}: the file has no data rows")]
-    Empty {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line where the first row was expected.
-        line: usize,
-    },
+    /// The CSV file cannot be used (file, line, column and what).
+    #[error(transparent)]
+    Csv(#[from] crate::laser::table::CsvError),
     /// Forward kinematics refused a row's axis values.
     #[error("line {line}: {source}")]
     Robot {
@@ -95,38 +38,6 @@ pub enum ControllerError {
         /// The value given.
         value: f64,
     },
-}
-
-impl ControllerError {
-    fn from_problem(path: &Path, p: table::Problem) -> Self {
-        let path = path.to_path_buf();
-        match p {
-            table::Problem::Io(source) => ControllerError::Io { path, source },
-            table::Problem::Header { line, problem } => ControllerError::Header {
-                path,
-                line,
-                problem,
-            },
-            table::Problem::Malformed { line, problem } => ControllerError::Malformed {
-                path,
-                line,
-                problem,
-            },
-            table::Problem::NotANumber { line, column, text } => ControllerError::NotANumber {
-                path,
-                line,
-                column,
-                text,
-            },
-            table::Problem::NonFinite { line, column, text } => ControllerError::NonFinite {
-                path,
-                line,
-                column,
-                text,
-            },
-            table::Problem::Empty { line } => ControllerError::Empty { path, line },
-        }
-    }
 }
 
 /// The numeric columns of a log, in the order of [`ControllerRow`]'s fields.
@@ -178,8 +89,10 @@ pub fn read_controller_csv(path: &Path) -> Result<Vec<ControllerRow>, Controller
             format!("unknown column `{c}` (expected frame, A1–A6, X, Y, Z, A, B, C)")
         }
     };
-    let rows = table::read(path, &COLUMNS, &unknown)
-        .map_err(|p| ControllerError::from_problem(path, p))?;
+    let rows = table::read(path, &COLUMNS, &unknown).map_err(|problem| table::CsvError {
+        path: path.to_path_buf(),
+        problem,
+    })?;
     Ok(rows
         .into_iter()
         .map(|r| {

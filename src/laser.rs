@@ -9,75 +9,18 @@
 //! camera frame; every problem is reported with the file, the 1-based line
 //! and the column.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub(crate) mod table;
+pub mod table;
 
 /// Errors of laser files and readings.
 #[derive(Debug, thiserror::Error)]
 pub enum LaserError {
-    /// The file cannot be opened or read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// The header line lacks a column or has one that does not belong.
-    #[error("{path}, line {line}: {problem}")]
-    Header {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the header.
-        line: usize,
-        /// Which column is missing, unexpected or repeated.
-        problem: String,
-    },
-    /// A row that cannot be read (wrong number of fields, empty field).
-    #[error("{path}, line {line}: {problem}")]
-    Malformed {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the row.
-        line: usize,
-        /// What is wrong.
-        problem: String,
-    },
-    /// A field that is not a number.
-    #[error("{path}, line {line}, column {column}: `{text}` is not a number")]
-    NotANumber {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the row.
-        line: usize,
-        /// Column name from the header.
-        column: String,
-        /// The offending text.
-        text: String,
-    },
-    /// A voltage that is NaN or infinite.
-    #[error("{path}, line {line}, column {column}: `{text}` is not a finite voltage")]
-    NonFinite {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the row.
-        line: usize,
-        /// Column name from the header.
-        column: String,
-        /// The offending text.
-        text: String,
-    },
-    /// A file without data rows.
-    #[error("{path}, line {line}: the file has no data rows")]
-    Empty {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line where the first row was expected.
-        line: usize,
-    },
+    /// The CSV file cannot be used (file, line, column and what).
+    #[error(transparent)]
+    Csv(#[from] crate::laser::table::CsvError),
     /// Readings and sensor descriptions do not pair up.
     #[error("{got} laser readings for {expected} sensors")]
     SensorCount {
@@ -86,38 +29,6 @@ pub enum LaserError {
         /// Readings given.
         got: usize,
     },
-}
-
-impl LaserError {
-    fn from_problem(path: &Path, p: table::Problem) -> Self {
-        let path = path.to_path_buf();
-        match p {
-            table::Problem::Io(source) => LaserError::Io { path, source },
-            table::Problem::Header { line, problem } => LaserError::Header {
-                path,
-                line,
-                problem,
-            },
-            table::Problem::Malformed { line, problem } => LaserError::Malformed {
-                path,
-                line,
-                problem,
-            },
-            table::Problem::NotANumber { line, column, text } => LaserError::NotANumber {
-                path,
-                line,
-                column,
-                text,
-            },
-            table::Problem::NonFinite { line, column, text } => LaserError::NonFinite {
-                path,
-                line,
-                column,
-                text,
-            },
-            table::Problem::Empty { line } => LaserError::Empty { path, line },
-        }
-    }
 }
 
 /// The sensor types of the measurement head.
@@ -271,8 +182,10 @@ pub fn read_laser_csv(path: &Path, sensors: usize) -> Result<Vec<LaserRow>, Lase
         format!("frame, v1..v{sensors}")
     };
     let unknown = |c: &str| format!("unexpected column `{c}` (expected {expected})");
-    let rows =
-        table::read(path, &columns, &unknown).map_err(|p| LaserError::from_problem(path, p))?;
+    let rows = table::read(path, &columns, &unknown).map_err(|problem| table::CsvError {
+        path: path.to_path_buf(),
+        problem,
+    })?;
     Ok(rows
         .into_iter()
         .map(|r| LaserRow {

@@ -17,10 +17,18 @@
 //! 4. [`ruler`] — one frame: the centre graduation mark's line intersected
 //!    with the ruler edge's line, sub-pixel, in µm, with its uncertainty;
 //!    debug overlays; folder batches.
-//! 5. [`synth`] — synthetic data: the paper's simulated experiment, and
-//!    honest synthetic ruler frames with their truth.
-//! 6. [`report`] — text and JSON for people and files ([`io`] writes files
-//!    atomically for every stage).
+//! 5. [`laser`], [`controller`] — laser voltages to heights; the
+//!    controller's log of axis angles and computed poses.
+//! 6. [`campaign`] — the manifest and loading a campaign's files.
+//! 7. [`fuse`] — per step, the measured move against the computed one: the
+//!    relative position errors in the base frame, with σ.
+//! 8. [`pipeline`] — a whole run: measure, fuse, identify, write;
+//!    [`observe`] — what a campaign design can identify, before measuring.
+//! 9. [`synth`] — synthetic data: the paper's simulated experiment, honest
+//!    synthetic ruler frames with their truth, and whole synthetic
+//!    campaigns (nominal inverse kinematics, actual poses with DH errors).
+//! 10. [`report`] — text and JSON for people and files ([`io`] writes files
+//!     atomically for every stage).
 //!
 //! # Conventions
 //!

@@ -338,18 +338,20 @@ fn design(name: &str) -> anyhow::Result<campaign_synth::Design> {
 
 fn synth_campaign(out: &Path, seed: u64, name: &str) -> anyhow::Result<()> {
     let d = design(name)?;
+    let t0 = std::time::Instant::now();
     let options = campaign_synth::SynthOptions {
         seed,
         ..Default::default()
     };
     let truth = campaign_synth::synthesize(out, &d, &options)?;
     println!(
-        "wrote campaign `{}` to {}: {} lines, {} steps (largest defocus {:.0} µm)",
+        "wrote campaign `{}` to {}: {} lines, {} steps (largest defocus {:.0} µm) in {:.2} s",
         d.name,
         out.display(),
         d.lines.len(),
         truth.steps.len(),
-        truth.max_defocus_um
+        truth.max_defocus_um,
+        t0.elapsed().as_secs_f64()
     );
     Ok(())
 }

@@ -12,6 +12,7 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{CampaignError, default_points, load};
+use crate::identify::relative::{NOISE_RULE, typical_errors};
 use crate::identify::{
     ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
     RelativeStep, identifiability,
@@ -33,22 +34,31 @@ pub struct ObserveReport {
     pub rows: usize,
     /// Unknowns (the 24 DH parameters).
     pub unknowns: usize,
-    /// Rank of the design.
+    /// Rank of the design with the noise a real campaign has: directions
+    /// fixed to a tenth of a typical error (1 mrad, 0.1 mm) by rows of σ
+    /// 0.04 µm (x, y from the frames) and 0.8 µm (z from the lasers).
     pub rank: usize,
-    /// Rank that relative moves of the same points reach at all (random
-    /// pose pairs).
+    /// The same for random pose pairs of the same points: what relative
+    /// position moves can reach at that noise.
     pub max_rank: usize,
+    /// Structural rank of the design (relative cut 1e-6, unit-norm
+    /// columns: exact arithmetic).
+    pub structural_rank: usize,
+    /// Structural rank of random pose pairs: what relative position moves
+    /// of these points can ever see.
+    pub structural_max_rank: usize,
+    /// Rank at the noise and structural of random pairs of poses this head
+    /// can take (tool down, any yaw, height, place on the plate, either
+    /// wrist): what any design with these straight edges can reach.
+    pub reachable_rank: [usize; 2],
     /// Parameters the design determines alone.
     pub identified: Vec<String>,
     /// What it cannot see, by name.
     pub null_space: Vec<String>,
     /// O1–O5 over the kept directions.
     pub observability: Observability,
-    /// Rank at the relative cuts 1e-6, 1e-4, 1e-3 of the design, and of
-    /// the random pose pairs: how many directions survive the noise a real
-    /// campaign has (the run's default cut is 1e-3).
-    pub rank_at_cuts: Vec<(f64, usize, usize)>,
-    /// Singular values of the design (unit-norm columns), descending.
+    /// Singular values of the design (typical-error columns, rows in σ),
+    /// descending.
     pub singular_values: Vec<f64>,
 }
 
@@ -66,21 +76,24 @@ pub enum ObserveError {
     Identify(#[from] IdentifyError),
 }
 
+/// σ of a step's x, y (two frame fits) and z (two laser pairs) (m).
+const SIGMA_XY_M: f64 = 0.04e-6;
+const SIGMA_Z_M: f64 = 0.8e-6;
+
 fn rows_for(points: usize) -> Vec<RelativeRow> {
-    let mut rows = Vec::new();
-    for (point, c) in [
-        (0, Component::X),
-        (0, Component::Y),
-        (points - 1, Component::Z),
-    ] {
-        rows.push(RelativeRow {
-            point,
-            component: c,
-            measured_m: 0.0,
-            sigma_m: 1e-6,
-        });
-    }
-    rows
+    [
+        (0, Component::X, SIGMA_XY_M),
+        (0, Component::Y, SIGMA_XY_M),
+        (points - 1, Component::Z, SIGMA_Z_M),
+    ]
+    .into_iter()
+    .map(|(point, component, sigma_m)| RelativeRow {
+        point,
+        component,
+        measured_m: 0.0,
+        sigma_m,
+    })
+    .collect()
 }
 
 /// Rank and report of `steps` for the two head points.
@@ -88,6 +101,7 @@ fn analyse(
     robot: &Robot,
     points: &[Vector3<f64>],
     steps: &[RelativeStep],
+    structural: bool,
 ) -> Result<crate::identify::Identifiability, IdentifyError> {
     let set = ParamSet::geometric(robot);
     let problem = RelativeProblem {
@@ -97,24 +111,35 @@ fn analyse(
         steps,
     };
     let f = problem.factor(&vec![0.0; set.len()])?;
-    identifiability(
-        &f,
-        &set.names(),
-        &RankRule::Relative(CUT),
-        &ColumnScaling::UnitNorm,
-        Some(1.0),
-    )
+    if structural {
+        identifiability(
+            &f,
+            &set.names(),
+            &RankRule::Relative(CUT),
+            &ColumnScaling::UnitNorm,
+            Some(1.0),
+        )
+    } else {
+        identifiability(
+            &f,
+            &set.names(),
+            &NOISE_RULE,
+            &ColumnScaling::Given(typical_errors(&set)),
+            Some(1.0),
+        )
+    }
 }
 
 /// The rank relative moves of `points` allow: 2 000 random pose pairs over
 /// the joint ranges (seeded).
 pub fn max_rank(robot: &Robot, points: &[Vector3<f64>]) -> Result<usize, IdentifyError> {
-    Ok(random_pairs(robot, points)?.rank)
+    Ok(random_pairs(robot, points, true)?.rank)
 }
 
 fn random_pairs(
     robot: &Robot,
     points: &[Vector3<f64>],
+    structural: bool,
 ) -> Result<crate::identify::Identifiability, IdentifyError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0b5e_47e5);
     let mut q = || -> Vec<f64> {
@@ -129,12 +154,60 @@ fn random_pairs(
             rows: rows_for(points.len()),
         })
         .collect();
-    analyse(robot, points, &steps)
+    analyse(robot, points, &steps, structural)
 }
 
-fn rank_at(s: &[f64], cut: f64) -> usize {
-    let s1 = s.first().copied().unwrap_or(0.0);
-    s.iter().filter(|&&x| x > cut * s1).count()
+/// 240 random poses the head can take over the plate (tool down, any yaw,
+/// heights 0–0.45 m, either wrist), each paired with four others.
+fn reachable_pairs(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+) -> Result<Vec<RelativeStep>, ObserveError> {
+    use crate::campaign::Axis;
+    use crate::synth::campaign::{LineDesign, line_joints};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ea_c4ab);
+    let mut qs = Vec::new();
+    for _ in 0..5000 {
+        if qs.len() >= 240 {
+            break;
+        }
+        let line = LineDesign {
+            name: "random".into(),
+            axis: Axis::X,
+            start_m: [
+                rng.random_range(0.6..1.2),
+                rng.random_range(-0.4..0.4),
+                rng.random_range(0.0..0.45),
+            ],
+            steps: 0,
+            step_mm: 10.0,
+            yaw_deg: rng.random_range(0.0..360.0),
+            wrist_flipped: rng.random_range(0.0..1.0) < 0.5,
+            yaw_swing_deg: 0.0,
+        };
+        // Poses out of reach are skipped: the design space is what the arm
+        // reaches.
+        if let Ok(q) = line_joints(robot, &line) {
+            qs.extend(q);
+        }
+    }
+    if qs.len() < 20 {
+        return Err(ObserveError::Ik(format!(
+            "only {} of 5000 random poses over the plate are reachable",
+            qs.len()
+        )));
+    }
+    let mut steps = Vec::new();
+    for i in 0..qs.len() {
+        for k in 1..=4 {
+            steps.push(RelativeStep {
+                q_from_rad: qs[i].clone(),
+                q_to_rad: qs[(i + 7 * k) % qs.len()].clone(),
+                rows: rows_for(points.len()),
+            });
+        }
+    }
+    Ok(steps)
 }
 
 fn report(
@@ -143,18 +216,16 @@ fn report(
     points: &[Vector3<f64>],
     steps: &[RelativeStep],
 ) -> Result<ObserveReport, IdentifyError> {
-    let id = analyse(robot, points, steps)?;
-    let random = random_pairs(robot, points)?;
-    let rank_at_cuts = [1e-6, 1e-4, 1e-3]
-        .iter()
-        .map(|&c| {
-            (
-                c,
-                rank_at(&id.singular_values, c),
-                rank_at(&random.singular_values, c),
-            )
-        })
-        .collect();
+    let id = analyse(robot, points, steps, false)?;
+    let exact = analyse(robot, points, steps, true)?;
+    let random = random_pairs(robot, points, false)?;
+    let random_exact = random_pairs(robot, points, true)?;
+    let reach =
+        reachable_pairs(robot, points).map_err(|e| IdentifyError::BadRankRule(e.to_string()))?;
+    let reachable_rank = [
+        analyse(robot, points, &reach, false)?.rank,
+        analyse(robot, points, &reach, true)?.rank,
+    ];
     Ok(ObserveReport {
         design: name.to_string(),
         steps: steps.len(),
@@ -162,6 +233,9 @@ fn report(
         unknowns: id.parameters.len(),
         rank: id.rank,
         max_rank: random.rank,
+        structural_rank: exact.rank,
+        structural_max_rank: random_exact.rank,
+        reachable_rank,
         identified: id
             .identified_names()
             .iter()
@@ -169,7 +243,6 @@ fn report(
             .collect(),
         null_space: id.null_space.iter().map(|c| c.text.clone()).collect(),
         observability: id.observability,
-        rank_at_cuts,
         singular_values: id.singular_values.clone(),
     })
 }
@@ -219,14 +292,20 @@ pub fn from_manifest(path: &Path) -> Result<ObserveReport, ObserveError> {
 pub fn report_text(r: &ObserveReport) -> String {
     let mut t = format!(
         "design {}: {} steps, {} rows (x, y of the camera point, z of the laser point)\n\
-         rank {} of {} DH parameters (cut {CUT:e} on unit-norm columns); relative position moves of these points allow at most {} (random pose pairs)\n",
-        r.design, r.steps, r.rows, r.rank, r.unknowns, r.max_rank
+         at the measurement noise (directions fixed to 0.1 of a typical error, 1 mrad / 0.1 mm): rank {} of {}; relative position moves of these points reach {} (random pose pairs)\n\
+         in exact arithmetic (cut {CUT:e}, unit-norm columns): rank {}; random pose pairs {}\n\
+         poses this head can take (tool down, any yaw, height, place, wrist), random pairs: {} at the noise, {} exact\n",
+        r.design,
+        r.steps,
+        r.rows,
+        r.rank,
+        r.unknowns,
+        r.max_rank,
+        r.structural_rank,
+        r.structural_max_rank,
+        r.reachable_rank[0],
+        r.reachable_rank[1]
     );
-    for (c, d, m) in &r.rank_at_cuts {
-        t.push_str(&format!(
-            "  at cut {c:e}: design rank {d}, random pose pairs {m}\n"
-        ));
-    }
     t.push_str(&format!(
         "determined alone: {}\n",
         if r.identified.is_empty() {
@@ -236,7 +315,7 @@ pub fn report_text(r: &ObserveReport) -> String {
         }
     ));
     t.push_str(&format!(
-        "not identifiable ({} combinations):\n",
+        "not identifiable at the noise ({} combinations):\n",
         r.null_space.len()
     ));
     for c in &r.null_space {

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::campaign::Campaign;
 use crate::fuse::{FuseSetup, StepRecord, campaign_magnification, fuse_line, relative_steps};
+use crate::identify::relative::{NOISE_RULE, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
     RelativeProblem, RelativeStep, identifiability, iterate,
@@ -91,6 +92,9 @@ pub struct RunSummary {
     /// Per line: does the controller log agree with nominal forward
     /// kinematics of its axis angles?
     pub log_checks: Vec<String>,
+    /// Wall time of the stages (s): frames (decode + measure), fusion,
+    /// identification (with the report).
+    pub stage_seconds: [f64; 3],
 }
 
 /// Everything a run produced.
@@ -115,7 +119,8 @@ pub struct RunOptions {
     pub overlays: bool,
     /// Progress bar.
     pub progress: bool,
-    /// Rank rule of the identification (unit-norm columns).
+    /// Rank rule of the identification, on columns scaled by
+    /// [`typical_errors`].
     pub rank_rule: RankRule,
 }
 
@@ -124,16 +129,16 @@ impl Default for RunOptions {
         RunOptions {
             overlays: false,
             progress: false,
-            rank_rule: RankRule::Relative(1e-3),
+            rank_rule: NOISE_RULE,
         }
     }
 }
 
 /// The iteration settings of a campaign identification.
-pub fn iterate_options(rule: &RankRule) -> IterateOptions {
+pub fn iterate_options(rule: &RankRule, set: &ParamSet) -> IterateOptions {
     IterateOptions {
         rank_rule: rule.clone(),
-        scaling: ColumnScaling::UnitNorm,
+        scaling: ColumnScaling::Given(typical_errors(set)),
         fit_tolerance: 0.0,
         step_tolerance: 1e-11,
         max_iterations: 10,
@@ -205,13 +210,19 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         overlays: options.overlays.then(|| out.join("overlays")),
         progress: options.progress,
     };
+    let t0 = std::time::Instant::now();
     let mut all_frames = Vec::new();
     let mut per_line = Vec::new();
     for line in &campaign.lines {
         let results = measure_frames(&line.frames, &campaign.camera, &campaign.ruler, &batch)?;
         per_line.push(results.clone());
-        all_frames.extend(results);
+        // In the campaign's frame list a frame is named with its line.
+        all_frames.extend(results.into_iter().map(|mut r| {
+            r.frame = format!("{}/{}", line.spec.name, r.frame);
+            r
+        }));
     }
+    let t_frames = t0.elapsed().as_secs_f64();
     let ok: Vec<_> = all_frames
         .iter()
         .filter_map(|f| match &f.outcome {
@@ -238,6 +249,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             .collect();
         steps.extend(fuse_line(&setup, line, &frames));
     }
+    let t_fuse = t0.elapsed().as_secs_f64() - t_frames;
     write_atomic(&out.join("frames.csv"), results_csv(&all_frames).as_bytes())?;
     write_atomic(&out.join("steps.csv"), steps_csv(&steps).as_bytes())?;
     let rel = relative_steps(&steps);
@@ -255,7 +267,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         points_m: points.clone(),
         steps: &rel,
     };
-    let iopts = iterate_options(&options.rank_rule);
+    let iopts = iterate_options(&options.rank_rule, &set);
     let report = iterate(&vec![0.0; set.len()], |d| problem.factor(d), &iopts)?;
     let factor = problem.factor(&report.estimate)?;
     let names = set.names();
@@ -280,6 +292,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             identifiable: ident.per_parameter[i].identifiable,
         })
         .collect();
+    let t_identify = t0.elapsed().as_secs_f64() - t_frames - t_fuse;
     let before = rms3(steps.iter().filter(|s| s.used()).map(|s| s.error_um));
     let after = rms3(residuals_um(&calibrated, &set, &points, &rel)?.into_iter());
     let summary = RunSummary {
@@ -322,6 +335,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
                 format!("{}: {verdict}", l.spec.name)
             })
             .collect(),
+        stage_seconds: [t_frames, t_fuse, t_identify],
     };
     let identified = Identified {
         parameters,
@@ -398,6 +412,10 @@ pub fn summary_text(s: &RunSummary) -> String {
         t.push_str(&format!("controller log {c}\n"));
     }
     t.push_str(&format!("magnification measured: {:.5}\n", s.magnification));
+    t.push_str(&format!(
+        "time: frames {:.2} s, fusion {:.3} s, identification {:.3} s\n",
+        s.stage_seconds[0], s.stage_seconds[1], s.stage_seconds[2]
+    ));
     t.push_str(&format!(
         "identification: {} rows, rank {} of {} unknowns, {} iterations ({})\n",
         s.rows, s.rank, s.unknowns, s.iterations, s.termination

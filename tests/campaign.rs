@@ -59,13 +59,47 @@ fn synthetic_campaign_end_to_end() {
         r.summary.rms_before_um,
         r.summary.rms_after_um
     );
+    // The identified errors against the truth, on the directions the
+    // campaign determines: coefficients in the solve's scaling, each within
+    // 3σ of the truth's.
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let rel = straightedge::fuse::relative_steps(&r.steps);
+    let problem = straightedge::identify::RelativeProblem {
+        nominal: &c.robot,
+        set: &set,
+        points_m: straightedge::pipeline::head_points(&c),
+        steps: &rel,
+    };
+    let estimate = &r.identified.iteration.estimate;
+    let f = problem.factor(estimate).unwrap();
+    let opts = straightedge::pipeline::iterate_options(
+        &straightedge::identify::relative::NOISE_RULE,
+        &set,
+    );
+    let sol = straightedge::identify::solve(&f, &opts.rank_rule, &opts.scaling).unwrap();
+    assert_eq!(sol.rank, r.summary.rank);
+    let mut chi2 = 0.0;
+    for k in 0..sol.rank {
+        let v = sol.v.column(k);
+        let coef = |x: &[f64]| -> f64 { (0..x.len()).map(|j| v[j] * x[j] / sol.scale[j]).sum() };
+        let (ce, ct) = (coef(estimate), coef(&truth.errors));
+        let sigma = 1.0 / sol.singular_values[k];
+        chi2 += ((ce - ct) / sigma).powi(2);
+        assert!(
+            (ce - ct).abs() <= 3.0 * sigma,
+            "direction {k}: identified {ce:.5}, truth {ct:.5}, σ {sigma:.5}"
+        );
+    }
+    eprintln!(
+        "identifiable directions: {} , χ² of identified − truth {chi2:.1}",
+        sol.rank
+    );
     // After calibration the residuals are at the measurement noise.
     let sx = r.steps.iter().filter_map(|s| s.sigma_um[0]).sum::<f64>() / r.steps.len() as f64;
     assert!(r.summary.rms_after_um[0] <= 3.0 * sx && r.summary.rms_after_um[1] <= 3.0 * sx);
 }
 
 #[test]
-#[ignore = "not met yet: the held-out line's calibrated residual is 2.3× the measurement noise (limit 2×)"]
 fn held_out_line_is_predicted_by_the_calibration() {
     // Identify from four lines, predict the fifth's moves.
     let dir = tempfile::tempdir().unwrap();
@@ -139,4 +173,63 @@ fn counts_that_disagree_name_the_files() {
         .unwrap_err()
         .to_string();
     assert!(msg.contains("bad.toml") && msg.contains("line"), "{msg}");
+}
+
+#[test]
+fn a_failed_frame_excludes_its_steps_and_is_listed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut d = short_design();
+    d.lines.truncate(1);
+    d.lines[0].steps = 5;
+    synthesize(dir.path(), &d, &SynthOptions::default()).unwrap();
+    std::fs::write(dir.path().join("y1/frames/frame_0002.png"), b"not a png").unwrap();
+    let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
+    assert_eq!(r.summary.frames_failed.len(), 1);
+    assert_eq!(r.summary.frames_failed[0].0, "y1/frame_0002.png");
+    for s in &r.steps {
+        let touches = s.step == 1 || s.step == 2;
+        assert_eq!(s.error_um[0].is_none(), touches, "step {}", s.step);
+        assert!(s.error_um[2].is_some(), "z still measured by the lasers");
+        if touches {
+            assert!(
+                s.excluded.iter().any(|e| e.contains("frame_0002.png")),
+                "{:?}",
+                s.excluded
+            );
+        }
+    }
+    let csv = std::fs::read_to_string(dir.path().join("results/steps.csv")).unwrap();
+    assert!(csv.contains("frame frame_0002.png failed"));
+}
+
+#[test]
+fn observe_the_paper_design_against_a_richer_one() {
+    use straightedge::observe::from_design;
+    use straightedge::synth::campaign::{paper_design, rich_design};
+    let paper = from_design(&paper_design()).unwrap();
+    let rich = from_design(&rich_design()).unwrap();
+    eprintln!(
+        "paper: {} at the noise, {} exact; rich: {} / {}; head-reachable pairs {:?}; any pairs {} / {}",
+        paper.rank,
+        paper.structural_rank,
+        rich.rank,
+        rich.structural_rank,
+        rich.reachable_rank,
+        rich.max_rank,
+        rich.structural_max_rank
+    );
+    // The paper's campaign determines only about ten combinations.
+    assert!((8..=14).contains(&paper.rank), "{}", paper.rank);
+    assert!(paper.rank < paper.reachable_rank[0]);
+    // The richer design reaches what any pose pairs of this head reach.
+    assert_eq!(rich.rank, rich.reachable_rank[0]);
+    assert_eq!(rich.structural_rank, rich.reachable_rank[1]);
+    // Parallel axes 2 and 3: d2 − d3 is never seen, by name.
+    assert!(
+        rich.null_space
+            .iter()
+            .any(|c| c.contains("d2") && c.contains("d3"))
+    );
+    assert!(rich.structural_max_rank <= 22);
 }

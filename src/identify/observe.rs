@@ -168,24 +168,34 @@ fn terms_of(names: &[String], v: impl Iterator<Item = f64>) -> Vec<(String, f64)
         .collect()
 }
 
-/// Reduced row-echelon form of the rows of `basis` (each row a null vector),
-/// pivoting on the largest entry; rows are then normalised to unit length
-/// with a positive pivot.
+/// Reduced row-echelon form of the rows of `basis` (each row a null vector)
+/// with complete pivoting; rows are then normalised to unit length with a
+/// positive pivot.
 fn readable_basis(mut b: DMatrix<f64>) -> DMatrix<f64> {
     let (k, n) = b.shape();
     // Pivots below this are round-off of the rows' own scale.
     let tiny = 1e-9 * b.abs().max();
-    let mut row = 0;
-    for col in 0..n {
-        if row == k {
+    // Complete pivoting: each row's pivot is the largest entry left, so a
+    // row never reads as its tail alone (with the pivot rounded away in
+    // the text) when the null space is not sparse.
+    let mut used = vec![false; n];
+    for row in 0..k {
+        let mut best = (row, usize::MAX, 0.0);
+        for r in row..k {
+            for (c, &u) in used.iter().enumerate() {
+                let x = b[(r, c)].abs();
+                // Near-ties go to the earlier parameter: `0.71·d2 − 0.71·d3`
+                // rather than its negative.
+                if !u && x > best.2 * (1.0 + 1e-6) {
+                    best = (r, c, x);
+                }
+            }
+        }
+        let (piv, col, val) = best;
+        if col == usize::MAX || val <= tiny {
             break;
         }
-        let (piv, val) = (row..k)
-            .map(|r| (r, b[(r, col)].abs()))
-            .fold((row, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
-        if val <= tiny {
-            continue;
-        }
+        used[col] = true;
         b.swap_rows(row, piv);
         let p = b[(row, col)];
         for c in 0..n {
@@ -201,7 +211,6 @@ fn readable_basis(mut b: DMatrix<f64>) -> DMatrix<f64> {
                 }
             }
         }
-        row += 1;
     }
     for r in 0..k {
         let norm = b.row(r).norm();
@@ -263,8 +272,14 @@ pub fn identifiability(
         .collect();
 
     let null_space = if r < n {
-        // Null directions in parameter units: C·v_k.
-        let b = DMatrix::from_fn(n - r, n, |row, j| v[(j, r + row)] * scale[j]);
+        // Null directions in parameter units (C·v_k); with given column
+        // scales (typical errors) in those units, the metric in which the
+        // directions were judged — in radians and metres a direction of
+        // milliradians and tenths of millimetres would read as lengths only.
+        let given = matches!(scaling, ColumnScaling::Given(_));
+        let b = DMatrix::from_fn(n - r, n, |row, j| {
+            v[(j, r + row)] * if given { 1.0 } else { scale[j] }
+        });
         let b = readable_basis(b);
         (0..n - r)
             .map(|row| {

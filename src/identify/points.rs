@@ -2,11 +2,10 @@
 //! `Δx = measured − FK(ρ)` and their Jacobian, folded in parallel.
 
 use nalgebra::Vector3;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
-use super::qr::TriangularFactor;
+use super::qr::{TriangularFactor, fold_in_parts};
 use crate::robot::jacobian::position_columns;
 use crate::robot::model::Kinematics;
 use crate::robot::{Component, Frames, ParamSet, Robot};
@@ -134,29 +133,12 @@ impl<'a> PointProblem<'a> {
         let kin = robot.kinematics();
         let n = self.set.len();
         let w = 1.0 / self.sigma_m;
-        // A fixed partition, folded in order and merged in order, so the
-        // result does not depend on the number of threads or on scheduling.
-        let part = self.measurements.len().div_ceil(PARTS).max(1);
-        let factors = self
-            .measurements
-            .par_chunks(part)
-            .enumerate()
-            .map(|(p, measurements)| {
-                let mut factor = TriangularFactor::new(n);
-                let mut block = Vec::new();
-                let mut frames = Frames::default();
-                for (c, chunk) in measurements.chunks(CHUNK).enumerate() {
-                    let first = p * part + c * CHUNK;
-                    self.block(&kin, &robot, chunk, first, w, &mut frames, &mut block)?;
-                    factor.fold_columns(&mut block, chunk.len() * self.rows.len())?;
-                }
-                Ok(factor)
-            })
-            .collect::<Result<Vec<_>, IdentifyError>>()?;
-        let mut total = TriangularFactor::new(n);
-        for f in &factors {
-            total.merge(f)?;
-        }
-        Ok(total)
+        // A fixed partition, folded in order and merged in order: the
+        // result does not depend on the number of threads.
+        fold_in_parts(n, self.measurements, PARTS, CHUNK, |chunk, first, block| {
+            let mut frames = Frames::default();
+            self.block(&kin, &robot, chunk, first, w, &mut frames, block)?;
+            Ok(chunk.len() * self.rows.len())
+        })
     }
 }

@@ -167,6 +167,45 @@ impl TriangularFactor {
     }
 }
 
+/// Folds the rows of `items` in `parts` fixed parallel parts of blocks of
+/// `chunk` items and merges the parts in order, so that the result does not
+/// depend on the number of threads or on scheduling. `block(items, first,
+/// buf)` writes the weighted rows of `items` (the first being item `first`)
+/// into `buf`, column by column with Δx last, and returns their number.
+pub(crate) fn fold_in_parts<T, F>(
+    n: usize,
+    items: &[T],
+    parts: usize,
+    chunk: usize,
+    block: F,
+) -> Result<TriangularFactor, IdentifyError>
+where
+    T: Sync,
+    F: Fn(&[T], usize, &mut Vec<f64>) -> Result<usize, IdentifyError> + Sync,
+{
+    use rayon::prelude::*;
+    let part = items.len().div_ceil(parts.max(1)).max(1);
+    let chunk = chunk.max(1);
+    let factors = items
+        .par_chunks(part)
+        .enumerate()
+        .map(|(p, items)| {
+            let mut factor = TriangularFactor::new(n);
+            let mut buf = Vec::new();
+            for (c, rows) in items.chunks(chunk).enumerate() {
+                let k = block(rows, p * part + c * chunk, &mut buf)?;
+                factor.fold_columns(&mut buf, k)?;
+            }
+            Ok(factor)
+        })
+        .collect::<Result<Vec<_>, IdentifyError>>()?;
+    let mut total = TriangularFactor::new(n);
+    for f in &factors {
+        total.merge(f)?;
+    }
+    Ok(total)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

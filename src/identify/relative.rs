@@ -6,11 +6,11 @@
 //! `Δx = measured − (p(q_to) − p(q_from))` and `J = J(q_to) − J(q_from)`.
 
 use nalgebra::Vector3;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
-use super::qr::TriangularFactor;
+use super::qr::{TriangularFactor, fold_in_parts};
+use super::solve::RankRule;
 use crate::robot::jacobian::position_columns;
 use crate::robot::{Component, Frames, ParamSet, Robot};
 
@@ -51,6 +51,29 @@ pub struct RelativeProblem<'a> {
     /// The steps.
     pub steps: &'a [RelativeStep],
 }
+
+/// The size of the errors a calibration looks for: 1 mrad for an angle,
+/// 0.1 mm for a length. Columns are scaled by it, so that a direction's
+/// coefficient is in units of typical errors whatever mix of angles and
+/// lengths it is — which makes the noise of a direction comparable with
+/// what it is meant to find (unit-norm columns do not: a direction along
+/// d2 + d3 looks well conditioned there and moves the parameters by metres
+/// on noise).
+pub fn typical_errors(set: &ParamSet) -> Vec<f64> {
+    set.ids()
+        .iter()
+        .map(|id| if id.kind.is_length() { 1e-4 } else { 1e-3 })
+        .collect()
+}
+
+/// The default truncation: keep the directions that the measurements fix
+/// to a tenth of a typical error (1σ; rows are weighted by their σ).
+/// Weaker directions would carry noise into the parameters — and, through
+/// the nonlinearity, into the next iteration.
+pub const NOISE_RULE: RankRule = RankRule::Noise {
+    sigma: 1.0,
+    max_std: 0.1,
+};
 
 /// Steps per parallel part (fixed, for reproducible results).
 const PARTS: usize = 8;
@@ -165,26 +188,9 @@ impl RelativeProblem<'_> {
         }
         let robot = self.robot_at(delta)?;
         let n = self.set.len();
-        let part = self.steps.len().div_ceil(PARTS).max(1);
-        let factors = self
-            .steps
-            .par_chunks(part)
-            .enumerate()
-            .map(|(p, steps)| {
-                let mut factor = TriangularFactor::new(n);
-                let mut block = Vec::new();
-                for (c, chunk) in steps.chunks(64).enumerate() {
-                    let k = self.block(&robot, chunk, p * part + c * 64, &mut block)?;
-                    factor.fold_columns(&mut block, k)?;
-                }
-                Ok(factor)
-            })
-            .collect::<Result<Vec<_>, IdentifyError>>()?;
-        let mut total = TriangularFactor::new(n);
-        for f in &factors {
-            total.merge(f)?;
-        }
-        Ok(total)
+        fold_in_parts(n, self.steps, PARTS, 64, |steps, first, block| {
+            self.block(&robot, steps, first, block)
+        })
     }
 }
 

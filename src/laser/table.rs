@@ -3,31 +3,64 @@
 
 use std::path::Path;
 
-/// What went wrong, without the file (the caller adds it).
-#[derive(Debug)]
-pub(crate) enum Problem {
+/// What is wrong with a CSV file, located by line and column.
+#[derive(Debug, thiserror::Error)]
+pub enum Problem {
+    /// The file cannot be opened or read.
+    #[error("{0}")]
     Io(std::io::Error),
+    /// The header line lacks a column or has one that does not belong.
+    #[error("line {line}: {problem}")]
     Header {
+        /// 1-based line of the header.
         line: usize,
+        /// Which column is missing, unknown or repeated.
         problem: String,
     },
+    /// A row that cannot be read (wrong number of fields, empty field).
+    #[error("line {line}: {problem}")]
     Malformed {
+        /// 1-based line of the row.
         line: usize,
+        /// What is wrong.
         problem: String,
     },
+    /// A field that is not a number.
+    #[error("line {line}, column {column}: `{text}` is not a number")]
     NotANumber {
+        /// 1-based line of the row.
         line: usize,
+        /// Column name from the header.
         column: String,
+        /// The offending text.
         text: String,
     },
+    /// A value that is NaN or infinite.
+    #[error("line {line}, column {column}: `{text}` is not a finite value")]
     NonFinite {
+        /// 1-based line of the row.
         line: usize,
+        /// Column name from the header.
         column: String,
+        /// The offending text.
         text: String,
     },
+    /// A file without data rows.
+    #[error("line {line}: the file has no data rows")]
     Empty {
+        /// 1-based line where the first row was expected.
         line: usize,
     },
+}
+
+/// A CSV file that cannot be used: the file and what is wrong with it.
+#[derive(Debug, thiserror::Error)]
+#[error("{}{}{problem}", path.display(), if matches!(problem, Problem::Io(_)) { ": " } else { ", " })]
+pub struct CsvError {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// What is wrong, where.
+    pub problem: Problem,
 }
 
 /// One data row: its line, its frame label and the numeric columns in

@@ -43,15 +43,15 @@ pub const IK_TOLERANCE: (f64, f64) = (1e-12, 1e-12);
 
 /// Rotation vector of the rotation `R` (axis times angle, rad).
 pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
-    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let angle = c.acos();
+    // atan2 of the skew part's length (sin θ) and (tr R − 1)/2 (cos θ):
+    // accurate at every angle, where acos of the cosine alone loses half
+    // the digits near θ = 0 (stuck at ~1e-8 rad).
     let s = skew_vector(r);
     let sn = s.norm();
     if sn < 1e-300 {
         return Vector3::zeros();
     }
-    // For small angles the skew part is the answer; near π the skew part
-    // vanishes and acos carries the magnitude.
+    let angle = sn.atan2((r.trace() - 1.0) * 0.5);
     s * (angle / sn)
 }
 

@@ -35,6 +35,12 @@ pub struct LineDesign {
     pub yaw_deg: f64,
     /// Start the inverse kinematics in the flipped wrist (A5 < 0).
     pub wrist_flipped: bool,
+    /// Yaw swing (deg): frame k is yawed by `yaw_deg ± yaw_swing_deg`,
+    /// alternating, about the optical axis (the camera point stays over the
+    /// edge; the frame measures the ruler at any angle). 0: constant
+    /// orientation, as in the paper.
+    #[serde(default)]
+    pub yaw_swing_deg: f64,
 }
 
 /// A campaign design: the lines, in order.
@@ -63,6 +69,7 @@ pub fn paper_design() -> Design {
             step_mm: 10.0,
             yaw_deg: 0.0,
             wrist_flipped: false,
+            yaw_swing_deg: 0.0,
         });
     }
     for (i, y) in [-0.25, 0.0, 0.25].iter().enumerate() {
@@ -74,6 +81,7 @@ pub fn paper_design() -> Design {
             step_mm: 10.0,
             yaw_deg: 0.0,
             wrist_flipped: false,
+            yaw_swing_deg: 0.0,
         });
     }
     Design {
@@ -82,9 +90,11 @@ pub fn paper_design() -> Design {
     }
 }
 
-/// A richer design the KR-15/2 reaches with the same straight edges: the
-/// paper's lines at four tool yaws, three heights (edges on gauge blocks)
-/// and both wrist configurations, shortened to keep the frame count.
+/// A richer design the KR-15/2 reaches with the same straight edges: lines
+/// at four tool yaws, three heights (edges on gauge blocks) and both wrist
+/// configurations, each frame yawed ±10° about the optical axis (the frame
+/// measures the ruler at any angle; the laser spots swing 4 mm across the
+/// flat), 25 mm steps to keep the frame count.
 pub fn rich_design() -> Design {
     let mut lines = Vec::new();
     let yaws = [0.0, 90.0, 180.0, 270.0];
@@ -107,6 +117,7 @@ pub fn rich_design() -> Design {
                 step_mm: 25.0,
                 yaw_deg: *yaw,
                 wrist_flipped: flipped,
+                yaw_swing_deg: 10.0,
             });
         }
     }
@@ -204,8 +215,9 @@ pub fn line_joints(robot: &Robot, line: &LineDesign) -> Result<Vec<Vec<f64>>, Ik
     };
     let mut out = Vec::with_capacity(line.steps + 1);
     for k in 0..=line.steps {
+        let swing = if k % 2 == 0 { 1.0 } else { -1.0 } * line.yaw_swing_deg;
         let target = Frame {
-            r,
+            r: down((line.yaw_deg + swing).to_radians()),
             p: start + dir * (line.step_mm * 1e-3 * k as f64),
         };
         q = solve_pose(robot, &target, &q)?;
