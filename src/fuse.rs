@@ -16,6 +16,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Head, LineData};
+use crate::identify::relative::{Series, SeriesFrame, SeriesRow};
 use crate::identify::{RelativeRow, RelativeStep};
 use crate::laser::heights;
 use crate::optics::{Camera, RulerSpec};
@@ -140,7 +141,14 @@ pub fn fuse_line(
             .unwrap_or_default()
     };
     let mut out = Vec::new();
-    for k in 0..line.frames.len().saturating_sub(1) {
+    // Loading guarantees one row per frame; a caller that builds a line by
+    // hand gets the common part, never a panic.
+    let count = frames
+        .len()
+        .min(line.frames.len())
+        .min(line.controller.len())
+        .min(line.lasers.len());
+    for k in 0..count.saturating_sub(1) {
         let qa = line.controller[k].q_rad();
         let qb = line.controller[k + 1].q_rad();
         let mut rec = StepRecord {
@@ -243,6 +251,19 @@ pub fn fuse_line(
             (Err(e), _) | (_, Err(e)) => rec.excluded.push(format!("z not used: {e}")),
         }
         for c in 0..3 {
+            // A component whose value or σ is not usable is dropped, with
+            // the reason, rather than stopping the identification.
+            let usable = matches!((rec.measured_um[c], rec.sigma_um[c]), (Some(m), Some(s)) if m.is_finite() && s.is_finite() && s > 0.0);
+            if rec.measured_um[c].is_some() && !usable {
+                rec.excluded.push(format!(
+                    "{} not used: measured {:?} µm with σ {:?} µm",
+                    ["x", "y", "z"][c],
+                    rec.measured_um[c],
+                    rec.sigma_um[c]
+                ));
+                rec.measured_um[c] = None;
+                rec.sigma_um[c] = None;
+            }
             rec.error_um[c] = rec.measured_um[c].map(|m| m - rec.computed_um[c]);
         }
         out.push(rec);
@@ -283,4 +304,120 @@ pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<f64> {
         return None;
     }
     Some(crate::ruler::profile::median(&mut m))
+}
+
+/// The identification's series of one line: the frames' positions in the
+/// base frame, each up to an offset (where the ruler and the flat lie).
+/// x and y of the camera point come from the image, graduations counted
+/// along the chain of fused steps: a step whose image part was not used
+/// ends a series and the next frame starts another. z of the laser point
+/// is one series of the mean laser heights (head up, heights up).
+pub fn line_series(
+    setup: &FuseSetup<'_>,
+    line: &LineData,
+    frames: &[Result<FrameMeasurement, String>],
+    steps: &[StepRecord],
+) -> Vec<Series> {
+    let pitch_um = setup.ruler.pitch_mm * 1000.0;
+    let scale = setup.camera.magnification / setup.magnification;
+    let u_f = Vector3::from(setup.head.camera_u_axis);
+    let v_f = Vector3::from(setup.head.camera_v_axis);
+    let n = frames
+        .len()
+        .min(line.controller.len())
+        .min(line.lasers.len());
+    let mut out = Vec::new();
+    let mut current: Vec<SeriesFrame> = Vec::new();
+    let mut j: i64 = 0;
+    let close = |current: &mut Vec<SeriesFrame>, out: &mut Vec<Series>| {
+        if current.len() >= 2 {
+            out.push(Series {
+                frames: std::mem::take(current),
+            });
+        } else {
+            current.clear();
+        }
+    };
+    for (k, frame) in frames.iter().enumerate().take(n) {
+        let q = line.controller[k].q_rad();
+        let geom = match (frame, setup.robot.flange(&q)) {
+            (Ok(m), Ok(f)) => {
+                let (c, s, t) = ruler_coords(m, setup.camera, scale);
+                let (u_b, v_b) = (f.r * u_f, f.r * v_f);
+                let t_b = snap(&(u_b * t[0] + v_b * t[1]), 10.0);
+                let n_b = snap(&(u_b * (-t[1]) + v_b * t[0]), 10.0);
+                match (t_b, n_b) {
+                    (Some(t_b), Some(n_b)) => Some((c, s, t_b, n_b)),
+                    _ => None,
+                }
+            }
+            _ => None,
+        };
+        let Some((c, s, t_b, n_b)) = geom else {
+            close(&mut current, &mut out);
+            continue;
+        };
+        // Linked to the previous frame by a fused step?
+        let linked = k > 0
+            && !current.is_empty()
+            && steps
+                .iter()
+                .find(|r| r.step == k - 1)
+                .and_then(|r| r.graduations)
+                .map(|g| j += g)
+                .is_some();
+        if !linked {
+            close(&mut current, &mut out);
+            j = 0;
+        }
+        let along = j as f64 * pitch_um - c[0];
+        let across = -c[1];
+        let p = (t_b * along + n_b * across) * 1e-6;
+        let (sx, sy) = if t_b.x.abs() > 0.5 {
+            (s[0], s[1])
+        } else {
+            (s[1], s[0])
+        };
+        current.push(SeriesFrame {
+            q_rad: q,
+            rows: vec![
+                SeriesRow {
+                    point: 0,
+                    component: Component::X,
+                    measured_m: p.x,
+                    sigma_m: sx * 1e-6,
+                },
+                SeriesRow {
+                    point: 0,
+                    component: Component::Y,
+                    measured_m: p.y,
+                    sigma_m: sy * 1e-6,
+                },
+            ],
+        });
+    }
+    close(&mut current, &mut out);
+    // z: the mean laser height of every frame whose lasers are in range.
+    let sigma_mean_m = {
+        let s: f64 = setup.head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
+        1e-3 * s.sqrt() / setup.head.lasers.len().max(1) as f64
+    };
+    let z: Vec<SeriesFrame> = (0..n)
+        .filter_map(|k| {
+            let h = heights(&setup.head.lasers, &line.lasers[k].volts).ok()?;
+            Some(SeriesFrame {
+                q_rad: line.controller[k].q_rad(),
+                rows: vec![SeriesRow {
+                    point: 1,
+                    component: Component::Z,
+                    measured_m: h.mean_mm? * 1e-3,
+                    sigma_m: sigma_mean_m,
+                }],
+            })
+        })
+        .collect();
+    if z.len() >= 2 && sigma_mean_m > 0.0 {
+        out.push(Series { frames: z });
+    }
+    out
 }

@@ -21,7 +21,9 @@
 //!    controller's log of axis angles and computed poses.
 //! 6. [`campaign`] — the manifest and loading a campaign's files.
 //! 7. [`fuse`] — per step, the measured move against the computed one: the
-//!    relative position errors in the base frame, with σ.
+//!    relative position errors in the base frame, with σ; and per line the
+//!    frames' positions up to an offset, which the identification uses
+//!    (steps share frames, so their errors are correlated).
 //! 8. [`pipeline`] — a whole run: measure, fuse, identify, write;
 //!    [`observe`] — what a campaign design can identify, before measuring.
 //! 9. [`synth`] — synthetic data: the paper's simulated experiment, honest

@@ -68,7 +68,7 @@ enum Command {
     },
     /// Identifiability of a campaign design before measuring (no frames).
     #[command(
-        after_help = "Examples:\n  straightedge observe --design paper\n  straightedge observe --manifest campaign/manifest.toml"
+        after_help = "Examples:\n  straightedge observe --design paper\n  straightedge observe --design rich --graduation-um 5.8\n  straightedge observe --manifest campaign/manifest.toml"
     )]
     Observe {
         /// Built-in design: paper, rich, short.
@@ -77,6 +77,10 @@ enum Command {
         /// Take the poses from a campaign's controller logs instead.
         #[arg(long, value_name = "FILE")]
         manifest: Option<PathBuf>,
+        /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read
+        /// with its calibration certificate; DIN 865 allows ±10 µm.
+        #[arg(long, default_value_t = 0.0, value_name = "UM")]
+        graduation_um: f64,
         /// Also write the report as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
@@ -395,12 +399,19 @@ fn demo(out: &Path, name: &str, json: Option<&Path>) -> anyhow::Result<ExitCode>
     )
 }
 
-fn observe(name: &str, manifest: Option<&Path>, json: Option<&Path>) -> anyhow::Result<ExitCode> {
+fn observe(
+    name: &str,
+    manifest: Option<&Path>,
+    graduation_um: f64,
+    json: Option<&Path>,
+) -> anyhow::Result<ExitCode> {
+    if !(graduation_um.is_finite() && graduation_um >= 0.0) {
+        return Err(UsageError(format!("--graduation-um: {graduation_um} must be ≥ 0")).into());
+    }
     let report = match manifest {
-        Some(m) => {
-            straightedge::observe::from_manifest(m).map_err(|e| UsageError(e.to_string()))?
-        }
-        None => straightedge::observe::from_design(&design(name)?)?,
+        Some(m) => straightedge::observe::from_manifest(m, graduation_um)
+            .map_err(|e| UsageError(e.to_string()))?,
+        None => straightedge::observe::from_design(&design(name)?, graduation_um)?,
     };
     print!("{}", straightedge::observe::report_text(&report));
     if let Some(j) = json {
@@ -421,8 +432,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Observe {
             design,
             manifest,
+            graduation_um,
             json,
-        } => observe(&design, manifest.as_deref(), json.as_deref()),
+        } => observe(&design, manifest.as_deref(), graduation_um, json.as_deref()),
         Command::Synth {
             what: Synth::Campaign { out, seed, design },
         } => synth_campaign(&out, seed, &design).map(|_| ExitCode::SUCCESS),

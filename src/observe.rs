@@ -11,8 +11,10 @@ use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{CampaignError, default_points, load};
-use crate::identify::relative::{NOISE_RULE, typical_errors};
+use crate::campaign::{Axis, CampaignError, default_points, load};
+use crate::identify::relative::{
+    NOISE_RULE, Series, SeriesFrame, SeriesProblem, SeriesRow, typical_errors,
+};
 use crate::identify::{
     ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
     RelativeStep, identifiability,
@@ -30,6 +32,8 @@ pub struct ObserveReport {
     pub design: String,
     /// Steps (pose pairs).
     pub steps: usize,
+    /// 1σ of the graduations' positions assumed along the ruler (µm).
+    pub graduation_sigma_um: f64,
     /// Rows (x, y of the camera point and z of the laser point per step).
     pub rows: usize,
     /// Unknowns (the 24 DH parameters).
@@ -96,7 +100,7 @@ fn rows_for(points: usize) -> Vec<RelativeRow> {
     .collect()
 }
 
-/// Rank and report of `steps` for the two head points.
+/// Rank and report of independent pose pairs for the two head points.
 fn analyse(
     robot: &Robot,
     points: &[Vector3<f64>],
@@ -110,7 +114,73 @@ fn analyse(
         points_m: points.to_vec(),
         steps,
     };
-    let f = problem.factor(&vec![0.0; set.len()])?;
+    judge(&problem.factor(&vec![0.0; set.len()])?, &set, structural)
+}
+
+/// Rank and report of lines of frames (each its own offsets), as `run`
+/// identifies them: consecutive steps share a frame.
+fn analyse_lines(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+    lines: &[(Axis, Vec<Vec<f64>>)],
+    graduation_sigma_m: f64,
+    structural: bool,
+) -> Result<crate::identify::Identifiability, IdentifyError> {
+    let set = ParamSet::geometric(robot);
+    // A frame's share of a step's σ; along the ruler the graduations' own
+    // errors add (every frame reads another graduation).
+    let frame = |step_sigma: f64| step_sigma / std::f64::consts::SQRT_2;
+    let series: Vec<Series> = lines
+        .iter()
+        .map(|(axis, qs)| {
+            let (sx, sy) = match axis {
+                Axis::X => (
+                    frame(SIGMA_XY_M).hypot(graduation_sigma_m),
+                    frame(SIGMA_XY_M),
+                ),
+                Axis::Y => (
+                    frame(SIGMA_XY_M),
+                    frame(SIGMA_XY_M).hypot(graduation_sigma_m),
+                ),
+            };
+            Series {
+                frames: qs
+                    .iter()
+                    .map(|q| SeriesFrame {
+                        q_rad: q.clone(),
+                        rows: [
+                            (0, Component::X, sx),
+                            (0, Component::Y, sy),
+                            (points.len() - 1, Component::Z, frame(SIGMA_Z_M)),
+                        ]
+                        .into_iter()
+                        .map(|(point, component, sigma_m)| SeriesRow {
+                            point,
+                            component,
+                            measured_m: 0.0,
+                            sigma_m,
+                        })
+                        .collect(),
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    let problem = SeriesProblem {
+        nominal: robot,
+        set: &set,
+        points_m: points.to_vec(),
+        series: &series,
+    };
+    judge(&problem.factor(&vec![0.0; set.len()])?, &set, structural)
+}
+
+fn judge(
+    f: &crate::identify::TriangularFactor,
+    set: &ParamSet,
+    structural: bool,
+) -> Result<crate::identify::Identifiability, IdentifyError> {
+    let f = f.clone();
     if structural {
         identifiability(
             &f,
@@ -124,7 +194,7 @@ fn analyse(
             &f,
             &set.names(),
             &NOISE_RULE,
-            &ColumnScaling::Given(typical_errors(&set)),
+            &ColumnScaling::Given(typical_errors(set)),
             Some(1.0),
         )
     }
@@ -214,10 +284,11 @@ fn report(
     name: &str,
     robot: &Robot,
     points: &[Vector3<f64>],
-    steps: &[RelativeStep],
+    lines: &[(Axis, Vec<Vec<f64>>)],
+    graduation_sigma_m: f64,
 ) -> Result<ObserveReport, IdentifyError> {
-    let id = analyse(robot, points, steps, false)?;
-    let exact = analyse(robot, points, steps, true)?;
+    let id = analyse_lines(robot, points, lines, graduation_sigma_m, false)?;
+    let exact = analyse_lines(robot, points, lines, graduation_sigma_m, true)?;
     let random = random_pairs(robot, points, false)?;
     let random_exact = random_pairs(robot, points, true)?;
     let reach =
@@ -228,7 +299,8 @@ fn report(
     ];
     Ok(ObserveReport {
         design: name.to_string(),
-        steps: steps.len(),
+        steps: lines.iter().map(|l| l.1.len().saturating_sub(1)).sum(),
+        graduation_sigma_um: graduation_sigma_m * 1e6,
         rows: id.rows,
         unknowns: id.parameters.len(),
         rank: id.rank,
@@ -247,44 +319,47 @@ fn report(
     })
 }
 
-/// A built-in design on the KR-15/2 with the synthetic campaigns' head.
-pub fn from_design(design: &Design) -> Result<ObserveReport, ObserveError> {
+/// A built-in design on the KR-15/2 with the synthetic campaigns' head;
+/// `graduation_sigma_um`: 1σ of the ruler's graduation positions (0 for a
+/// ruler read with its calibration certificate).
+pub fn from_design(
+    design: &Design,
+    graduation_sigma_um: f64,
+) -> Result<ObserveReport, ObserveError> {
     let robot = preset::kr15_2();
     let head = default_head();
     let points = vec![head.camera_point_m(), head.laser_point_m()];
-    let lines = design_joints(&robot, design).map_err(|e| ObserveError::Ik(e.to_string()))?;
-    let mut steps = Vec::new();
-    for qs in &lines {
-        for w in qs.windows(2) {
-            steps.push(RelativeStep {
-                q_from_rad: w[0].clone(),
-                q_to_rad: w[1].clone(),
-                rows: rows_for(points.len()),
-            });
-        }
-    }
-    Ok(report(&design.name, &robot, &points, &steps)?)
+    let qs = design_joints(&robot, design).map_err(|e| ObserveError::Ik(e.to_string()))?;
+    let lines: Vec<(Axis, Vec<Vec<f64>>)> = design.lines.iter().map(|l| l.axis).zip(qs).collect();
+    Ok(report(
+        &design.name,
+        &robot,
+        &points,
+        &lines,
+        graduation_sigma_um * 1e-6,
+    )?)
 }
 
 /// A campaign's own poses, from its controller logs (frames not needed).
-pub fn from_manifest(path: &Path) -> Result<ObserveReport, ObserveError> {
+pub fn from_manifest(path: &Path, graduation_sigma_um: f64) -> Result<ObserveReport, ObserveError> {
     let c = load(path)?;
     let points = default_points(&c.manifest.head);
-    let mut steps = Vec::new();
-    for l in &c.lines {
-        for w in l.controller.windows(2) {
-            steps.push(RelativeStep {
-                q_from_rad: w[0].q_rad(),
-                q_to_rad: w[1].q_rad(),
-                rows: rows_for(points.len()),
-            });
-        }
-    }
+    let lines: Vec<(Axis, Vec<Vec<f64>>)> = c
+        .lines
+        .iter()
+        .map(|l| {
+            (
+                l.spec.axis,
+                l.controller.iter().map(|r| r.q_rad()).collect(),
+            )
+        })
+        .collect();
     Ok(report(
         &path.display().to_string(),
         &c.robot,
         &points,
-        &steps,
+        &lines,
+        graduation_sigma_um * 1e-6,
     )?)
 }
 
@@ -292,12 +367,13 @@ pub fn from_manifest(path: &Path) -> Result<ObserveReport, ObserveError> {
 pub fn report_text(r: &ObserveReport) -> String {
     let mut t = format!(
         "design {}: {} steps, {} rows (x, y of the camera point, z of the laser point)\n\
-         at the measurement noise (directions fixed to 0.1 of a typical error, 1 mrad / 0.1 mm): rank {} of {}; relative position moves of these points reach {} (random pose pairs)\n\
+         at the measurement noise (graduations ±{:.1} µm 1σ; directions fixed to 0.1 of a typical error, 1 mrad / 0.1 mm): rank {} of {}; relative position moves of these points reach {} (random pose pairs)\n\
          in exact arithmetic (cut {CUT:e}, unit-norm columns): rank {}; random pose pairs {}\n\
          poses this head can take (tool down, any yaw, height, place, wrist), random pairs: {} at the noise, {} exact\n",
         r.design,
         r.steps,
         r.rows,
+        r.graduation_sigma_um,
         r.rank,
         r.unknowns,
         r.max_rank,

@@ -8,8 +8,10 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::Campaign;
-use crate::fuse::{FuseSetup, StepRecord, campaign_magnification, fuse_line, relative_steps};
-use crate::identify::relative::{NOISE_RULE, typical_errors};
+use crate::fuse::{
+    FuseSetup, StepRecord, campaign_magnification, fuse_line, line_series, relative_steps,
+};
+use crate::identify::relative::{NOISE_RULE, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
     RelativeProblem, RelativeStep, identifiability, iterate,
@@ -71,8 +73,11 @@ pub struct RunSummary {
     pub steps_used: usize,
     /// Steps (or components) not used, with why.
     pub steps_excluded: Vec<(String, usize, String)>,
-    /// Magnification measured over the campaign.
+    /// Magnification measured over the campaign (the nominal one when no
+    /// frame measured it: `magnification_measured` false).
     pub magnification: f64,
+    /// Whether `magnification` was measured.
+    pub magnification_measured: bool,
     /// Rows of the identification.
     pub rows: usize,
     /// Rank reached.
@@ -104,6 +109,8 @@ pub struct RunResult {
     pub frames: Vec<FrameResult>,
     /// Per step.
     pub steps: Vec<StepRecord>,
+    /// The frames' series the identification used.
+    pub series: Vec<crate::identify::relative::Series>,
     /// The identification.
     pub identified: Identified,
     /// The calibrated robot (nominal + identified errors).
@@ -230,7 +237,10 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             Outcome::Failed { .. } => None,
         })
         .collect();
-    let magnification = campaign_magnification(&ok).unwrap_or(campaign.camera.magnification);
+    // The lens's magnification from every frame's mark spacing; without any
+    // (no frame saw two marks) the nominal one, said in the summary.
+    let measured_magnification = campaign_magnification(&ok).filter(|m| m.is_finite() && *m > 0.0);
+    let magnification = measured_magnification.unwrap_or(campaign.camera.magnification);
     let setup = FuseSetup {
         robot: &campaign.robot,
         camera: &campaign.camera,
@@ -239,6 +249,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         magnification,
     };
     let mut steps = Vec::new();
+    let mut series = Vec::new();
     for (line, results) in campaign.lines.iter().zip(&per_line) {
         let frames: Vec<_> = results
             .iter()
@@ -247,7 +258,9 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
                 Outcome::Failed { error } => Err(error.to_string()),
             })
             .collect();
-        steps.extend(fuse_line(&setup, line, &frames));
+        let line_steps = fuse_line(&setup, line, &frames);
+        series.extend(line_series(&setup, line, &frames, &line_steps));
+        steps.extend(line_steps);
     }
     let t_fuse = t0.elapsed().as_secs_f64() - t_frames;
     write_atomic(&out.join("frames.csv"), results_csv(&all_frames).as_bytes())?;
@@ -261,11 +274,13 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
     }
     let set = ParamSet::geometric(&campaign.robot);
     let points = head_points(campaign);
-    let problem = RelativeProblem {
+    // The frames, not the steps: two steps share a frame, so their errors
+    // are correlated; each frame's are its own.
+    let problem = SeriesProblem {
         nominal: &campaign.robot,
         set: &set,
         points_m: points.clone(),
-        steps: &rel,
+        series: &series,
     };
     let iopts = iterate_options(&options.rank_rule, &set);
     let report = iterate(&vec![0.0; set.len()], |d| problem.factor(d), &iopts)?;
@@ -314,6 +329,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             })
             .collect(),
         magnification,
+        magnification_measured: measured_magnification.is_some(),
         rows: factor.rows(),
         rank: ident.rank,
         unknowns: set.len(),
@@ -350,6 +366,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
     Ok(RunResult {
         frames: all_frames,
         steps,
+        series,
         identified,
         calibrated,
         summary,
@@ -411,7 +428,14 @@ pub fn summary_text(s: &RunSummary) -> String {
     for c in &s.log_checks {
         t.push_str(&format!("controller log {c}\n"));
     }
-    t.push_str(&format!("magnification measured: {:.5}\n", s.magnification));
+    if s.magnification_measured {
+        t.push_str(&format!("magnification measured: {:.5}\n", s.magnification));
+    } else {
+        t.push_str(&format!(
+            "magnification NOT measured (no frame saw two marks): nominal {:.5} used\n",
+            s.magnification
+        ));
+    }
     t.push_str(&format!(
         "time: frames {:.2} s, fusion {:.3} s, identification {:.3} s\n",
         s.stage_seconds[0], s.stage_seconds[1], s.stage_seconds[2]

@@ -10,6 +10,18 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
+/// χ² quantile for `k` degrees of freedom at the normal quantile `z`
+/// (Wilson–Hilferty).
+fn chi2_quantile(k: f64, z: f64) -> f64 {
+    k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3)
+}
+
+/// Simulated noise of a step's z: the mean of the two lasers, differenced.
+fn laser_step_sigma_um(head: &straightedge::campaign::Head) -> f64 {
+    let s: f64 = head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
+    1e3 * s.sqrt() / head.lasers.len() as f64 * 2f64.sqrt()
+}
+
 #[test]
 fn synthetic_campaign_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
@@ -39,16 +51,20 @@ fn synthetic_campaign_end_to_end() {
             }
         }
     }
-    assert_eq!(d[0].len(), truth.steps.len(), "every step measured");
+    for dc in &d {
+        assert_eq!(
+            dc.len(),
+            truth.steps.len(),
+            "every step measured in x, y and z"
+        );
+    }
     let (rx, ry, rz) = (rms(&d[0]), rms(&d[1]), rms(&d[2]));
-    // The simulated laser noise of a step's z: the mean of two sensors
-    // (σ 0.5 and 1.0 µm) differenced between two frames.
-    let laser_step_sigma = (0.5f64.powi(2) + 1.0f64.powi(2)).sqrt() / 2.0 * 2f64.sqrt();
+    let laser = laser_step_sigma_um(&c.manifest.head);
     eprintln!(
-        "per-step error vs truth (µm RMS): x {rx:.4}, y {ry:.4}, z {rz:.3} (laser noise per step {laser_step_sigma:.3})"
+        "per-step error vs truth (µm RMS): x {rx:.4}, y {ry:.4}, z {rz:.3} (laser noise per step {laser:.3})"
     );
     assert!(rx <= 0.2 && ry <= 0.2, "x/y ≤ 0.2 µm RMS");
-    assert!(rz <= 2.0 * laser_step_sigma, "z within 2× the laser noise");
+    assert!(rz <= 2.0 * laser, "z within 2× the laser noise");
     // The measured magnification is the lens's, not the nominal 2.0.
     assert!((r.summary.magnification - truth.true_magnification).abs() < 2e-4);
     eprintln!(
@@ -59,16 +75,17 @@ fn synthetic_campaign_end_to_end() {
         r.summary.rms_before_um,
         r.summary.rms_after_um
     );
+    assert!(r.identified.iteration.termination.converged());
     // The identified errors against the truth, on the directions the
     // campaign determines: coefficients in the solve's scaling, each within
-    // 3σ of the truth's.
+    // 3σ of the truth's, and the sum of squares a χ² of that many degrees
+    // of freedom (a σ that is off by √2 either way fails this).
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
-    let rel = straightedge::fuse::relative_steps(&r.steps);
-    let problem = straightedge::identify::RelativeProblem {
+    let problem = straightedge::identify::relative::SeriesProblem {
         nominal: &c.robot,
         set: &set,
         points_m: straightedge::pipeline::head_points(&c),
-        steps: &rel,
+        series: &r.series,
     };
     let estimate = &r.identified.iteration.estimate;
     let f = problem.factor(estimate).unwrap();
@@ -78,6 +95,7 @@ fn synthetic_campaign_end_to_end() {
     );
     let sol = straightedge::identify::solve(&f, &opts.rank_rule, &opts.scaling).unwrap();
     assert_eq!(sol.rank, r.summary.rank);
+    assert!(sol.rank >= 10, "about ten directions or more: {}", sol.rank);
     let mut chi2 = 0.0;
     for k in 0..sol.rank {
         let v = sol.v.column(k);
@@ -90,20 +108,24 @@ fn synthetic_campaign_end_to_end() {
             "direction {k}: identified {ce:.5}, truth {ct:.5}, σ {sigma:.5}"
         );
     }
+    let dof = sol.rank as f64;
+    let (lo, hi) = (chi2_quantile(dof, -3.09), chi2_quantile(dof, 3.09));
     eprintln!(
-        "identifiable directions: {} , χ² of identified − truth {chi2:.1}",
+        "identifiable directions: {}, χ² of identified − truth {chi2:.1} (99.8 % band {lo:.1}–{hi:.1})",
         sol.rank
     );
-    // After calibration the residuals are at the measurement noise.
-    let sx = r.steps.iter().filter_map(|s| s.sigma_um[0]).sum::<f64>() / r.steps.len() as f64;
-    assert!(r.summary.rms_after_um[0] <= 3.0 * sx && r.summary.rms_after_um[1] <= 3.0 * sx);
+    assert!(
+        chi2 >= lo && chi2 <= hi,
+        "χ² {chi2:.1} outside {lo:.1}–{hi:.1}"
+    );
 }
 
 #[test]
 fn held_out_line_is_predicted_by_the_calibration() {
-    // Identify from four lines, predict the fifth's moves.
+    // Identify from four lines; predict the fifth's moves and compare with
+    // the truth of the campaign, not with the measurement.
     let dir = tempfile::tempdir().unwrap();
-    synthesize(
+    let truth = synthesize(
         dir.path(),
         &short_design(),
         &SynthOptions {
@@ -114,6 +136,7 @@ fn held_out_line_is_predicted_by_the_calibration() {
     .unwrap();
     let mut c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
     let held = c.lines.remove(3); // x2
+    let name = held.spec.name.clone();
     let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
     let mut all = campaign::load(&dir.path().join("manifest.toml")).unwrap();
     all.lines = vec![held];
@@ -121,18 +144,47 @@ fn held_out_line_is_predicted_by_the_calibration() {
     let steps = straightedge::fuse::relative_steps(&r_held.steps);
     let set = straightedge::robot::ParamSet::geometric(&all.robot);
     let points = straightedge::pipeline::head_points(&all);
+    // measured − predicted, nominal and calibrated (µm).
     let before = residuals_um(&all.robot, &set, &points, &steps).unwrap();
     let after = residuals_um(&r.calibrated, &set, &points, &steps).unwrap();
-    let comp =
-        |v: &[[Option<f64>; 3]], c: usize| -> Vec<f64> { v.iter().filter_map(|x| x[c]).collect() };
-    let sigma: Vec<f64> = r_held.steps.iter().filter_map(|s| s.sigma_um[0]).collect();
-    let noise = rms(&sigma);
-    for c in 0..2 {
-        let (b, a) = (rms(&comp(&before, c)), rms(&comp(&after, c)));
+    let true_err: Vec<[f64; 3]> = r_held
+        .steps
+        .iter()
+        .filter(|s| s.used())
+        .map(|s| {
+            truth
+                .steps
+                .iter()
+                .find(|t| t.line == name && t.step == s.step)
+                .unwrap()
+                .error_um
+        })
+        .collect();
+    for c in 0..3 {
+        let mut noise = Vec::new(); // measured − true
+        let mut pred = Vec::new(); // calibrated prediction − true
+        let mut b = Vec::new();
+        let mut a = Vec::new();
+        for (k, t) in true_err.iter().enumerate() {
+            if let (Some(bk), Some(ak)) = (before[k][c], after[k][c]) {
+                // measured − nominal = bk; calibrated prediction − nominal
+                // = bk − ak.
+                noise.push(bk - t[c]);
+                pred.push(bk - ak - t[c]);
+                b.push(bk);
+                a.push(ak);
+            }
+        }
+        let (nb, na, np, nn) = (rms(&b), rms(&a), rms(&pred), rms(&noise));
         eprintln!(
-            "held-out line, component {c}: RMS {b:.3} µm before, {a:.4} µm after (noise {noise:.4} µm)"
+            "held-out line, {}: RMS {nb:.3} µm before, {na:.4} µm after; prediction vs truth {np:.4} µm; measurement noise {nn:.4} µm",
+            ["x", "y", "z"][c]
         );
-        assert!(a <= 2.0 * noise, "calibrated prediction at the noise");
+        assert!(na <= 2.0 * nn, "calibrated residual ≤ 2× the noise");
+        assert!(
+            np <= 2.0 * nn,
+            "calibrated prediction ≤ 2× the noise from the truth"
+        );
     }
 }
 
@@ -207,8 +259,8 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
 fn observe_the_paper_design_against_a_richer_one() {
     use straightedge::observe::from_design;
     use straightedge::synth::campaign::{paper_design, rich_design};
-    let paper = from_design(&paper_design()).unwrap();
-    let rich = from_design(&rich_design()).unwrap();
+    let paper = from_design(&paper_design(), 0.0).unwrap();
+    let rich = from_design(&rich_design(), 0.0).unwrap();
     eprintln!(
         "paper: {} at the noise, {} exact; rich: {} / {}; head-reachable pairs {:?}; any pairs {} / {}",
         paper.rank,
@@ -219,8 +271,9 @@ fn observe_the_paper_design_against_a_richer_one() {
         rich.max_rank,
         rich.structural_max_rank
     );
-    // The paper's campaign determines only about ten combinations.
-    assert!((8..=14).contains(&paper.rank), "{}", paper.rank);
+    // The paper's campaign determines 15 combinations at the noise (docs/
+    // CAMPAIGN.md), 18 in exact arithmetic: less than its poses' head could.
+    assert_eq!((paper.rank, paper.structural_rank), (15, 18));
     assert!(paper.rank < paper.reachable_rank[0]);
     // The richer design reaches what any pose pairs of this head reach.
     assert_eq!(rich.rank, rich.reachable_rank[0]);
@@ -231,5 +284,5 @@ fn observe_the_paper_design_against_a_richer_one() {
             .iter()
             .any(|c| c.contains("d2") && c.contains("d3"))
     );
-    assert!(rich.structural_max_rank <= 22);
+    assert_eq!((rich.max_rank, rich.structural_max_rank), (22, 22));
 }

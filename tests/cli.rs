@@ -219,3 +219,71 @@ fn csv_rows(text: &str) -> Vec<Vec<String>> {
         .map(|rec| rec.unwrap().iter().map(String::from).collect())
         .collect()
 }
+
+#[test]
+fn synth_campaign_run_and_observe() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = straightedge()
+        .current_dir(dir.path())
+        .args([
+            "synth", "campaign", "--out", "c", "--seed", "3", "--design", "short",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = |to: &str| {
+        straightedge()
+            .current_dir(dir.path())
+            .args([
+                "run",
+                "c/manifest.toml",
+                "--out",
+                to,
+                "--json",
+                "summary.json",
+            ])
+            .output()
+            .unwrap()
+    };
+    let out = run("r");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["frames_measured"], 67);
+    assert!(summary["rank"].as_u64().unwrap() >= 8);
+    // One frame spoilt: the run goes on, says which, and exits 1.
+    std::fs::write(dir.path().join("c/x1/frames/frame_0004.png"), b"garbage").unwrap();
+    let out = run("r2");
+    assert_eq!(out.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("failed x1/frame_0004.png"), "{stdout}");
+    assert!(dir.path().join("r2/identified.json").is_file());
+    // A manifest that names a missing file: usage error, exit 2.
+    std::fs::remove_file(dir.path().join("c/y2/lasers.csv")).unwrap();
+    let out = run("r3");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lasers.csv"));
+    // observe needs no frames.
+    let out = straightedge()
+        .args(["observe", "--design", "paper"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("rank 15 of 24"), "{stdout}");
+    let out = straightedge()
+        .args(["observe", "--design", "nope"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -75,6 +75,28 @@ pub const NOISE_RULE: RankRule = RankRule::Noise {
     max_std: 0.1,
 };
 
+/// A row must name a point of the problem and a position component, with
+/// a finite value and a positive σ; `index`: its step or series.
+fn check_row(
+    index: usize,
+    points: usize,
+    point: usize,
+    component: Component,
+    measured_m: f64,
+    sigma_m: f64,
+) -> Result<(), IdentifyError> {
+    if point >= points || !component.is_position() {
+        return Err(IdentifyError::BadRows);
+    }
+    if !(sigma_m.is_finite() && sigma_m > 0.0) {
+        return Err(IdentifyError::BadRowSigma { index, sigma_m });
+    }
+    if !measured_m.is_finite() {
+        return Err(IdentifyError::NonFiniteRow { index });
+    }
+    Ok(())
+}
+
 /// Steps per parallel part (fixed, for reproducible results).
 const PARTS: usize = 8;
 
@@ -87,18 +109,14 @@ impl RelativeProblem<'_> {
     fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.steps.iter().enumerate() {
             for r in &s.rows {
-                if r.point >= self.points_m.len() || !r.component.is_position() {
-                    return Err(IdentifyError::BadRows);
-                }
-                if !(r.sigma_m.is_finite() && r.sigma_m > 0.0) {
-                    return Err(IdentifyError::BadRowSigma {
-                        index,
-                        sigma_m: r.sigma_m,
-                    });
-                }
-                if !r.measured_m.is_finite() {
-                    return Err(IdentifyError::NonFiniteRow { index });
-                }
+                check_row(
+                    index,
+                    self.points_m.len(),
+                    r.point,
+                    r.component,
+                    r.measured_m,
+                    r.sigma_m,
+                )?;
             }
         }
         Ok(())
@@ -111,6 +129,7 @@ impl RelativeProblem<'_> {
 
     /// The moves `robot` predicts for every row, in step order (m).
     pub fn predicted(&self, robot: &Robot) -> Result<Vec<f64>, IdentifyError> {
+        self.check()?;
         let kin = robot.kinematics();
         let (mut fa, mut fb) = (Frames::default(), Frames::default());
         let n = robot.dof();
@@ -191,6 +210,199 @@ impl RelativeProblem<'_> {
         fold_in_parts(n, self.steps, PARTS, 64, |steps, first, block| {
             self.block(&robot, steps, first, block)
         })
+    }
+}
+
+/// One measured component of a point's position in one frame (up to an
+/// offset shared by the frames of its series): the same fields as a
+/// relative row, `measured_m` being the coordinate rather than a move.
+pub type SeriesRow = RelativeRow;
+
+/// One frame of a series: the configuration and what was measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeriesFrame {
+    /// Controller joint values ψ (rad).
+    pub q_rad: Vec<f64>,
+    /// The measured components.
+    pub rows: Vec<SeriesRow>,
+}
+
+/// Frames whose coordinates are measured against one unknown offset per
+/// (point, component): a line of the campaign, whose ruler and flat stand
+/// wherever they were laid. Every frame's error is its own; the steps'
+/// errors are not (two steps share a frame), which is why the
+/// identification uses the frames, with the offsets eliminated, rather than
+/// the steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Series {
+    /// The frames.
+    pub frames: Vec<SeriesFrame>,
+}
+
+/// An identification from series of frames: per series and component the
+/// rows are `(y_k − ȳ) − (p_k − p̄)` and `J_k − J̄`, weighted by `1/σ_k`,
+/// the means weighted by `1/σ²` — least squares with the offset solved
+/// for, exactly.
+#[derive(Clone, Debug)]
+pub struct SeriesProblem<'a> {
+    /// The model being corrected (nominal parameters).
+    pub nominal: &'a Robot,
+    /// The parameters identified, in column order.
+    pub set: &'a ParamSet,
+    /// The measured points in the flange frame {n} (m).
+    pub points_m: Vec<Vector3<f64>>,
+    /// The series.
+    pub series: &'a [Series],
+}
+
+/// One (point, component) group of a series, with its weighted means
+/// eliminated: rows of `[J | Δx]` (unweighted) and their σ.
+struct Group {
+    component: Component,
+    jac: Vec<Vec<f64>>,
+    dx: Vec<f64>,
+    sigma: Vec<f64>,
+}
+
+impl SeriesProblem<'_> {
+    fn check(&self) -> Result<(), IdentifyError> {
+        for (index, s) in self.series.iter().enumerate() {
+            for r in s.frames.iter().flat_map(|f| &f.rows) {
+                check_row(
+                    index,
+                    self.points_m.len(),
+                    r.point,
+                    r.component,
+                    r.measured_m,
+                    r.sigma_m,
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The robot at nominal + `delta`.
+    pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
+        Ok(self.nominal.perturbed(self.set, delta)?)
+    }
+
+    /// The groups of series `index` for `robot`, offsets eliminated.
+    fn groups(&self, robot: &Robot, index: usize) -> Result<Vec<Group>, IdentifyError> {
+        let s = &self.series[index];
+        let kin = robot.kinematics();
+        let dof = robot.dof();
+        let n = self.set.len();
+        let mut frames = Frames::default();
+        // (point, component) → raw rows (J, y − p, σ).
+        let mut raw: Vec<((usize, usize), Group)> = Vec::new();
+        for f in &s.frames {
+            kin.frames_into(&f.q_rad, &mut frames)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            for (pi, p) in self.points_m.iter().enumerate() {
+                if !f.rows.iter().any(|r| r.point == pi) {
+                    continue;
+                }
+                let pos = frames.frames[dof].point(p);
+                let mut cols = vec![Vector3::zeros(); n];
+                position_columns(robot, &frames, p, self.set, |col, v: Vector3<f64>| {
+                    cols[col] = v;
+                });
+                for r in f.rows.iter().filter(|r| r.point == pi) {
+                    let c = r.component.index();
+                    let key = (pi, c);
+                    let g = match raw.iter().position(|(k, _)| *k == key) {
+                        Some(i) => &mut raw[i].1,
+                        None => {
+                            raw.push((
+                                key,
+                                Group {
+                                    component: r.component,
+                                    jac: Vec::new(),
+                                    dx: Vec::new(),
+                                    sigma: Vec::new(),
+                                },
+                            ));
+                            let last = raw.len() - 1;
+                            &mut raw[last].1
+                        }
+                    };
+                    g.jac.push(cols.iter().map(|v| v[c]).collect());
+                    g.dx.push(r.measured_m - pos[c]);
+                    g.sigma.push(r.sigma_m);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (_, mut g) in raw {
+            // A single frame says nothing once its offset is free.
+            if g.dx.len() < 2 {
+                continue;
+            }
+            let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
+            let sw: f64 = w.iter().sum();
+            let mean_dx = g.dx.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / sw;
+            for x in &mut g.dx {
+                *x -= mean_dx;
+            }
+            for col in 0..n {
+                let m = g.jac.iter().zip(&w).map(|(r, w)| r[col] * w).sum::<f64>() / sw;
+                for r in &mut g.jac {
+                    r[col] -= m;
+                }
+            }
+            out.push(g);
+        }
+        Ok(out)
+    }
+
+    /// Rows after eliminating the offsets.
+    pub fn rows(&self) -> usize {
+        self.series
+            .iter()
+            .map(|s| s.frames.iter().map(|f| f.rows.len()).sum::<usize>())
+            .sum()
+    }
+
+    /// The folded factor of `[J | Δx]` at nominal + `delta`.
+    pub fn factor(&self, delta: &[f64]) -> Result<TriangularFactor, IdentifyError> {
+        self.check()?;
+        if self.rows() == 0 {
+            return Err(IdentifyError::BadRows);
+        }
+        let robot = self.robot_at(delta)?;
+        let n = self.set.len();
+        let indices: Vec<usize> = (0..self.series.len()).collect();
+        fold_in_parts(n, &indices, PARTS, 1, |idx, _, block| {
+            let groups = self.groups(&robot, idx[0])?;
+            let k: usize = groups.iter().map(|g| g.dx.len()).sum();
+            block.clear();
+            block.resize(k * (n + 1), 0.0);
+            let mut row = 0;
+            for g in &groups {
+                for ((jr, dx), s) in g.jac.iter().zip(&g.dx).zip(&g.sigma) {
+                    for (col, v) in jr.iter().enumerate() {
+                        block[col * k + row] = v / s;
+                    }
+                    block[n * k + row] = dx / s;
+                    row += 1;
+                }
+            }
+            Ok(k)
+        })
+    }
+
+    /// Residuals of every row after eliminating the offsets, for `robot`
+    /// (m, unweighted), by series then (point, component) group, with the
+    /// component of each.
+    pub fn residuals(&self, robot: &Robot) -> Result<Vec<(Component, f64)>, IdentifyError> {
+        self.check()?;
+        let mut out = Vec::new();
+        for i in 0..self.series.len() {
+            for g in self.groups(robot, i)? {
+                out.extend(g.dx.iter().map(|x| (g.component, *x)));
+            }
+        }
+        Ok(out)
     }
 }
 

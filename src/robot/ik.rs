@@ -48,11 +48,29 @@ pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
     // the digits near θ = 0 (stuck at ~1e-8 rad).
     let s = skew_vector(r);
     let sn = s.norm();
+    let cos = (r.trace() - 1.0) * 0.5;
+    if cos < -0.999 {
+        // Near π the skew part vanishes: the axis is the dominant column of
+        // (R + I)/2 = a·aᵀ (for θ = π), its sign taken from the skew part.
+        let m = (r + Matrix3::identity()) * 0.5;
+        let k = (0..3)
+            .max_by(|&i, &j| m[(i, i)].total_cmp(&m[(j, j)]))
+            .unwrap_or(0);
+        let mut axis = m.column(k).into_owned();
+        let norm = axis.norm();
+        if norm < 1e-300 {
+            return Vector3::zeros();
+        }
+        axis /= norm;
+        if axis.dot(&s) < 0.0 {
+            axis = -axis;
+        }
+        return axis * sn.atan2(cos);
+    }
     if sn < 1e-300 {
         return Vector3::zeros();
     }
-    let angle = sn.atan2((r.trace() - 1.0) * 0.5);
-    s * (angle / sn)
+    s * (sn.atan2(cos) / sn)
 }
 
 /// Joint values ψ (rad) that place the robot's tool frame (tool point and
@@ -161,5 +179,11 @@ mod tests {
         assert!((rotation_vector(&r) - Vector3::new(0.0, 0.0, 0.3)).norm() < 1e-15);
         let r = rot_zyx(0.0, 0.0, 3.0);
         assert!((rotation_vector(&r) - Vector3::new(3.0, 0.0, 0.0)).norm() < 1e-12);
+        // At exactly π the skew part is zero: the angle must still be π.
+        let r = rot_zyx(0.0, std::f64::consts::PI, 0.0);
+        assert!((rotation_vector(&r).norm() - std::f64::consts::PI).abs() < 1e-12);
+        // Tiny angles keep their digits.
+        let r = rot_zyx(1e-10, 0.0, 0.0);
+        assert!((rotation_vector(&r).z - 1e-10).abs() < 1e-22);
     }
 }

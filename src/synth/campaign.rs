@@ -472,12 +472,12 @@ pub fn synthesize(
         let axis = line.axis.unit();
         let along = axis * line.step_mm.signum();
         let into = Vector3::z().cross(&along);
-        let pose0 = actual
-            .tool_pose(&qs[0])
+        let cam0 = actual
+            .point(&qs[0], &cam_pt)
             .map_err(|e| SynthError::Options(e.to_string()))?;
         let placement = RulerPlacement {
             // Edge 60 µm from the camera point, graduation 0 0.2 mm behind.
-            origin_m: pose0.p - into * 60e-6 - along * 0.2e-3,
+            origin_m: cam0 - into * 60e-6 - along * 0.2e-3,
             along,
             into,
             pitch_m: ruler.pitch_mm * 1e-3,
@@ -493,9 +493,15 @@ pub fn synthesize(
         let mut prev: Option<[Vector3<f64>; 4]> = None;
         for (k, q) in qs.iter().enumerate() {
             let name = format!("frame_{k:04}.png");
-            let pose = actual
-                .tool_pose(q)
+            // The camera: the head's camera point with the flange's axes
+            // (the robot's own tool point need not be the camera's).
+            let flange = actual
+                .flange(q)
                 .map_err(|e| SynthError::Options(e.to_string()))?;
+            let pose = Frame {
+                r: flange.r,
+                p: flange.point(&cam_pt),
+            };
             let npose = nominal
                 .tool_pose(q)
                 .map_err(|e| SynthError::Options(e.to_string()))?;
