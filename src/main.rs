@@ -49,9 +49,9 @@ enum Command {
     /// Run a campaign: measure the frames, fuse the steps, identify.
     #[command(
         after_help = "Example:\n  straightedge run campaign/manifest.toml --out results/\n\n\
-        Writes frames.csv, steps.csv, identified.json into DIR. Exit status: 0\n\
-        all frames measured, 1 some frames failed (the rest still used), 2 a\n\
-        manifest or file that cannot be used."
+        Writes frames.csv, steps.csv, identified.json, calibrated_robot.toml into\n\
+        DIR. Exit status: 0 all frames measured, 1 some frames failed (the rest\n\
+        still used), 2 a manifest or file that cannot be used."
     )]
     Run {
         /// The campaign manifest (TOML).

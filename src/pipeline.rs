@@ -363,6 +363,20 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         source: std::io::Error::other(e),
     })?;
     write_atomic(&out.join("identified.json"), json.as_bytes())?;
+    // The robot file with the identified errors applied: the estimate moves
+    // only along the directions the campaign determines, so the rest of the
+    // model stays nominal.
+    let header = format!(
+        "# {}: nominal + the errors identified from {} ({} of {} directions determined; see identified.json)\n",
+        campaign.robot.name,
+        campaign.path.display(),
+        identified.identifiability.rank,
+        identified.parameters.len()
+    );
+    write_atomic(
+        &out.join("calibrated_robot.toml"),
+        (header + &crate::robot::file::robot_to_toml(&calibrated)).as_bytes(),
+    )?;
     Ok(RunResult {
         frames: all_frames,
         steps,

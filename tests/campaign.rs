@@ -108,6 +108,24 @@ fn synthetic_campaign_end_to_end() {
             "direction {k}: identified {ce:.5}, truth {ct:.5}, σ {sigma:.5}"
         );
     }
+    // The calibrated robot file reads back and predicts the measured moves
+    // as the identification's own model does.
+    let back = straightedge::robot::file::load_robot(&out.join("calibrated_robot.toml")).unwrap();
+    let steps = straightedge::fuse::relative_steps(&r.steps);
+    let points = straightedge::pipeline::head_points(&c);
+    let res = residuals_um(&back, &set, &points, &steps).unwrap();
+    for (c, limit) in [
+        (0, 3.0 * rx.max(0.02)),
+        (1, 3.0 * ry.max(0.02)),
+        (2, 2.0 * laser),
+    ] {
+        let v: Vec<f64> = res.iter().filter_map(|x| x[c]).collect();
+        let after = rms(&v);
+        assert!(
+            after <= limit,
+            "component {c}: {after} µm after calibration (limit {limit})"
+        );
+    }
     let dof = sol.rank as f64;
     let (lo, hi) = (chi2_quantile(dof, -3.09), chi2_quantile(dof, 3.09));
     eprintln!(

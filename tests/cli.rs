@@ -63,7 +63,15 @@ fn demo_runs_with_no_arguments() {
         .collect();
     names.sort();
     // Written atomically: no temporary file left.
-    assert_eq!(names, ["frames.csv", "identified.json", "steps.csv"]);
+    assert_eq!(
+        names,
+        [
+            "calibrated_robot.toml",
+            "frames.csv",
+            "identified.json",
+            "steps.csv"
+        ]
+    );
     assert!(
         dir.path()
             .join("straightedge-demo/campaign/manifest.toml")
