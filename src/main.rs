@@ -373,9 +373,11 @@ fn run_campaign(
         ..Default::default()
     };
     let result = pipeline::run(&c, out, &options)?;
+    let report = straightedge::report::html::write_report(&c, &result, out)?;
     print!("{}", pipeline::summary_text(&result.summary));
     println!(
-        "wrote frames.csv, steps.csv, identified.json to {}",
+        "wrote frames.csv, steps.csv, identified.json, calibrated_robot.toml and {} to {}",
+        report.strip_prefix(out).unwrap_or(&report).display(),
         out.display()
     );
     if let Some(j) = json {

@@ -213,14 +213,24 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         path: out.to_path_buf(),
         source,
     })?;
-    let batch = BatchOptions {
-        overlays: options.overlays.then(|| out.join("overlays")),
-        progress: options.progress,
-    };
+
     let t0 = std::time::Instant::now();
     let mut all_frames = Vec::new();
     let mut per_line = Vec::new();
     for line in &campaign.lines {
+        // Overlays per line: frame names repeat from line to line.
+        let batch = BatchOptions {
+            overlays: options
+                .overlays
+                .then(|| out.join("overlays").join(&line.spec.name)),
+            progress: options.progress,
+        };
+        if let Some(dir) = &batch.overlays {
+            std::fs::create_dir_all(dir).map_err(|source| WriteError {
+                path: dir.clone(),
+                source,
+            })?;
+        }
         let results = measure_frames(&line.frames, &campaign.camera, &campaign.ruler, &batch)?;
         per_line.push(results.clone());
         // In the campaign's frame list a frame is named with its line.

@@ -69,6 +69,7 @@ fn demo_runs_with_no_arguments() {
             "calibrated_robot.toml",
             "frames.csv",
             "identified.json",
+            "report",
             "steps.csv"
         ]
     );
@@ -276,6 +277,15 @@ fn synth_campaign_run_and_observe() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("failed x1/frame_0004.png"), "{stdout}");
     assert!(dir.path().join("r2/identified.json").is_file());
+    // The report: one self-contained page, the spectrum and three plots
+    // per line, what is not identifiable, the failed frame with its error.
+    let html = std::fs::read_to_string(dir.path().join("r2/report/index.html")).unwrap();
+    assert_eq!(html.matches("<svg").count(), 1 + 3 * 5);
+    assert!(html.contains("Not identifiable from this campaign"));
+    assert!(html.contains("not identifiable alone"));
+    assert!(html.contains("x1/frame_0004.png") && html.contains("cannot decode"));
+    assert!(!html.contains("NaN"));
+    assert!(!html.contains("<script"));
     // A manifest that names a missing file: usage error, exit 2.
     std::fs::remove_file(dir.path().join("c/y2/lasers.csv")).unwrap();
     let out = run("r3");

@@ -1,5 +1,6 @@
 //! Reports for people and files: text tables, JSON, atomic writes.
 
+pub mod html;
 pub mod paper;
 
 pub use crate::io::{WriteError, write_atomic};
