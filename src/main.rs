@@ -24,8 +24,37 @@ use straightedge::synth::ruler::{SceneRanges, random_scene, render};
 #[derive(Parser)]
 #[command(version, about, long_about = None)]
 struct Cli {
+    /// Print nothing but errors (results are still written; the exit code
+    /// still tells how it went).
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
+}
+
+/// Set once from `--quiet`.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn quiet() -> bool {
+    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// `print!` unless `--quiet`.
+macro_rules! say {
+    ($($t:tt)*) => {
+        if !quiet() {
+            print!($($t)*);
+        }
+    };
+}
+
+/// `println!` unless `--quiet`.
+macro_rules! sayln {
+    ($($t:tt)*) => {
+        if !quiet() {
+            println!($($t)*);
+        }
+    };
 }
 
 #[derive(Subcommand)]
@@ -220,11 +249,11 @@ fn range(s: &str, what: &str) -> anyhow::Result<[f64; 2]> {
 
 fn simulate_paper(json: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     let experiment = paper::run_experiment().context("the paper experiment failed")?;
-    print!("{}", experiment_text(&experiment));
+    say!("{}", experiment_text(&experiment));
     if let Some(path) = json {
         let text = serde_json::to_string_pretty(&experiment)?;
         write_atomic(&path, text.as_bytes())?;
-        println!("\nwrote {}", path.display());
+        sayln!("\nwrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -270,7 +299,7 @@ fn synth_ruler(
         &out.join("truth.json"),
         serde_json::to_string_pretty(&doc)?.as_bytes(),
     )?;
-    println!("wrote {count} frames and truth.json to {}", out.display());
+    sayln!("wrote {count} frames and truth.json to {}", out.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -299,7 +328,7 @@ fn measure_dir(
     }
     let options = BatchOptions {
         overlays: overlays.map(Path::to_path_buf),
-        progress: std::io::stderr().is_terminal(),
+        progress: !quiet() && std::io::stderr().is_terminal(),
     };
     let results = measure_frames(&frames, &camera, &ruler, &options)?;
     write_atomic(out, results_csv(&results).as_bytes())?;
@@ -313,7 +342,7 @@ fn measure_dir(
             Outcome::Ok { .. } => None,
         })
         .collect();
-    println!(
+    sayln!(
         "{} frames: {} measured, {} failed; wrote {}",
         results.len(),
         results.len() - failed.len(),
@@ -348,7 +377,7 @@ fn synth_campaign(out: &Path, seed: u64, name: &str) -> anyhow::Result<()> {
         ..Default::default()
     };
     let truth = campaign_synth::synthesize(out, &d, &options)?;
-    println!(
+    sayln!(
         "wrote campaign `{}` to {}: {} lines, {} steps (largest defocus {:.0} µm) in {:.2} s",
         d.name,
         out.display(),
@@ -369,13 +398,13 @@ fn run_campaign(
     let c = straightedge::campaign::load(manifest).map_err(|e| UsageError(e.to_string()))?;
     let options = pipeline::RunOptions {
         overlays,
-        progress: std::io::stderr().is_terminal(),
+        progress: !quiet() && std::io::stderr().is_terminal(),
         ..Default::default()
     };
     let result = pipeline::run(&c, out, &options)?;
     let report = straightedge::report::html::write_report(&c, &result, out)?;
-    print!("{}", pipeline::summary_text(&result.summary));
-    println!(
+    say!("{}", pipeline::summary_text(&result.summary));
+    sayln!(
         "wrote frames.csv, steps.csv, identified.json, calibrated_robot.toml and {} to {}",
         report.strip_prefix(out).unwrap_or(&report).display(),
         out.display()
@@ -415,7 +444,7 @@ fn observe(
             .map_err(|e| UsageError(e.to_string()))?,
         None => straightedge::observe::from_design(&design(name)?, graduation_um)?,
     };
-    print!("{}", straightedge::observe::report_text(&report));
+    say!("{}", straightedge::observe::report_text(&report));
     if let Some(j) = json {
         write_atomic(j, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
@@ -423,6 +452,7 @@ fn observe(
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     match cli.command {
         Command::Demo { out, design, json } => demo(&out, &design, json.as_deref()),
         Command::Run {

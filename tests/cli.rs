@@ -299,6 +299,16 @@ fn synth_campaign_run_and_observe() {
     assert!(out.status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("rank 15 of 24"), "{stdout}");
+    // --quiet: nothing on stdout, the same exit code, files still written.
+    let out = straightedge()
+        .current_dir(dir.path())
+        .args([
+            "--quiet", "observe", "--design", "short", "--json", "obs.json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success() && out.stdout.is_empty());
+    assert!(dir.path().join("obs.json").is_file());
     let out = straightedge()
         .args(["observe", "--design", "nope"])
         .output()
