@@ -75,24 +75,22 @@ pub const NOISE_RULE: RankRule = RankRule::Noise {
     max_std: 0.1,
 };
 
-/// A row must name a point of the problem and a position component, with
-/// a finite value and a positive σ; `index`: its step or series.
-fn check_row(
-    index: usize,
-    points: usize,
-    point: usize,
-    component: Component,
-    measured_m: f64,
-    sigma_m: f64,
-) -> Result<(), IdentifyError> {
-    if point >= points || !component.is_position() {
-        return Err(IdentifyError::BadRows);
-    }
-    if !(sigma_m.is_finite() && sigma_m > 0.0) {
-        return Err(IdentifyError::BadRowSigma { index, sigma_m });
-    }
-    if !measured_m.is_finite() {
-        return Err(IdentifyError::NonFiniteRow { index });
+/// Every row must name a point of the problem and a position component,
+/// with a finite value and a positive σ; `index`: their step or series.
+fn check_rows(index: usize, points: usize, rows: &[RelativeRow]) -> Result<(), IdentifyError> {
+    for r in rows {
+        if r.point >= points || !r.component.is_position() {
+            return Err(IdentifyError::BadRows);
+        }
+        if !(r.sigma_m.is_finite() && r.sigma_m > 0.0) {
+            return Err(IdentifyError::BadRowSigma {
+                index,
+                sigma_m: r.sigma_m,
+            });
+        }
+        if !r.measured_m.is_finite() {
+            return Err(IdentifyError::NonFiniteRow { index });
+        }
     }
     Ok(())
 }
@@ -108,16 +106,7 @@ impl RelativeProblem<'_> {
 
     fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.steps.iter().enumerate() {
-            for r in &s.rows {
-                check_row(
-                    index,
-                    self.points_m.len(),
-                    r.point,
-                    r.component,
-                    r.measured_m,
-                    r.sigma_m,
-                )?;
-            }
+            check_rows(index, self.points_m.len(), &s.rows)?;
         }
         Ok(())
     }
@@ -267,15 +256,8 @@ struct Group {
 impl SeriesProblem<'_> {
     fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.series.iter().enumerate() {
-            for r in s.frames.iter().flat_map(|f| &f.rows) {
-                check_row(
-                    index,
-                    self.points_m.len(),
-                    r.point,
-                    r.component,
-                    r.measured_m,
-                    r.sigma_m,
-                )?;
+            for f in &s.frames {
+                check_rows(index, self.points_m.len(), &f.rows)?;
             }
         }
         Ok(())
