@@ -12,13 +12,13 @@
 //! camera orientation, snapped to the line's base axis (the grid plate
 //! aligns the edges with the base axes).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Head, LineData};
 use crate::identify::relative::{Series, SeriesFrame, SeriesRow};
 use crate::identify::{RelativeRow, RelativeStep};
-use crate::laser::heights;
+use crate::laser::{Heights, LaserError, heights};
 use crate::optics::{Camera, RulerSpec};
 use crate::robot::{Component, Robot};
 use crate::ruler::FrameMeasurement;
@@ -117,30 +117,48 @@ fn snap(v: &Vector3<f64>, max_deg: f64) -> Option<Vector3<f64>> {
     (best.dot(&h) >= max_deg.to_radians().cos()).then_some(best)
 }
 
-/// Fuses one line. `frames[k]` is frame k's measurement or why it failed.
-pub fn fuse_line(
+/// What one frame gives the fusion: its centre intersection relative to the
+/// image centre in its own ruler axes (along t, along n; object µm) with
+/// their 1σ, and those axes in the base frame, snapped to base axes (None
+/// when the ruler seen does not run along one).
+struct FrameView {
+    c: [f64; 2],
+    s: [f64; 2],
+    axes: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+fn frame_view(setup: &FuseSetup<'_>, m: &FrameMeasurement, q: &[f64]) -> Option<FrameView> {
+    let scale = setup.camera.magnification / setup.magnification;
+    let (c, s, t) = ruler_coords(m, setup.camera, scale);
+    // The frame's ruler axes in the base frame, nominally.
+    let r = setup.robot.flange(q).ok()?.r;
+    let (u_b, v_b) = (
+        r * Vector3::from(setup.head.camera_u_axis),
+        r * Vector3::from(setup.head.camera_v_axis),
+    );
+    let t_b = snap(&(u_b * t[0] + v_b * t[1]), 10.0);
+    let n_b = snap(&(u_b * (-t[1]) + v_b * t[0]), 10.0);
+    Some(FrameView {
+        c,
+        s,
+        axes: t_b.zip(n_b),
+    })
+}
+
+/// 1σ of the mean of the head's laser heights (mm).
+fn laser_mean_sigma_mm(head: &Head) -> f64 {
+    let s: f64 = head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
+    s.sqrt() / head.lasers.len().max(1) as f64
+}
+
+/// Fuses one line: the steps (for steps.csv and people) and the frames'
+/// series (for the identification), from one pass over the frames.
+/// `frames[k]` is frame k's measurement or why it failed.
+pub fn fuse(
     setup: &FuseSetup<'_>,
     line: &LineData,
-    frames: &[Result<FrameMeasurement, String>],
-) -> Vec<StepRecord> {
-    let robot = setup.robot;
-    let cam_pt = setup.head.camera_point_m();
-    let las_pt = setup.head.laser_point_m();
-    let u_f = Vector3::from(setup.head.camera_u_axis);
-    let v_f = Vector3::from(setup.head.camera_v_axis);
-    let pitch_um = setup.ruler.pitch_mm * 1000.0;
-    let scale = setup.camera.magnification / setup.magnification;
-    let laser_sigma_um: f64 = {
-        let s: f64 = setup.head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
-        1e3 * s.sqrt() / setup.head.lasers.len().max(1) as f64
-    };
-    let name_of = |k: usize| {
-        line.frames[k]
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    };
-    let mut out = Vec::new();
+    frames: &[Result<&FrameMeasurement, String>],
+) -> (Vec<StepRecord>, Vec<Series>) {
     // Loading guarantees one row per frame; a caller that builds a line by
     // hand gets the common part, never a panic.
     let count = frames
@@ -148,9 +166,43 @@ pub fn fuse_line(
         .min(line.frames.len())
         .min(line.controller.len())
         .min(line.lasers.len());
-    for k in 0..count.saturating_sub(1) {
-        let qa = line.controller[k].q_rad();
-        let qb = line.controller[k + 1].q_rad();
+    let q: Vec<Vec<f64>> = line.controller[..count].iter().map(|r| r.q_rad()).collect();
+    let views: Vec<Result<Option<FrameView>, &String>> = frames[..count]
+        .iter()
+        .zip(&q)
+        .map(|(f, q)| f.as_ref().map(|m| frame_view(setup, m, q)))
+        .collect();
+    let heights: Vec<Result<Heights, LaserError>> = line.lasers[..count]
+        .iter()
+        .map(|l| heights(&setup.head.lasers, &l.volts))
+        .collect();
+    let steps = fuse_steps(setup, line, &q, &views, &heights);
+    let series = line_series(setup, &q, &views, &heights, &steps);
+    (steps, series)
+}
+
+/// The steps k → k+1 of a line from its frames' views and heights.
+fn fuse_steps(
+    setup: &FuseSetup<'_>,
+    line: &LineData,
+    q: &[Vec<f64>],
+    views: &[Result<Option<FrameView>, &String>],
+    heights: &[Result<Heights, LaserError>],
+) -> Vec<StepRecord> {
+    let robot = setup.robot;
+    let cam_pt = setup.head.camera_point_m();
+    let las_pt = setup.head.laser_point_m();
+    let pitch_um = setup.ruler.pitch_mm * 1000.0;
+    let laser_sigma_um = 1e3 * laser_mean_sigma_mm(setup.head);
+    let name_of = |k: usize| {
+        line.frames[k]
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut out = Vec::new();
+    for k in 0..q.len().saturating_sub(1) {
+        let (qa, qb) = (&q[k], &q[k + 1]);
         let mut rec = StepRecord {
             line: line.spec.name.clone(),
             step: k,
@@ -164,10 +216,10 @@ pub fn fuse_line(
             q_rad: [qa.clone(), qb.clone()],
         };
         let (fa, fb, pa, pb) = match (
-            robot.point(&qa, &cam_pt),
-            robot.point(&qb, &cam_pt),
-            robot.point(&qa, &las_pt),
-            robot.point(&qb, &las_pt),
+            robot.point(qa, &cam_pt),
+            robot.point(qb, &cam_pt),
+            robot.point(qa, &las_pt),
+            robot.point(qb, &las_pt),
         ) {
             (Ok(a), Ok(b), Ok(c), Ok(d)) => (a, b, c, d),
             _ => {
@@ -181,20 +233,11 @@ pub fn fuse_line(
         let dl = (pb - pa) * 1e6;
         rec.computed_um = [dc.x, dc.y, dl.z];
         // x and y from the two frames.
-        match (&frames[k], &frames[k + 1]) {
-            (Ok(ma), Ok(mb)) => {
-                let rot: Matrix3<f64> = match robot.flange(&qa) {
-                    Ok(f) => f.r,
-                    Err(_) => Matrix3::identity(),
-                };
-                let (ca, sa, ta) = ruler_coords(ma, setup.camera, scale);
-                let (cb, sb, _) = ruler_coords(mb, setup.camera, scale);
-                // The frame's ruler axes in the base frame, nominally.
-                let (u_b, v_b) = (rot * u_f, rot * v_f);
-                let t_b = u_b * ta[0] + v_b * ta[1];
-                let n_b = u_b * (-ta[1]) + v_b * ta[0];
-                match (snap(&t_b, 10.0), snap(&n_b, 10.0)) {
-                    (Some(t_b), Some(n_b)) if t_b.dot(&line.spec.axis.unit()).abs() > 0.5 => {
+        match (&views[k], &views[k + 1]) {
+            (Ok(Some(va)), Ok(Some(vb))) => {
+                let (ca, sa, cb, sb) = (va.c, va.s, vb.c, vb.s);
+                match va.axes {
+                    Some((t_b, n_b)) if t_b.dot(&line.spec.axis.unit()).abs() > 0.5 => {
                         let commanded = dc.dot(&t_b);
                         let g = -(cb[0] - ca[0]);
                         let n = ((commanded - g) / pitch_um).round();
@@ -232,11 +275,13 @@ pub fn fuse_line(
             (_, Err(e)) => rec
                 .excluded
                 .push(format!("frame {} failed: {e}", rec.frames[1])),
+            // The logged axis angles were refused above already.
+            _ => rec
+                .excluded
+                .push("the logged axis angles are not usable".into()),
         }
         // z from the lasers.
-        let ha = heights(&setup.head.lasers, &line.lasers[k].volts);
-        let hb = heights(&setup.head.lasers, &line.lasers[k + 1].volts);
-        match (ha, hb) {
+        match (&heights[k], &heights[k + 1]) {
             (Ok(ha), Ok(hb)) => match (ha.mean_mm, hb.mean_mm) {
                 (Some(a), Some(b)) => {
                     rec.measured_um[2] = Some(1e3 * (b - a));
@@ -312,20 +357,14 @@ pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<f64> {
 /// along the chain of fused steps: a step whose image part was not used
 /// ends a series and the next frame starts another. z of the laser point
 /// is one series of the mean laser heights (head up, heights up).
-pub fn line_series(
+fn line_series(
     setup: &FuseSetup<'_>,
-    line: &LineData,
-    frames: &[Result<FrameMeasurement, String>],
+    q: &[Vec<f64>],
+    views: &[Result<Option<FrameView>, &String>],
+    heights: &[Result<Heights, LaserError>],
     steps: &[StepRecord],
 ) -> Vec<Series> {
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
-    let scale = setup.camera.magnification / setup.magnification;
-    let u_f = Vector3::from(setup.head.camera_u_axis);
-    let v_f = Vector3::from(setup.head.camera_v_axis);
-    let n = frames
-        .len()
-        .min(line.controller.len())
-        .min(line.lasers.len());
     let mut out = Vec::new();
     let mut current: Vec<SeriesFrame> = Vec::new();
     let mut j: i64 = 0;
@@ -338,31 +377,24 @@ pub fn line_series(
             current.clear();
         }
     };
-    for (k, frame) in frames.iter().enumerate().take(n) {
-        let q = line.controller[k].q_rad();
-        let geom = match (frame, setup.robot.flange(&q)) {
-            (Ok(m), Ok(f)) => {
-                let (c, s, t) = ruler_coords(m, setup.camera, scale);
-                let (u_b, v_b) = (f.r * u_f, f.r * v_f);
-                let t_b = snap(&(u_b * t[0] + v_b * t[1]), 10.0);
-                let n_b = snap(&(u_b * (-t[1]) + v_b * t[0]), 10.0);
-                match (t_b, n_b) {
-                    (Some(t_b), Some(n_b)) => Some((c, s, t_b, n_b)),
-                    _ => None,
-                }
+    for (k, view) in views.iter().enumerate() {
+        let (c, s, (t_b, n_b)) = match view {
+            Ok(Some(FrameView {
+                c,
+                s,
+                axes: Some(axes),
+            })) => (*c, *s, *axes),
+            _ => {
+                close(&mut current, &mut out);
+                continue;
             }
-            _ => None,
-        };
-        let Some((c, s, t_b, n_b)) = geom else {
-            close(&mut current, &mut out);
-            continue;
         };
         // Linked to the previous frame by a fused step?
         let linked = k > 0
             && !current.is_empty()
             && steps
-                .iter()
-                .find(|r| r.step == k - 1)
+                .get(k - 1)
+                .filter(|r| r.step == k - 1)
                 .and_then(|r| r.graduations)
                 .map(|g| j += g)
                 .is_some();
@@ -379,7 +411,7 @@ pub fn line_series(
             (s[1], s[0])
         };
         current.push(SeriesFrame {
-            q_rad: q,
+            q_rad: q[k].clone(),
             rows: vec![
                 SeriesRow {
                     point: 0,
@@ -398,15 +430,14 @@ pub fn line_series(
     }
     close(&mut current, &mut out);
     // z: the mean laser height of every frame whose lasers are in range.
-    let sigma_mean_m = {
-        let s: f64 = setup.head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
-        1e-3 * s.sqrt() / setup.head.lasers.len().max(1) as f64
-    };
-    let z: Vec<SeriesFrame> = (0..n)
-        .filter_map(|k| {
-            let h = heights(&setup.head.lasers, &line.lasers[k].volts).ok()?;
+    let sigma_mean_m = 1e-3 * laser_mean_sigma_mm(setup.head);
+    let z: Vec<SeriesFrame> = heights
+        .iter()
+        .enumerate()
+        .filter_map(|(k, h)| {
+            let h = h.as_ref().ok()?;
             Some(SeriesFrame {
-                q_rad: line.controller[k].q_rad(),
+                q_rad: q[k].clone(),
                 rows: vec![SeriesRow {
                     point: 1,
                     component: Component::Z,

@@ -105,8 +105,7 @@ fn analyse(
     robot: &Robot,
     points: &[Vector3<f64>],
     steps: &[RelativeStep],
-    structural: bool,
-) -> Result<crate::identify::Identifiability, IdentifyError> {
+) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
     let problem = RelativeProblem {
         nominal: robot,
@@ -114,7 +113,7 @@ fn analyse(
         points_m: points.to_vec(),
         steps,
     };
-    judge(&problem.factor(&vec![0.0; set.len()])?, &set, structural)
+    judge(&problem.factor(&vec![0.0; set.len()])?, &set)
 }
 
 /// Rank and report of lines of frames (each its own offsets), as `run`
@@ -124,8 +123,7 @@ fn analyse_lines(
     points: &[Vector3<f64>],
     lines: &[(Axis, Vec<Vec<f64>>)],
     graduation_sigma_m: f64,
-    structural: bool,
-) -> Result<crate::identify::Identifiability, IdentifyError> {
+) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
     // A frame's share of a step's σ; along the ruler the graduations' own
     // errors add (every frame reads another graduation).
@@ -172,45 +170,44 @@ fn analyse_lines(
         points_m: points.to_vec(),
         series: &series,
     };
-    judge(&problem.factor(&vec![0.0; set.len()])?, &set, structural)
+    judge(&problem.factor(&vec![0.0; set.len()])?, &set)
 }
 
-fn judge(
-    f: &crate::identify::TriangularFactor,
-    set: &ParamSet,
-    structural: bool,
-) -> Result<crate::identify::Identifiability, IdentifyError> {
-    let f = f.clone();
-    if structural {
+/// A design's report at the measurement noise and in exact arithmetic.
+type Judged = (
+    crate::identify::Identifiability,
+    crate::identify::Identifiability,
+);
+
+/// Both judgments of one factor: at the noise (typical-error columns,
+/// the noise rule) and in exact arithmetic (unit-norm columns, cut 1e-6).
+fn judge(f: &crate::identify::TriangularFactor, set: &ParamSet) -> Result<Judged, IdentifyError> {
+    let names = set.names();
+    Ok((
         identifiability(
-            &f,
-            &set.names(),
-            &RankRule::Relative(CUT),
-            &ColumnScaling::UnitNorm,
-            Some(1.0),
-        )
-    } else {
-        identifiability(
-            &f,
-            &set.names(),
+            f,
+            &names,
             &NOISE_RULE,
             &ColumnScaling::Given(typical_errors(set)),
             Some(1.0),
-        )
-    }
+        )?,
+        identifiability(
+            f,
+            &names,
+            &RankRule::Relative(CUT),
+            &ColumnScaling::UnitNorm,
+            Some(1.0),
+        )?,
+    ))
 }
 
 /// The rank relative moves of `points` allow: 2 000 random pose pairs over
 /// the joint ranges (seeded).
 pub fn max_rank(robot: &Robot, points: &[Vector3<f64>]) -> Result<usize, IdentifyError> {
-    Ok(random_pairs(robot, points, true)?.rank)
+    Ok(random_pairs(robot, points)?.1.rank)
 }
 
-fn random_pairs(
-    robot: &Robot,
-    points: &[Vector3<f64>],
-    structural: bool,
-) -> Result<crate::identify::Identifiability, IdentifyError> {
+fn random_pairs(robot: &Robot, points: &[Vector3<f64>]) -> Result<Judged, IdentifyError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0b5e_47e5);
     let mut q = || -> Vec<f64> {
         (0..robot.dof())
@@ -224,7 +221,7 @@ fn random_pairs(
             rows: rows_for(points.len()),
         })
         .collect();
-    analyse(robot, points, &steps, structural)
+    analyse(robot, points, &steps)
 }
 
 /// 240 random poses the head can take over the plate (tool down, any yaw,
@@ -286,17 +283,12 @@ fn report(
     points: &[Vector3<f64>],
     lines: &[(Axis, Vec<Vec<f64>>)],
     graduation_sigma_m: f64,
-) -> Result<ObserveReport, IdentifyError> {
-    let id = analyse_lines(robot, points, lines, graduation_sigma_m, false)?;
-    let exact = analyse_lines(robot, points, lines, graduation_sigma_m, true)?;
-    let random = random_pairs(robot, points, false)?;
-    let random_exact = random_pairs(robot, points, true)?;
-    let reach =
-        reachable_pairs(robot, points).map_err(|e| IdentifyError::BadRankRule(e.to_string()))?;
-    let reachable_rank = [
-        analyse(robot, points, &reach, false)?.rank,
-        analyse(robot, points, &reach, true)?.rank,
-    ];
+) -> Result<ObserveReport, ObserveError> {
+    let (id, exact) = analyse_lines(robot, points, lines, graduation_sigma_m)?;
+    let (random, random_exact) = random_pairs(robot, points)?;
+    let reach = reachable_pairs(robot, points)?;
+    let (reach_noise, reach_exact) = analyse(robot, points, &reach)?;
+    let reachable_rank = [reach_noise.rank, reach_exact.rank];
     Ok(ObserveReport {
         design: name.to_string(),
         steps: lines.iter().map(|l| l.1.len().saturating_sub(1)).sum(),
@@ -331,13 +323,13 @@ pub fn from_design(
     let points = vec![head.camera_point_m(), head.laser_point_m()];
     let qs = design_joints(&robot, design).map_err(|e| ObserveError::Ik(e.to_string()))?;
     let lines: Vec<(Axis, Vec<Vec<f64>>)> = design.lines.iter().map(|l| l.axis).zip(qs).collect();
-    Ok(report(
+    report(
         &design.name,
         &robot,
         &points,
         &lines,
         graduation_sigma_um * 1e-6,
-    )?)
+    )
 }
 
 /// A campaign's own poses, from its controller logs (frames not needed).
@@ -354,13 +346,13 @@ pub fn from_manifest(path: &Path, graduation_sigma_um: f64) -> Result<ObserveRep
             )
         })
         .collect();
-    Ok(report(
+    report(
         &path.display().to_string(),
         &c.robot,
         &points,
         &lines,
         graduation_sigma_um * 1e-6,
-    )?)
+    )
 }
 
 /// The report for people.

@@ -8,9 +8,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::Campaign;
-use crate::fuse::{
-    FuseSetup, StepRecord, campaign_magnification, fuse_line, line_series, relative_steps,
-};
+use crate::fuse::{FuseSetup, StepRecord, campaign_magnification, fuse, relative_steps};
 use crate::identify::relative::{NOISE_RULE, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
@@ -216,6 +214,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
 
     let t0 = std::time::Instant::now();
     let mut all_frames = Vec::new();
+    // Each line's frames in `all_frames`.
     let mut per_line = Vec::new();
     for line in &campaign.lines {
         // Overlays per line: frame names repeat from line to line.
@@ -232,7 +231,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             })?;
         }
         let results = measure_frames(&line.frames, &campaign.camera, &campaign.ruler, &batch)?;
-        per_line.push(results.clone());
+        per_line.push(all_frames.len()..all_frames.len() + results.len());
         // In the campaign's frame list a frame is named with its line.
         all_frames.extend(results.into_iter().map(|mut r| {
             r.frame = format!("{}/{}", line.spec.name, r.frame);
@@ -260,16 +259,17 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
     };
     let mut steps = Vec::new();
     let mut series = Vec::new();
-    for (line, results) in campaign.lines.iter().zip(&per_line) {
+    for (line, range) in campaign.lines.iter().zip(&per_line) {
+        let results = &all_frames[range.clone()];
         let frames: Vec<_> = results
             .iter()
             .map(|r| match &r.outcome {
-                Outcome::Ok { measurement } => Ok(measurement.as_ref().clone()),
+                Outcome::Ok { measurement } => Ok(measurement.as_ref()),
                 Outcome::Failed { error } => Err(error.to_string()),
             })
             .collect();
-        let line_steps = fuse_line(&setup, line, &frames);
-        series.extend(line_series(&setup, line, &frames, &line_steps));
+        let (line_steps, line_series) = fuse(&setup, line, &frames);
+        series.extend(line_series);
         steps.extend(line_steps);
     }
     let t_fuse = t0.elapsed().as_secs_f64() - t_frames;
