@@ -6,13 +6,14 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{ControllerError, ControllerRow, read_controller_csv};
 use crate::laser::{LaserError, LaserRow, LaserSpec, read_laser_csv};
 use crate::optics::{Camera, OpticsError, RulerSpec};
 use crate::robot::file::load_robot;
+use crate::robot::frame::{rot_x, rot_y};
 use crate::robot::{Robot, RobotError, preset};
 use crate::ruler::batch::list_frames;
 
@@ -96,6 +97,14 @@ impl Axis {
             Axis::Y => Vector3::y(),
         }
     }
+
+    /// Rotation by `angle_rad` about the axis (right hand).
+    pub fn rotation(self, angle_rad: f64) -> Matrix3<f64> {
+        match self {
+            Axis::X => rot_x(angle_rad),
+            Axis::Y => rot_y(angle_rad),
+        }
+    }
 }
 
 /// One line of the campaign: a ruler along a base axis, stepped along.
@@ -108,12 +117,33 @@ pub struct LineSpec {
     pub axis: Axis,
     /// Nominal step between frames (mm), signed along the axis.
     pub step_mm: f64,
+    /// Inclination of the ruler's plate about the line's axis (deg, right
+    /// hand about +axis; 0: level). An edge on an inclined fixture (sine
+    /// plate, angle block) with the camera square to it: the frames then
+    /// measure along and across the edge in the inclined plane and the
+    /// lasers along its normal — the plate's axes, the base axes rotated
+    /// by this angle. Tool orientations off the vertical are what make the
+    /// flange's own offsets (d6, φ6) visible to relative moves.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tilt_deg: f64,
     /// Folder of the frames, in file-name order.
     pub frames: PathBuf,
     /// Laser CSV (one row per frame).
     pub lasers: PathBuf,
     /// Controller log CSV (one row per frame).
     pub controller: PathBuf,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl LineSpec {
+    /// The plate's axes in the base frame (columns: plate x, y, z): the
+    /// base axes rotated by the tilt about the line's axis.
+    pub fn plate_axes(&self) -> Matrix3<f64> {
+        self.axis.rotation(self.tilt_deg.to_radians())
+    }
 }
 
 /// The manifest file.
@@ -228,6 +258,14 @@ pub fn read_manifest(path: &Path) -> Result<Manifest, CampaignError> {
             return Err(bad(format!(
                 "line[{i}] `{}`: step_mm {} must be a non-zero number",
                 l.name, l.step_mm
+            )));
+        }
+        // Beyond 45° the camera would look at the plate more from the side
+        // than from above; the fusion snaps the ruler to the plate's axes.
+        if !(l.tilt_deg.is_finite() && l.tilt_deg.abs() <= 45.0) {
+            return Err(bad(format!(
+                "line[{i}] `{}`: tilt_deg {} must be a number within ±45",
+                l.name, l.tilt_deg
             )));
         }
     }

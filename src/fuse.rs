@@ -10,13 +10,16 @@
 //! magnification measured over the campaign; z is the change of the mean
 //! laser height. The ruler's axes in the base frame come from the nominal
 //! camera orientation, snapped to the line's base axis (the grid plate
-//! aligns the edges with the base axes).
+//! aligns the edges with the base axes). Everything is expressed in the
+//! plate's axes: the base axes for a level plate, rotated about the line's
+//! axis for an inclined one (the frames measure in its plane, the lasers
+//! along its normal).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Head, LineData};
-use crate::identify::relative::{Series, SeriesFrame, SeriesRow};
+use crate::identify::relative::{Series, SeriesFrame, SeriesRow, base_axes};
 use crate::identify::{RelativeRow, RelativeStep};
 use crate::laser::{Heights, LaserError, heights};
 use crate::optics::{Camera, RulerSpec};
@@ -32,8 +35,9 @@ pub struct StepRecord {
     pub step: usize,
     /// The two frames.
     pub frames: [String; 2],
-    /// Measured move x, y (camera point) and z (laser point), base frame
-    /// (µm); `None` where not measured.
+    /// Measured move x, y (camera point) and z (laser point) in the
+    /// plate's axes (the base axes for a level plate) (µm); `None` where
+    /// not measured.
     pub measured_um: [Option<f64>; 3],
     /// Move the nominal model computes from the logged axis angles (µm).
     pub computed_um: [f64; 3],
@@ -48,6 +52,9 @@ pub struct StepRecord {
     /// Axis angles before and after (rad).
     #[serde(skip)]
     pub q_rad: [Vec<f64>; 2],
+    /// The plate's axes in the base frame (columns x, y, z).
+    #[serde(skip, default = "base_axes")]
+    pub axes: Matrix3<f64>,
 }
 
 impl StepRecord {
@@ -102,8 +109,9 @@ fn ruler_coords(
     )
 }
 
-/// Snaps a horizontal base direction to the nearest of ±x, ±y; `None` when
-/// it is more than `max_deg` from all of them.
+/// Snaps a direction in the plate's plane (plate coordinates) to the
+/// nearest of ±x, ±y; `None` when it is more than `max_deg` from all of
+/// them.
 fn snap(v: &Vector3<f64>, max_deg: f64) -> Option<Vector3<f64>> {
     let h = Vector3::new(v.x, v.y, 0.0);
     let n = h.norm();
@@ -119,30 +127,75 @@ fn snap(v: &Vector3<f64>, max_deg: f64) -> Option<Vector3<f64>> {
 
 /// What one frame gives the fusion: its centre intersection relative to the
 /// image centre in its own ruler axes (along t, along n; object µm) with
-/// their 1σ, and those axes in the base frame, snapped to base axes (None
-/// when the ruler seen does not run along one).
+/// their 1σ, and those axes in plate coordinates, snapped to the plate's
+/// x or y — or why the frame cannot be placed on the plate.
 struct FrameView {
     c: [f64; 2],
     s: [f64; 2],
-    axes: Option<(Vector3<f64>, Vector3<f64>)>,
+    axes: Result<(Vector3<f64>, Vector3<f64>), String>,
 }
 
-fn frame_view(setup: &FuseSetup<'_>, m: &FrameMeasurement, q: &[f64]) -> Option<FrameView> {
+/// Largest angle between the optical axis and the plate's normal (deg).
+/// The camera sees where its axis meets the plate; only a square view puts
+/// that point under the camera point whatever the height (an oblique one
+/// moves it by height × tan(angle), and the height is only known up to the
+/// focus).
+pub const MAX_VIEW_ANGLE_DEG: f64 = 1.0;
+
+fn frame_view(
+    setup: &FuseSetup<'_>,
+    plate: &Matrix3<f64>,
+    m: &FrameMeasurement,
+    q: &[f64],
+) -> Option<FrameView> {
     let scale = setup.camera.magnification / setup.magnification;
     let (c, s, t) = ruler_coords(m, setup.camera, scale);
-    // The frame's ruler axes in the base frame, nominally.
-    let r = setup.robot.flange(q).ok()?.r;
-    let (u_b, v_b) = (
+    // The frame's ruler axes in plate coordinates, nominally.
+    let r = plate.tr_mul(&setup.robot.flange(q).ok()?.r);
+    let square = (-(r * Vector3::z()).z).clamp(-1.0, 1.0).acos().to_degrees();
+    if square > MAX_VIEW_ANGLE_DEG {
+        return Some(FrameView {
+            c,
+            s,
+            axes: Err(format!(
+                "the camera looks at the plate {square:.2}° off square (at most {MAX_VIEW_ANGLE_DEG}°)"
+            )),
+        });
+    }
+    let (u_p, v_p) = (
         r * Vector3::from(setup.head.camera_u_axis),
         r * Vector3::from(setup.head.camera_v_axis),
     );
-    let t_b = snap(&(u_b * t[0] + v_b * t[1]), 10.0);
-    let n_b = snap(&(u_b * (-t[1]) + v_b * t[0]), 10.0);
-    Some(FrameView {
-        c,
-        s,
-        axes: t_b.zip(n_b),
-    })
+    let axes = match (
+        snap(&(u_p * t[0] + v_p * t[1]), 10.0),
+        snap(&(u_p * (-t[1]) + v_p * t[0]), 10.0),
+    ) {
+        (Some(t_p), Some(n_p)) => Ok((t_p, n_p)),
+        _ => Err("the ruler seen does not run along the plate's x or y".to_string()),
+    };
+    Some(FrameView { c, s, axes })
+}
+
+/// Cosine of the angle between the tool axis (the laser beams) and the
+/// plate's normal, nominally: an oblique beam reads the height over it.
+fn beam_cos(setup: &FuseSetup<'_>, plate: &Matrix3<f64>, q: &[f64]) -> Option<f64> {
+    let z = setup.robot.flange(q).ok()?.r * Vector3::z();
+    let c = -z.dot(&plate.column(2));
+    (c > 0.5).then_some(c)
+}
+
+/// The laser point's height over the flat along the plate's normal (mm):
+/// the mean reading from the middle of the sensors' ranges, times the
+/// beams' cosine.
+fn normal_height_mm(head: &Head, h: &Heights, cos: Option<f64>) -> Option<f64> {
+    let n = head.lasers.len().max(1) as f64;
+    let mid: f64 = head
+        .lasers
+        .iter()
+        .map(|l| 0.5 * (l.range_mm[0] + l.range_mm[1]))
+        .sum::<f64>()
+        / n;
+    Some((h.mean_mm? - mid) * cos?)
 }
 
 /// 1σ of the mean of the head's laser heights (mm).
@@ -167,17 +220,24 @@ pub fn fuse(
         .min(line.controller.len())
         .min(line.lasers.len());
     let q: Vec<Vec<f64>> = line.controller[..count].iter().map(|r| r.q_rad()).collect();
+    let plate = line.spec.plate_axes();
     let views: Vec<Result<Option<FrameView>, &String>> = frames[..count]
         .iter()
         .zip(&q)
-        .map(|(f, q)| f.as_ref().map(|m| frame_view(setup, m, q)))
+        .map(|(f, q)| f.as_ref().map(|m| frame_view(setup, &plate, m, q)))
         .collect();
     let heights: Vec<Result<Heights, LaserError>> = line.lasers[..count]
         .iter()
         .map(|l| heights(&setup.head.lasers, &l.volts))
         .collect();
-    let steps = fuse_steps(setup, line, &q, &views, &heights);
-    let series = line_series(setup, &q, &views, &heights, &steps);
+    // Heights along the plate's normal (mm): what the z rows measure.
+    let z_mm: Vec<Option<f64>> = heights
+        .iter()
+        .zip(&q)
+        .map(|(h, q)| normal_height_mm(setup.head, h.as_ref().ok()?, beam_cos(setup, &plate, q)))
+        .collect();
+    let steps = fuse_steps(setup, line, &plate, &q, &views, (&heights, &z_mm));
+    let series = line_series(setup, &plate, &q, &views, &z_mm, &steps);
     (steps, series)
 }
 
@@ -185,9 +245,10 @@ pub fn fuse(
 fn fuse_steps(
     setup: &FuseSetup<'_>,
     line: &LineData,
+    plate: &Matrix3<f64>,
     q: &[Vec<f64>],
     views: &[Result<Option<FrameView>, &String>],
-    heights: &[Result<Heights, LaserError>],
+    (heights, z_mm): (&[Result<Heights, LaserError>], &[Option<f64>]),
 ) -> Vec<StepRecord> {
     let robot = setup.robot;
     let cam_pt = setup.head.camera_point_m();
@@ -214,6 +275,7 @@ fn fuse_steps(
             graduations: None,
             excluded: Vec::new(),
             q_rad: [qa.clone(), qb.clone()],
+            axes: *plate,
         };
         let (fa, fb, pa, pb) = match (
             robot.point(qa, &cam_pt),
@@ -229,16 +291,16 @@ fn fuse_steps(
                 continue;
             }
         };
-        let dc = (fb - fa) * 1e6;
-        let dl = (pb - pa) * 1e6;
+        let dc = plate.tr_mul(&(fb - fa)) * 1e6;
+        let dl = plate.tr_mul(&(pb - pa)) * 1e6;
         rec.computed_um = [dc.x, dc.y, dl.z];
         // x and y from the two frames.
         match (&views[k], &views[k + 1]) {
             (Ok(Some(va)), Ok(Some(vb))) => {
                 let (ca, sa, cb, sb) = (va.c, va.s, vb.c, vb.s);
-                match va.axes {
-                    Some((t_b, n_b)) if t_b.dot(&line.spec.axis.unit()).abs() > 0.5 => {
-                        let commanded = dc.dot(&t_b);
+                match (&va.axes, &vb.axes) {
+                    (Ok((t_b, n_b)), Ok(_)) if t_b.dot(&line.spec.axis.unit()).abs() > 0.5 => {
+                        let commanded = dc.dot(t_b);
                         let g = -(cb[0] - ca[0]);
                         let n = ((commanded - g) / pitch_um).round();
                         let along = n * pitch_um + g;
@@ -253,7 +315,7 @@ fn fuse_steps(
                             let moved = t_b * along + n_b * across;
                             let s_along = sa[0].hypot(sb[0]);
                             let s_across = sa[1].hypot(sb[1]);
-                            // Component sigmas: the ruler axes are base axes.
+                            // Component sigmas: the ruler axes are plate axes.
                             let sx = if t_b.x.abs() > 0.5 { s_along } else { s_across };
                             let sy = if t_b.y.abs() > 0.5 { s_along } else { s_across };
                             rec.graduations = Some(n as i64);
@@ -263,8 +325,10 @@ fn fuse_steps(
                             rec.sigma_um[1] = Some(sy);
                         }
                     }
+                    (Err(why), _) => rec.excluded.push(format!("frame {}: {why}", rec.frames[0])),
+                    (_, Err(why)) => rec.excluded.push(format!("frame {}: {why}", rec.frames[1])),
                     _ => rec.excluded.push(format!(
-                        "the ruler seen in frame {} does not run along base {:?}",
+                        "the ruler seen in frame {} does not run along the plate's {:?}",
                         rec.frames[0], line.spec.axis
                     )),
                 }
@@ -282,11 +346,14 @@ fn fuse_steps(
         }
         // z from the lasers.
         match (&heights[k], &heights[k + 1]) {
-            (Ok(ha), Ok(hb)) => match (ha.mean_mm, hb.mean_mm) {
+            (Ok(ha), Ok(hb)) => match (z_mm[k], z_mm[k + 1]) {
                 (Some(a), Some(b)) => {
                     rec.measured_um[2] = Some(1e3 * (b - a));
                     rec.sigma_um[2] = Some(laser_sigma_um * std::f64::consts::SQRT_2);
                 }
+                _ if ha.flags.is_empty() && hb.flags.is_empty() => rec.excluded.push(
+                    "z not used: the laser beams are more than 60° off the plate's normal".into(),
+                ),
                 _ => {
                     for f in ha.flags.iter().chain(&hb.flags) {
                         rec.excluded.push(format!("z not used: {f}"));
@@ -317,7 +384,8 @@ fn fuse_steps(
 }
 
 /// The identification's steps from the fused records: rows x, y of the
-/// camera point (point 0) and z of the laser point (point 1), in m.
+/// camera point (point 0) and z of the laser point (point 1) in the
+/// plate's axes, in m.
 pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
     records
         .iter()
@@ -337,6 +405,7 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
                     })
                 })
                 .collect(),
+            axes: r.axes,
         })
         .collect()
 }
@@ -359,9 +428,10 @@ pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<f64> {
 /// is one series of the mean laser heights (head up, heights up).
 fn line_series(
     setup: &FuseSetup<'_>,
+    plate: &Matrix3<f64>,
     q: &[Vec<f64>],
     views: &[Result<Option<FrameView>, &String>],
-    heights: &[Result<Heights, LaserError>],
+    z_mm: &[Option<f64>],
     steps: &[StepRecord],
 ) -> Vec<Series> {
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
@@ -372,6 +442,7 @@ fn line_series(
         if current.len() >= 2 {
             out.push(Series {
                 frames: std::mem::take(current),
+                axes: *plate,
             });
         } else {
             current.clear();
@@ -382,7 +453,7 @@ fn line_series(
             Ok(Some(FrameView {
                 c,
                 s,
-                axes: Some(axes),
+                axes: Ok(axes),
             })) => (*c, *s, *axes),
             _ => {
                 close(&mut current, &mut out);
@@ -431,24 +502,26 @@ fn line_series(
     close(&mut current, &mut out);
     // z: the mean laser height of every frame whose lasers are in range.
     let sigma_mean_m = 1e-3 * laser_mean_sigma_mm(setup.head);
-    let z: Vec<SeriesFrame> = heights
+    let z: Vec<SeriesFrame> = z_mm
         .iter()
         .enumerate()
-        .filter_map(|(k, h)| {
-            let h = h.as_ref().ok()?;
+        .filter_map(|(k, z)| {
             Some(SeriesFrame {
                 q_rad: q[k].clone(),
                 rows: vec![SeriesRow {
                     point: 1,
                     component: Component::Z,
-                    measured_m: h.mean_mm? * 1e-3,
+                    measured_m: (*z)? * 1e-3,
                     sigma_m: sigma_mean_m,
                 }],
             })
         })
         .collect();
     if z.len() >= 2 && sigma_mean_m > 0.0 {
-        out.push(Series { frames: z });
+        out.push(Series {
+            frames: z,
+            axes: *plate,
+        });
     }
     out
 }

@@ -97,7 +97,7 @@ enum Command {
     },
     /// Identifiability of a campaign design before measuring (no frames).
     #[command(
-        after_help = "Examples:\n  straightedge observe --design paper\n  straightedge observe --design rich --graduation-um 5.8\n  straightedge observe --manifest campaign/manifest.toml"
+        after_help = "Examples:\n  straightedge observe --design paper\n  straightedge observe --design paper --rows along\n  straightedge observe --design rich --graduation-um 5.8\n  straightedge observe --manifest campaign/manifest.toml"
     )]
     Observe {
         /// Built-in design: paper, rich, short.
@@ -110,6 +110,11 @@ enum Command {
         /// with its calibration certificate; DIN 865 allows ±10 µm.
         #[arg(long, default_value_t = 0.0, value_name = "UM")]
         graduation_um: f64,
+        /// Which measurements count: all (x, y from the frames, z from the
+        /// lasers, as `run` uses them), camera (no lasers), along (only
+        /// the move along each ruler).
+        #[arg(long, default_value = "all", value_parser = ["all", "camera", "along"])]
+        rows: String,
         /// Also write the report as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
@@ -434,15 +439,17 @@ fn observe(
     name: &str,
     manifest: Option<&Path>,
     graduation_um: f64,
+    rows: &str,
     json: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
     if !(graduation_um.is_finite() && graduation_um >= 0.0) {
         return Err(UsageError(format!("--graduation-um: {graduation_um} must be ≥ 0")).into());
     }
+    let rows: straightedge::observe::Rows = rows.parse().map_err(UsageError)?;
     let report = match manifest {
-        Some(m) => straightedge::observe::from_manifest(m, graduation_um)
+        Some(m) => straightedge::observe::from_manifest(m, graduation_um, rows)
             .map_err(|e| UsageError(e.to_string()))?,
-        None => straightedge::observe::from_design(&design(name)?, graduation_um)?,
+        None => straightedge::observe::from_design(&design(name)?, graduation_um, rows)?,
     };
     say!("{}", straightedge::observe::report_text(&report));
     if let Some(j) = json {
@@ -465,8 +472,15 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             design,
             manifest,
             graduation_um,
+            rows,
             json,
-        } => observe(&design, manifest.as_deref(), graduation_um, json.as_deref()),
+        } => observe(
+            &design,
+            manifest.as_deref(),
+            graduation_um,
+            &rows,
+            json.as_deref(),
+        ),
         Command::Synth {
             what: Synth::Campaign { out, seed, design },
         } => synth_campaign(&out, seed, &design).map(|_| ExitCode::SUCCESS),

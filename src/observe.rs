@@ -7,13 +7,13 @@
 
 use std::path::Path;
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Axis, CampaignError, default_points, load};
 use crate::identify::relative::{
-    NOISE_RULE, Series, SeriesFrame, SeriesProblem, SeriesRow, typical_errors,
+    NOISE_RULE, Series, SeriesFrame, SeriesProblem, SeriesRow, base_axes, typical_errors,
 };
 use crate::identify::{
     ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
@@ -24,6 +24,9 @@ use crate::synth::campaign::{Design, default_head, design_joints};
 
 /// Relative cut of the rank (unit-norm columns).
 pub const CUT: f64 = 1e-6;
+
+/// Largest inclination of a fixture the head is assumed to work on (deg).
+pub const MAX_TILT_DEG: f64 = 20.0;
 
 /// The report of `straightedge observe`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -36,6 +39,9 @@ pub struct ObserveReport {
     pub graduation_sigma_um: f64,
     /// Rows (x, y of the camera point and z of the laser point per step).
     pub rows: usize,
+    /// Which measurements the design is judged with.
+    #[serde(default)]
+    pub measured: Rows,
     /// Unknowns (the 24 DH parameters).
     pub unknowns: usize,
     /// Rank of the design with the noise a real campaign has: directions
@@ -52,9 +58,15 @@ pub struct ObserveReport {
     /// of these points can ever see.
     pub structural_max_rank: usize,
     /// Rank at the noise and structural of random pairs of poses this head
-    /// can take (tool down, any yaw, height, place on the plate, either
-    /// wrist): what any design with these straight edges can reach.
+    /// can take over an edge with the tool axis up to ±20° off the
+    /// vertical — an inclined fixture or an oblique view — (any yaw,
+    /// height, place on the plate, either wrist): what a design with these
+    /// straight edges can reach.
     pub reachable_rank: [usize; 2],
+    /// The same with level edges only (tool pointing straight down, as in
+    /// the paper): a vertical tool axis hides d6 and φ6 from relative moves.
+    #[serde(default)]
+    pub level_rank: [usize; 2],
     /// Parameters the design determines alone.
     pub identified: Vec<String>,
     /// What it cannot see, by name.
@@ -80,17 +92,68 @@ pub enum ObserveError {
     Identify(#[from] IdentifyError),
 }
 
+/// Which of the head's measurements a design is judged with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Rows {
+    /// x, y of the camera point and z of the laser point: what `run` uses.
+    #[default]
+    All,
+    /// x, y of the camera point only (no lasers).
+    Camera,
+    /// Only the move along each ruler (a scale reading).
+    Along,
+}
+
+impl Rows {
+    /// Whether component `c` of a line along `axis` is measured.
+    fn keep(self, axis: Axis, c: Component) -> bool {
+        match self {
+            Rows::All => true,
+            Rows::Camera => c != Component::Z,
+            Rows::Along => {
+                c == match axis {
+                    Axis::X => Component::X,
+                    Axis::Y => Component::Y,
+                }
+            }
+        }
+    }
+
+    /// For people.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Rows::All => "x, y of the camera point, z of the laser point",
+            Rows::Camera => "x, y of the camera point only, no lasers",
+            Rows::Along => "the move along each ruler only",
+        }
+    }
+}
+
+impl std::str::FromStr for Rows {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "all" => Ok(Rows::All),
+            "camera" => Ok(Rows::Camera),
+            "along" => Ok(Rows::Along),
+            _ => Err(format!("rows `{s}`: all, camera or along")),
+        }
+    }
+}
+
 /// σ of a step's x, y (two frame fits) and z (two laser pairs) (m).
 const SIGMA_XY_M: f64 = 0.04e-6;
 const SIGMA_Z_M: f64 = 0.8e-6;
 
-fn rows_for(points: usize) -> Vec<RelativeRow> {
+fn rows_for(points: usize, rows: Rows, axis: Axis) -> Vec<RelativeRow> {
     [
         (0, Component::X, SIGMA_XY_M),
         (0, Component::Y, SIGMA_XY_M),
         (points - 1, Component::Z, SIGMA_Z_M),
     ]
     .into_iter()
+    .filter(|r| rows.keep(axis, r.1))
     .map(|(point, component, sigma_m)| RelativeRow {
         point,
         component,
@@ -116,13 +179,18 @@ fn analyse(
     judge(&problem.factor(&vec![0.0; set.len()])?, &set)
 }
 
+/// One line of a design: its axis, its plate's axes (base frame) and the
+/// joint values of its frames.
+type DesignLine = (Axis, Matrix3<f64>, Vec<Vec<f64>>);
+
 /// Rank and report of lines of frames (each its own offsets), as `run`
 /// identifies them: consecutive steps share a frame.
 fn analyse_lines(
     robot: &Robot,
     points: &[Vector3<f64>],
-    lines: &[(Axis, Vec<Vec<f64>>)],
+    lines: &[DesignLine],
     graduation_sigma_m: f64,
+    rows: Rows,
 ) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
     // A frame's share of a step's σ; along the ruler the graduations' own
@@ -130,7 +198,7 @@ fn analyse_lines(
     let frame = |step_sigma: f64| step_sigma / std::f64::consts::SQRT_2;
     let series: Vec<Series> = lines
         .iter()
-        .map(|(axis, qs)| {
+        .map(|(axis, plate, qs)| {
             let (sx, sy) = match axis {
                 Axis::X => (
                     frame(SIGMA_XY_M).hypot(graduation_sigma_m),
@@ -152,6 +220,7 @@ fn analyse_lines(
                             (points.len() - 1, Component::Z, frame(SIGMA_Z_M)),
                         ]
                         .into_iter()
+                        .filter(|r| rows.keep(*axis, r.1))
                         .map(|(point, component, sigma_m)| SeriesRow {
                             point,
                             component,
@@ -161,6 +230,7 @@ fn analyse_lines(
                         .collect(),
                     })
                     .collect(),
+                axes: *plate,
             }
         })
         .collect();
@@ -204,10 +274,16 @@ fn judge(f: &crate::identify::TriangularFactor, set: &ParamSet) -> Result<Judged
 /// The rank relative moves of `points` allow: 2 000 random pose pairs over
 /// the joint ranges (seeded).
 pub fn max_rank(robot: &Robot, points: &[Vector3<f64>]) -> Result<usize, IdentifyError> {
-    Ok(random_pairs(robot, points)?.1.rank)
+    Ok(random_pairs(robot, points, Rows::All)?.1.rank)
 }
 
-fn random_pairs(robot: &Robot, points: &[Vector3<f64>]) -> Result<Judged, IdentifyError> {
+/// Random pose pairs; with `Rows::Along` every other pair reads x, the
+/// others y.
+fn random_pairs(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+    rows: Rows,
+) -> Result<Judged, IdentifyError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0b5e_47e5);
     let mut q = || -> Vec<f64> {
         (0..robot.dof())
@@ -215,64 +291,101 @@ fn random_pairs(robot: &Robot, points: &[Vector3<f64>]) -> Result<Judged, Identi
             .collect()
     };
     let steps: Vec<RelativeStep> = (0..2000)
-        .map(|_| RelativeStep {
+        .map(|i| RelativeStep {
             q_from_rad: q(),
             q_to_rad: q(),
-            rows: rows_for(points.len()),
+            rows: rows_for(
+                points.len(),
+                rows,
+                if i % 2 == 0 { Axis::X } else { Axis::Y },
+            ),
+            axes: base_axes(),
         })
         .collect();
     analyse(robot, points, &steps)
 }
 
-/// 240 random poses the head can take over the plate (tool down, any yaw,
-/// heights 0–0.45 m, either wrist), each paired with four others.
+/// Random lines the head can measure: 30 straight edges, each along x or y
+/// at a random place and height on the plate, inclined by up to
+/// `max_tilt_deg` about its own axis (0: level), and 8 random poses along
+/// each (camera square to the plate, any yaw, either wrist). Poses are
+/// paired within their line only: a relative move is measured on one edge
+/// (a move between edges would need the edges' offsets, which nothing
+/// measures). Rows in the line's plate axes.
 fn reachable_pairs(
     robot: &Robot,
     points: &[Vector3<f64>],
+    max_tilt_deg: f64,
+    rows: Rows,
 ) -> Result<Vec<RelativeStep>, ObserveError> {
     use crate::campaign::Axis;
     use crate::synth::campaign::{LineDesign, line_joints};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ea_c4ab);
-    let mut qs = Vec::new();
-    for _ in 0..5000 {
-        if qs.len() >= 240 {
+    let mut steps = Vec::new();
+    let mut lines = 0;
+    for _ in 0..200 {
+        if lines >= 30 {
             break;
         }
-        let line = LineDesign {
-            name: "random".into(),
-            axis: Axis::X,
-            start_m: [
-                rng.random_range(0.6..1.2),
-                rng.random_range(-0.4..0.4),
-                rng.random_range(0.0..0.45),
-            ],
-            steps: 0,
-            step_mm: 10.0,
-            yaw_deg: rng.random_range(0.0..360.0),
-            wrist_flipped: rng.random_range(0.0..1.0) < 0.5,
-            yaw_swing_deg: 0.0,
+        let axis = if rng.random_range(0.0..1.0) < 0.5 {
+            Axis::X
+        } else {
+            Axis::Y
         };
-        // Poses out of reach are skipped: the design space is what the arm
-        // reaches.
-        if let Ok(q) = line_joints(robot, &line) {
-            qs.extend(q);
+        let tilt_deg = if max_tilt_deg > 0.0 {
+            rng.random_range(-max_tilt_deg..=max_tilt_deg)
+        } else {
+            0.0
+        };
+        let start = [
+            rng.random_range(0.6..1.2),
+            rng.random_range(-0.4..0.4),
+            rng.random_range(0.0..0.45),
+        ];
+        let mut qs = Vec::new();
+        for _ in 0..8 {
+            // A place along the edge (the inclined plate rises along y for
+            // an x edge, so the edge itself stays level).
+            let along = rng.random_range(-0.2..0.2);
+            let mut p = start;
+            p[if axis == Axis::X { 0 } else { 1 }] += along;
+            let pose = LineDesign {
+                name: "random".into(),
+                axis,
+                start_m: p,
+                steps: 0,
+                step_mm: 10.0,
+                yaw_deg: rng.random_range(0.0..360.0),
+                wrist_flipped: rng.random_range(0.0..1.0) < 0.5,
+                yaw_swing_deg: 0.0,
+                tilt_deg,
+            };
+            // Poses out of reach are skipped: the design space is what the
+            // arm reaches.
+            if let Ok(q) = line_joints(robot, &pose) {
+                qs.extend(q);
+            }
+        }
+        if qs.len() < 2 {
+            continue;
+        }
+        lines += 1;
+        let plate = axis.rotation(tilt_deg.to_radians());
+        for i in 0..qs.len() {
+            for j in i + 1..qs.len() {
+                steps.push(RelativeStep {
+                    q_from_rad: qs[i].clone(),
+                    q_to_rad: qs[j].clone(),
+                    rows: rows_for(points.len(), rows, axis),
+                    axes: plate,
+                });
+            }
         }
     }
-    if qs.len() < 20 {
+    if lines < 10 {
         return Err(ObserveError::Ik(format!(
-            "only {} of 5000 random poses over the plate are reachable",
-            qs.len()
+            "only {lines} of 200 random edges over the plate are reachable"
         )));
-    }
-    let mut steps = Vec::new();
-    for i in 0..qs.len() {
-        for k in 1..=4 {
-            steps.push(RelativeStep {
-                q_from_rad: qs[i].clone(),
-                q_to_rad: qs[(i + 7 * k) % qs.len()].clone(),
-                rows: rows_for(points.len()),
-            });
-        }
     }
     Ok(steps)
 }
@@ -281,17 +394,23 @@ fn report(
     name: &str,
     robot: &Robot,
     points: &[Vector3<f64>],
-    lines: &[(Axis, Vec<Vec<f64>>)],
+    lines: &[DesignLine],
     graduation_sigma_m: f64,
+    rows: Rows,
 ) -> Result<ObserveReport, ObserveError> {
-    let (id, exact) = analyse_lines(robot, points, lines, graduation_sigma_m)?;
-    let (random, random_exact) = random_pairs(robot, points)?;
-    let reach = reachable_pairs(robot, points)?;
-    let (reach_noise, reach_exact) = analyse(robot, points, &reach)?;
-    let reachable_rank = [reach_noise.rank, reach_exact.rank];
+    let (id, exact) = analyse_lines(robot, points, lines, graduation_sigma_m, rows)?;
+    let (random, random_exact) = random_pairs(robot, points, rows)?;
+    let rank_of = |max_tilt_deg: f64| -> Result<[usize; 2], ObserveError> {
+        let reach = reachable_pairs(robot, points, max_tilt_deg, rows)?;
+        let (noise, exact) = analyse(robot, points, &reach)?;
+        Ok([noise.rank, exact.rank])
+    };
+    let reachable_rank = rank_of(MAX_TILT_DEG)?;
+    let level_rank = rank_of(0.0)?;
     Ok(ObserveReport {
         design: name.to_string(),
-        steps: lines.iter().map(|l| l.1.len().saturating_sub(1)).sum(),
+        measured: rows,
+        steps: lines.iter().map(|l| l.2.len().saturating_sub(1)).sum(),
         graduation_sigma_um: graduation_sigma_m * 1e6,
         rows: id.rows,
         unknowns: id.parameters.len(),
@@ -300,6 +419,7 @@ fn report(
         structural_rank: exact.rank,
         structural_max_rank: random_exact.rank,
         reachable_rank,
+        level_rank,
         identified: id
             .identified_names()
             .iter()
@@ -313,35 +433,48 @@ fn report(
 
 /// A built-in design on the KR-15/2 with the synthetic campaigns' head;
 /// `graduation_sigma_um`: 1σ of the ruler's graduation positions (0 for a
-/// ruler read with its calibration certificate).
+/// ruler read with its calibration certificate); `rows`: which of the
+/// head's measurements count.
 pub fn from_design(
     design: &Design,
     graduation_sigma_um: f64,
+    rows: Rows,
 ) -> Result<ObserveReport, ObserveError> {
     let robot = preset::kr15_2();
     let head = default_head();
     let points = vec![head.camera_point_m(), head.laser_point_m()];
     let qs = design_joints(&robot, design).map_err(|e| ObserveError::Ik(e.to_string()))?;
-    let lines: Vec<(Axis, Vec<Vec<f64>>)> = design.lines.iter().map(|l| l.axis).zip(qs).collect();
+    let lines: Vec<DesignLine> = design
+        .lines
+        .iter()
+        .zip(qs)
+        .map(|(l, q)| (l.axis, l.plate_axes(), q))
+        .collect();
     report(
         &design.name,
         &robot,
         &points,
         &lines,
         graduation_sigma_um * 1e-6,
+        rows,
     )
 }
 
 /// A campaign's own poses, from its controller logs (frames not needed).
-pub fn from_manifest(path: &Path, graduation_sigma_um: f64) -> Result<ObserveReport, ObserveError> {
+pub fn from_manifest(
+    path: &Path,
+    graduation_sigma_um: f64,
+    rows: Rows,
+) -> Result<ObserveReport, ObserveError> {
     let c = load(path)?;
     let points = default_points(&c.manifest.head);
-    let lines: Vec<(Axis, Vec<Vec<f64>>)> = c
+    let lines: Vec<DesignLine> = c
         .lines
         .iter()
         .map(|l| {
             (
                 l.spec.axis,
+                l.spec.plate_axes(),
                 l.controller.iter().map(|r| r.q_rad()).collect(),
             )
         })
@@ -352,28 +485,39 @@ pub fn from_manifest(path: &Path, graduation_sigma_um: f64) -> Result<ObserveRep
         &points,
         &lines,
         graduation_sigma_um * 1e-6,
+        rows,
     )
 }
 
 /// The report for people.
 pub fn report_text(r: &ObserveReport) -> String {
     let mut t = format!(
-        "design {}: {} steps, {} rows (x, y of the camera point, z of the laser point)\n\
-         at the measurement noise (graduations ±{:.1} µm 1σ; directions fixed to 0.1 of a typical error, 1 mrad / 0.1 mm): rank {} of {}; relative position moves of these points reach {} (random pose pairs)\n\
-         in exact arithmetic (cut {CUT:e}, unit-norm columns): rank {}; random pose pairs {}\n\
-         poses this head can take (tool down, any yaw, height, place, wrist), random pairs: {} at the noise, {} exact\n",
+        "design {}: {} steps, {} rows ({})\n\
+         rank at the measurement noise: {} of {} (graduations ±{:.1} µm 1σ; a direction counts when fixed to 0.1 of a typical error, 1 mrad / 0.1 mm); exact arithmetic (cut {CUT:e}): {}\n\
+         what this head can reach, random edges with 8 random poses along each (any place, height, yaw, wrist; moves measured along one edge): {} at the noise ({} exact) on level edges, {} ({} exact) with edges also on fixtures inclined up to ±{MAX_TILT_DEG}°\n\
+         what relative moves of the two head points would reach if any two poses could be compared (random pose pairs of any orientation): {} at the noise ({} exact)\n",
         r.design,
         r.steps,
         r.rows,
-        r.graduation_sigma_um,
+        r.measured.describe(),
         r.rank,
         r.unknowns,
-        r.max_rank,
+        r.graduation_sigma_um,
         r.structural_rank,
-        r.structural_max_rank,
+        r.level_rank[0],
+        r.level_rank[1],
         r.reachable_rank[0],
-        r.reachable_rank[1]
+        r.reachable_rank[1],
+        r.max_rank,
+        r.structural_max_rank,
     );
+    if r.measured == Rows::All && r.max_rank > r.reachable_rank[0] {
+        t.push_str(
+            "  the difference: a move is measured along one edge with the camera square to it, so both poses share the tool axis (up to a turn about it); \
+             d6 shifts the head along that axis (along the optical axis, which the camera cannot see, and by the same amount in every laser reading) \
+             and φ6 turns it about the axis (the camera point is on it, the heights do not change), so no design with this head sees them\n",
+        );
+    }
     t.push_str(&format!(
         "determined alone: {}\n",
         if r.identified.is_empty() {

@@ -275,10 +275,10 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
 
 #[test]
 fn observe_the_paper_design_against_a_richer_one() {
-    use straightedge::observe::from_design;
+    use straightedge::observe::{Rows, from_design};
     use straightedge::synth::campaign::{paper_design, rich_design};
-    let paper = from_design(&paper_design(), 0.0).unwrap();
-    let rich = from_design(&rich_design(), 0.0).unwrap();
+    let paper = from_design(&paper_design(), 0.0, Rows::All).unwrap();
+    let rich = from_design(&rich_design(), 0.0, Rows::All).unwrap();
     eprintln!(
         "paper: {} at the noise, {} exact; rich: {} / {}; head-reachable pairs {:?}; any pairs {} / {}",
         paper.rank,
@@ -293,14 +293,210 @@ fn observe_the_paper_design_against_a_richer_one() {
     // CAMPAIGN.md), 18 in exact arithmetic: less than its poses' head could.
     assert_eq!((paper.rank, paper.structural_rank), (15, 18));
     assert!(paper.rank < paper.reachable_rank[0]);
-    // The richer design reaches what any pose pairs of this head reach.
+    // Read only along the rulers (the scale readings), as the paper's
+    // "about ten": 11 with certified graduations, 12 exact, and 5 with
+    // DIN 865 graduations read as nominal.
+    let along = from_design(&paper_design(), 0.0, Rows::Along).unwrap();
+    assert_eq!((along.rank, along.structural_rank), (11, 12));
+    let din = from_design(&paper_design(), 5.8, Rows::Along).unwrap();
+    assert_eq!(din.rank, 5);
+    // The richer design reaches what this head can reach on any edges,
+    // level or inclined.
     assert_eq!(rich.rank, rich.reachable_rank[0]);
     assert_eq!(rich.structural_rank, rich.reachable_rank[1]);
-    // Parallel axes 2 and 3: d2 − d3 is never seen, by name.
-    assert!(
-        rich.null_space
-            .iter()
-            .any(|c| c.contains("d2") && c.contains("d3"))
-    );
+    assert_eq!(rich.reachable_rank, rich.level_rank);
+    assert_eq!(rich.rank, 20);
+    // Parallel axes 2 and 3: d2 − d3 is never seen, by name; nor are the
+    // flange's offsets along and about the tool axis.
+    for names in [&["d2", "d3"][..], &["d6"], &["phi6"]] {
+        assert!(
+            rich.null_space
+                .iter()
+                .any(|c| names.iter().all(|n| c.contains(n))),
+            "{names:?} in {:?}",
+            rich.null_space
+        );
+    }
+    // Two fixed points compared between any two poses would see 22.
     assert_eq!((rich.max_rank, rich.structural_max_rank), (22, 22));
+}
+
+#[test]
+fn d6_and_phi6_do_not_move_what_the_head_measures_along_one_edge() {
+    // The reason no design with this head reaches the 22 of arbitrary pose
+    // pairs, by finite differences: along one edge (camera square to the
+    // plate, any yaw, either wrist, level or inclined) a change of d6 or
+    // φ6 moves x, y of the camera point and the plate-normal height of the
+    // laser point by the same amount in every pose, so no relative move
+    // sees it; a change of d5 does not.
+    use straightedge::campaign::Axis;
+    use straightedge::robot::{ParamSet, preset};
+    use straightedge::synth::campaign::{LineDesign, default_head, line_joints};
+    let robot = preset::kr15_2();
+    let set = ParamSet::geometric(&robot);
+    let names = set.names();
+    let head = default_head();
+    let (cam, las) = (head.camera_point_m(), head.laser_point_m());
+    for (axis, tilt_deg) in [
+        (Axis::X, 0.0),
+        (Axis::Y, 0.0),
+        (Axis::X, 15.0),
+        (Axis::Y, -12.0),
+    ] {
+        let mut qs = Vec::new();
+        for (k, yaw) in [0.0, 70.0, 160.0, 250.0].iter().enumerate() {
+            let mut start = [0.9, 0.1, 0.25];
+            start[if axis == Axis::X { 0 } else { 1 }] += 0.05 * k as f64;
+            let pose = LineDesign {
+                name: "edge".into(),
+                axis,
+                start_m: start,
+                steps: 0,
+                step_mm: 10.0,
+                yaw_deg: *yaw,
+                wrist_flipped: k % 2 == 1,
+                yaw_swing_deg: 0.0,
+                tilt_deg,
+            };
+            qs.extend(line_joints(&robot, &pose).unwrap());
+        }
+        let plate = axis.rotation(f64::to_radians(tilt_deg));
+        let measured = |r: &straightedge::robot::Robot, q: &[f64]| {
+            let c = plate.tr_mul(&r.point(q, &cam).unwrap());
+            let l = plate.tr_mul(&r.point(q, &las).unwrap());
+            [c.x, c.y, l.z]
+        };
+        for (name, hidden) in [("d6", true), ("phi6", true), ("d5", false)] {
+            let col = names.iter().position(|n| n == name).unwrap();
+            let mut delta = vec![0.0; set.len()];
+            delta[col] = 1e-4;
+            let moved = robot.perturbed(&set, &delta).unwrap();
+            // The change each pose sees, relative to the first pose's.
+            let change = |q: &[f64]| {
+                let (a, b) = (measured(&moved, q), measured(&robot, q));
+                [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+            };
+            let c0 = change(&qs[0]);
+            let spread = qs
+                .iter()
+                .map(|q| {
+                    let c = change(q);
+                    (0..3).map(|i| (c[i] - c0[i]).abs()).fold(0.0, f64::max)
+                })
+                .fold(0.0, f64::max);
+            eprintln!(
+                "{axis:?} {tilt_deg}°: {name} += 0.1 mm/mrad changes relative moves by {spread:.2e} m"
+            );
+            if hidden {
+                assert!(spread < 1e-12, "{name}: {spread:e} m");
+            } else {
+                assert!(spread > 1e-6, "{name}: {spread:e} m");
+            }
+        }
+    }
+}
+
+#[test]
+fn inclined_plates_measure_like_level_ones() {
+    // Edges on fixtures inclined about their own axis, the camera square to
+    // them: frames measure in the inclined plane, the lasers along its
+    // normal, and the steps agree with the truth as on a level plate.
+    use straightedge::campaign::Axis;
+    use straightedge::synth::campaign::{Design, LineDesign};
+    let line = |name: &str, axis, start_m, tilt_deg, yaw_deg| LineDesign {
+        name: name.into(),
+        axis,
+        start_m,
+        steps: 6,
+        step_mm: 10.0,
+        yaw_deg,
+        wrist_flipped: false,
+        yaw_swing_deg: 5.0,
+        tilt_deg,
+    };
+    let design = Design {
+        name: "inclined".into(),
+        lines: vec![
+            line("x15", Axis::X, [0.8, 0.1, 0.3], 15.0, 90.0),
+            line("y12", Axis::Y, [1.0, -0.1, 0.25], -12.0, 0.0),
+        ],
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let truth = synthesize(dir.path(), &design, &SynthOptions::default()).unwrap();
+    let manifest = std::fs::read_to_string(dir.path().join("manifest.toml")).unwrap();
+    assert!(manifest.contains("tilt_deg = 15.0"), "{manifest}");
+    let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
+    assert!(
+        r.summary.frames_failed.is_empty(),
+        "{:?}",
+        r.summary.frames_failed
+    );
+    let mut d = [Vec::new(), Vec::new(), Vec::new()];
+    for s in &r.steps {
+        assert!(s.excluded.is_empty(), "{:?}", s.excluded);
+        let t = truth
+            .steps
+            .iter()
+            .find(|t| t.line == s.line && t.step == s.step)
+            .unwrap();
+        for (c, dc) in d.iter_mut().enumerate() {
+            dc.push(s.error_um[c].unwrap() - t.error_um[c]);
+        }
+    }
+    let (rx, ry, rz) = (rms(&d[0]), rms(&d[1]), rms(&d[2]));
+    let laser = laser_step_sigma_um(&c.manifest.head);
+    eprintln!(
+        "inclined plates, per-step error vs truth (µm RMS): x {rx:.4}, y {ry:.4}, z {rz:.3} (laser {laser:.3})"
+    );
+    assert!(rx <= 0.2 && ry <= 0.2, "x/y ≤ 0.2 µm RMS");
+    assert!(rz <= 2.0 * laser, "z within 2× the laser noise");
+    // The truth's moves are large across the inclined plane too: the test
+    // would see a plate frame mixed up with the base frame.
+    let big = truth
+        .steps
+        .iter()
+        .map(|t| t.error_um[2].abs())
+        .fold(0.0, f64::max);
+    assert!(big > 1.0, "z errors up to {big} µm");
+}
+
+#[test]
+fn oblique_views_and_bad_tilts_are_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut d = short_design();
+    d.lines.truncate(1);
+    d.lines[0].steps = 3;
+    synthesize(dir.path(), &d, &SynthOptions::default()).unwrap();
+    let m = std::fs::read_to_string(dir.path().join("manifest.toml")).unwrap();
+    // A level line said to lie on a 3° fixture: the camera would look at
+    // that plate 3° off square, where the height moves the point it sees.
+    std::fs::write(
+        dir.path().join("oblique.toml"),
+        m.replace("step_mm = 10.0", "step_mm = 10.0\ntilt_deg = 3.0"),
+    )
+    .unwrap();
+    let c = campaign::load(&dir.path().join("oblique.toml")).unwrap();
+    let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
+    for s in &r.steps {
+        assert!(s.error_um[0].is_none() && s.error_um[1].is_none());
+        assert!(
+            s.excluded.iter().any(|e| e.contains("3.00° off square")),
+            "{:?}",
+            s.excluded
+        );
+    }
+    // A tilt beyond what a fixture does, named with its line.
+    std::fs::write(
+        dir.path().join("steep.toml"),
+        m.replace("step_mm = 10.0", "step_mm = 10.0\ntilt_deg = 60.0"),
+    )
+    .unwrap();
+    let msg = campaign::load(&dir.path().join("steep.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("steep.toml") && msg.contains("line[0]") && msg.contains("tilt_deg 60"),
+        "{msg}"
+    );
 }

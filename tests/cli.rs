@@ -298,7 +298,32 @@ fn synth_campaign_run_and_observe() {
         .unwrap();
     assert!(out.status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("rank 15 of 24"), "{stdout}");
+    assert!(
+        stdout.contains("rank at the measurement noise: 15 of 24"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("20 at the noise (20 exact) on level edges")
+            && stdout.contains("22 at the noise (22 exact)")
+            && stdout.contains("no design with this head sees them"),
+        "{stdout}"
+    );
+    let out = straightedge()
+        .args(["observe", "--design", "paper", "--rows", "along"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("the move along each ruler only")
+            && stdout.contains("rank at the measurement noise: 11 of 24"),
+        "{stdout}"
+    );
+    let out = straightedge()
+        .args(["observe", "--rows", "sideways"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
     // --quiet: nothing on stdout, the same exit code, files still written.
     let out = straightedge()
         .current_dir(dir.path())

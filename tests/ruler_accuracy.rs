@@ -326,3 +326,54 @@ fn magnification_is_measured_not_assumed() {
         assert!((m / 2.03 - 1.0).abs() <= 5e-4, "measured {m}");
     }
 }
+
+#[test]
+fn foreshortened_views_measure_like_square_ones() {
+    // An oblique view images the plate affinely: across the ruler by β
+    // (the cosine of the tilt about its direction), the marks skewed by s,
+    // along it by α. Edge and mark lines stay lines and their intersection
+    // is still the image of the mark's foot; the mark spacing scales by α.
+    use straightedge::synth::ruler::Foreshortening;
+    let camera = Camera::default();
+    let mut scenes = Vec::new();
+    for (k, (alpha, beta, skew)) in [
+        (1.0, 0.996, 0.0),
+        (1.0, 0.9, 0.0),
+        (1.0, 0.996, 0.5),
+        (0.95, 1.0, 0.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for (j, angle) in [0.0, 30.0, 93.0].into_iter().enumerate() {
+            let mut s = RulerScene::centred(&camera);
+            s.angle_deg = angle;
+            s.intersection_px[0] += 13.3;
+            s.intersection_px[1] -= 7.7;
+            s.seed = (10 * k + j) as u64;
+            s.foreshortening = Foreshortening {
+                along_scale: alpha,
+                into_scale: beta,
+                skew_deg: skew,
+            };
+            scenes.push(s);
+        }
+    }
+    for ((t, m), s) in run(&scenes).iter().zip(&scenes) {
+        let e = [
+            m.intersection_px[0] - t.intersection_px[0],
+            m.intersection_px[1] - t.intersection_px[1],
+        ];
+        let f = s.foreshortening;
+        let mag = m.magnification.unwrap();
+        eprintln!(
+            "α {} β {} s {}° at {}°: error {:.4} {:.4} px, magnification {mag:.5}",
+            f.along_scale, f.into_scale, f.skew_deg, s.angle_deg, e[0], e[1]
+        );
+        // Within half the square regression set's bound on the worst
+        // frame (0.04 px).
+        assert!(e[0].abs() <= 0.02 && e[1].abs() <= 0.02, "{e:?}");
+        let expect = camera.magnification * f.along_scale;
+        assert!((mag - expect).abs() <= 2e-4 * expect, "{mag} vs {expect}");
+    }
+}

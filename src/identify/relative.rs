@@ -5,7 +5,7 @@
 //! (constant offsets of the base, for one), so its rows are differences:
 //! `Δx = measured − (p(q_to) − p(q_from))` and `J = J(q_to) − J(q_from)`.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
@@ -19,7 +19,8 @@ use crate::robot::{Component, Frames, ParamSet, Robot};
 pub struct RelativeRow {
     /// Which point of the problem (index into `points_m`).
     pub point: usize,
-    /// The world component measured (x, y or z).
+    /// The component measured: x, y or z of the measurement axes (the
+    /// base axes unless the step or series says otherwise).
     pub component: Component,
     /// The measured move along it (m).
     pub measured_m: f64,
@@ -36,6 +37,16 @@ pub struct RelativeStep {
     pub q_to_rad: Vec<f64>,
     /// The measured components.
     pub rows: Vec<RelativeRow>,
+    /// Measurement axes: column i is the base-frame direction of the rows'
+    /// component i (identity: base x, y, z; a ruler on an inclined plate
+    /// measures along the plate's axes).
+    #[serde(default = "base_axes")]
+    pub axes: Matrix3<f64>,
+}
+
+/// The base frame's own axes (the default measurement axes).
+pub fn base_axes() -> Matrix3<f64> {
+    Matrix3::identity()
 }
 
 /// A relative-move identification problem.
@@ -130,7 +141,9 @@ impl RelativeProblem<'_> {
                 .map_err(|source| IdentifyError::Measurement { index, source })?;
             for r in &s.rows {
                 let p = &self.points_m[r.point];
-                let d = fb.frames[n].point(p) - fa.frames[n].point(p);
+                let d = s
+                    .axes
+                    .tr_mul(&(fb.frames[n].point(p) - fa.frames[n].point(p)));
                 out.push(d[r.component.index()]);
             }
         }
@@ -164,7 +177,9 @@ impl RelativeProblem<'_> {
                 if !s.rows.iter().any(|r| r.point == pi) {
                     continue;
                 }
-                let d = fb.frames[dof].point(p) - fa.frames[dof].point(p);
+                let d = s
+                    .axes
+                    .tr_mul(&(fb.frames[dof].point(p) - fa.frames[dof].point(p)));
                 for (ri, r) in s.rows.iter().enumerate() {
                     if r.point == pi {
                         block[n * k + row0 + ri] =
@@ -173,6 +188,7 @@ impl RelativeProblem<'_> {
                 }
                 for (frames, sign) in [(&fb, 1.0), (&fa, -1.0)] {
                     position_columns(robot, frames, p, self.set, |col, v: Vector3<f64>| {
+                        let v = s.axes.tr_mul(&v);
                         for (ri, r) in s.rows.iter().enumerate() {
                             if r.point == pi {
                                 block[col * k + row0 + ri] +=
@@ -226,6 +242,9 @@ pub struct SeriesFrame {
 pub struct Series {
     /// The frames.
     pub frames: Vec<SeriesFrame>,
+    /// Measurement axes of the rows' components (as for a step).
+    #[serde(default = "base_axes")]
+    pub axes: Matrix3<f64>,
 }
 
 /// An identification from series of frames: per series and component the
@@ -284,10 +303,10 @@ impl SeriesProblem<'_> {
                 if !f.rows.iter().any(|r| r.point == pi) {
                     continue;
                 }
-                let pos = frames.frames[dof].point(p);
+                let pos = s.axes.tr_mul(&frames.frames[dof].point(p));
                 let mut cols = vec![Vector3::zeros(); n];
                 position_columns(robot, &frames, p, self.set, |col, v: Vector3<f64>| {
-                    cols[col] = v;
+                    cols[col] = s.axes.tr_mul(&v);
                 });
                 for r in f.rows.iter().filter(|r| r.point == pi) {
                     let c = r.component.index();
@@ -411,6 +430,9 @@ mod tests {
                     sigma_m: 1.0,
                 })
                 .collect(),
+            // Measurement axes of an inclined plate: rows are components
+            // along its axes.
+            axes: crate::robot::frame::rot_x(0.3) * crate::robot::frame::rot_y(-0.2),
         }];
         let problem = RelativeProblem {
             nominal: &robot,
@@ -437,8 +459,16 @@ mod tests {
                 );
             }
         }
-        // Δx = measured − predicted.
+        // The predicted move is the points' move projected on the axes.
         let pred = problem.predicted(&robot).unwrap();
+        let p = Vector3::new(0.01, -0.02, 0.2);
+        let mv = robot.point(&steps[0].q_to_rad, &p).unwrap()
+            - robot.point(&steps[0].q_from_rad, &p).unwrap();
+        for (r, p) in pred.iter().enumerate() {
+            let expect = steps[0].axes.column(r).dot(&mv);
+            assert!((p - expect).abs() < 1e-15, "row {r}");
+        }
+        // Δx = measured − predicted.
         for r in 0..3 {
             assert!((block[set.len() * k + r] + pred[r]).abs() < 1e-15);
         }

@@ -51,8 +51,10 @@ pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
     let cos = (r.trace() - 1.0) * 0.5;
     if cos < -0.999 {
         // Near π the skew part vanishes: the axis is the dominant column of
-        // (R + I)/2 = a·aᵀ (for θ = π), its sign taken from the skew part.
-        let m = (r + Matrix3::identity()) * 0.5;
+        // a·aᵀ = ((R + Rᵀ)/2 − cos θ·I)/(1 − cos θ) (exact at every angle;
+        // (R + I)/2 alone is a·aᵀ only at θ = π and tilts the axis by up to
+        // sin θ / 2 elsewhere), its sign taken from the skew part.
+        let m = ((r + r.transpose()) * 0.5 - Matrix3::identity() * cos) / (1.0 - cos);
         let k = (0..3)
             .max_by(|&i, &j| m[(i, i)].total_cmp(&m[(j, j)]))
             .unwrap_or(0);
@@ -185,5 +187,12 @@ mod tests {
         // Tiny angles keep their digits.
         let r = rot_zyx(1e-10, 0.0, 0.0);
         assert!((rotation_vector(&r).z - 1e-10).abs() < 1e-22);
+        // Just short of π about an oblique axis (the near-π branch): the
+        // vector is exact and maps back to the rotation.
+        let w = Vector3::new(1.0, -2.0, 3.0).normalize() * (std::f64::consts::PI - 0.03);
+        let r = nalgebra::Rotation3::from_scaled_axis(w).into_inner();
+        assert!((rotation_vector(&r) - w).norm() < 1e-12);
+        let back = nalgebra::Rotation3::from_scaled_axis(rotation_vector(&r)).into_inner();
+        assert!((back - r).norm() < 1e-12);
     }
 }

@@ -41,6 +41,18 @@ pub struct LineDesign {
     /// orientation, as in the paper.
     #[serde(default)]
     pub yaw_swing_deg: f64,
+    /// Inclination of the ruler's plate about the line's axis (deg, right
+    /// hand): the ruler on an inclined fixture, the camera square to it
+    /// (the tool tilted by as much). 0: level, as in the paper.
+    #[serde(default)]
+    pub tilt_deg: f64,
+}
+
+impl LineDesign {
+    /// The plate's axes in the base frame (columns x, y, z).
+    pub fn plate_axes(&self) -> Matrix3<f64> {
+        self.axis.rotation(self.tilt_deg.to_radians())
+    }
 }
 
 /// A campaign design: the lines, in order.
@@ -70,6 +82,7 @@ pub fn paper_design() -> Design {
             yaw_deg: 0.0,
             wrist_flipped: false,
             yaw_swing_deg: 0.0,
+            tilt_deg: 0.0,
         });
     }
     for (i, y) in [-0.25, 0.0, 0.25].iter().enumerate() {
@@ -82,6 +95,7 @@ pub fn paper_design() -> Design {
             yaw_deg: 0.0,
             wrist_flipped: false,
             yaw_swing_deg: 0.0,
+            tilt_deg: 0.0,
         });
     }
     Design {
@@ -118,6 +132,7 @@ pub fn rich_design() -> Design {
                 yaw_deg: *yaw,
                 wrist_flipped: flipped,
                 yaw_swing_deg: 10.0,
+                tilt_deg: 0.0,
             });
         }
     }
@@ -194,7 +209,8 @@ fn reference_q(flipped: bool) -> Vec<f64> {
 /// to the start (so the chosen wrist configuration is kept), then from each
 /// step to the next.
 pub fn line_joints(robot: &Robot, line: &LineDesign) -> Result<Vec<Vec<f64>>, IkError> {
-    let r = down(line.yaw_deg.to_radians());
+    let plate = line.plate_axes();
+    let r = plate * down(line.yaw_deg.to_radians());
     let start = Vector3::from(line.start_m);
     let mut q = reference_q(line.wrist_flipped);
     let from = robot.tool_pose(&q).map_err(|_| IkError::NonFinite)?;
@@ -217,7 +233,7 @@ pub fn line_joints(robot: &Robot, line: &LineDesign) -> Result<Vec<Vec<f64>>, Ik
     for k in 0..=line.steps {
         let swing = if k % 2 == 0 { 1.0 } else { -1.0 } * line.yaw_swing_deg;
         let target = Frame {
-            r: down((line.yaw_deg + swing).to_radians()),
+            r: plate * down((line.yaw_deg + swing).to_radians()),
             p: start + dir * (line.step_mm * 1e-3 * k as f64),
         };
         q = solve_pose(robot, &target, &q)?;
@@ -248,8 +264,11 @@ pub struct View {
     pub intersection_px: [f64; 2],
     /// Edge direction in the image, with the ruler on its +90° side (deg).
     pub angle_deg: f64,
-    /// Height of the camera point above the ruler plane (m): defocus.
+    /// Height of the camera point above the ruler's plane, along its
+    /// normal (m): defocus.
     pub defocus_m: f64,
+    /// How the plate is foreshortened in this view.
+    pub foreshortening: crate::synth::ruler::Foreshortening,
 }
 
 /// A ruler placed on the plate: graduation 0's foot `origin_m`, numbers
@@ -258,10 +277,12 @@ pub struct View {
 pub struct RulerPlacement {
     /// Foot of graduation 0 (base, m).
     pub origin_m: Vector3<f64>,
-    /// Direction of growing graduation numbers (base, unit, horizontal).
+    /// Direction of growing graduation numbers (base, unit, in the plane).
     pub along: Vector3<f64>,
-    /// Direction into the ruler (base, unit, horizontal).
+    /// Direction into the ruler (base, unit, in the plane).
     pub into: Vector3<f64>,
+    /// Normal of the ruler's plane, away from the plate (base, unit).
+    pub normal: Vector3<f64>,
     /// Pitch (m).
     pub pitch_m: f64,
 }
@@ -288,14 +309,31 @@ impl RulerPlacement {
         let x_um = fw / 2.0 + 1e6 * u.dot(&d);
         let y_um = fh / 2.0 + 1e6 * v.dot(&d);
         // Scene convention: the ruler on the +90° side of the edge
-        // direction t, i.e. n = (−t_y, t_x); so t = (n_y, −n_x).
-        let n_img = [u.dot(&self.into), v.dot(&self.into)];
-        let t = [n_img[1], -n_img[0]];
+        // direction t, n = (−t_y, t_x). t is the image of the ruler's
+        // direction (either way); the image of a step into the ruler, b,
+        // has a positive n part.
+        let a_img = [u.dot(&self.along), v.dot(&self.along)];
+        let b_img = [u.dot(&self.into), v.dot(&self.into)];
+        let alpha = a_img[0].hypot(a_img[1]);
+        let mut t = [a_img[0] / alpha, a_img[1] / alpha];
+        if -t[1] * b_img[0] + t[0] * b_img[1] < 0.0 {
+            t = [-t[0], -t[1]];
+        }
+        let n = [-t[1], t[0]];
+        let (bn, bt) = (
+            n[0] * b_img[0] + n[1] * b_img[1],
+            t[0] * b_img[0] + t[1] * b_img[1],
+        );
         View {
             graduation: j,
             intersection_px: [x_um / pw, y_um / ph],
             angle_deg: t[1].atan2(t[0]).to_degrees(),
-            defocus_m: rel.z,
+            defocus_m: rel.dot(&self.normal),
+            foreshortening: crate::synth::ruler::Foreshortening {
+                along_scale: alpha,
+                into_scale: bn.hypot(bt),
+                skew_deg: bt.atan2(bn).to_degrees(),
+            },
         }
     }
 
@@ -362,7 +400,7 @@ pub struct TrueStep {
     /// Step number k (frames k → k+1).
     pub step: usize,
     /// Actual minus nominal move: x, y of the camera point, z of the laser
-    /// point (µm).
+    /// point, in the plate's axes (µm).
     pub error_um: [f64; 3],
 }
 
@@ -468,10 +506,13 @@ pub fn synthesize(
         })?;
         // The engineer lays the ruler so that its edge passes just beside
         // the first frame's camera point, graduations growing with the
-        // motion, the body on the +90° side (base z up); and focuses there.
+        // motion, the body on the +90° side (about the plate's normal); and
+        // focuses there.
+        let plate = line.plate_axes();
+        let normal = plate.column(2).into_owned();
         let axis = line.axis.unit();
         let along = axis * line.step_mm.signum();
-        let into = Vector3::z().cross(&along);
+        let into = normal.cross(&along);
         let cam0 = actual
             .point(&qs[0], &cam_pt)
             .map_err(|e| SynthError::Options(e.to_string()))?;
@@ -480,12 +521,14 @@ pub fn synthesize(
             origin_m: cam0 - into * 60e-6 - along * 0.2e-3,
             along,
             into,
+            normal,
             pitch_m: ruler.pitch_mm * 1e-3,
         };
-        let flat_z = actual
+        // The flat under the lasers: the plate's plane through the first
+        // frame's mean laser spot.
+        let flat = actual
             .point(&qs[0], &las_pt)
-            .map_err(|e| SynthError::Options(e.to_string()))?
-            .z;
+            .map_err(|e| SynthError::Options(e.to_string()))?;
         let mut scenes = Vec::new();
         let mut laser_csv = String::from("frame,v1,v2\n");
         let mut log = Vec::new();
@@ -519,8 +562,12 @@ pub fn synthesize(
             scene.gradient_per_mm = [0.01, -0.005];
             scene.seed = options.seed.wrapping_mul(1_000_003) ^ ((li as u64) << 20) ^ k as u64;
             scene.supersample = options.supersample;
+            scene.foreshortening = view.foreshortening;
             scenes.push((name.clone(), scene));
-            // Lasers: the distance to the flat grows as the head rises.
+            // Lasers: the distance to the flat grows as the head rises;
+            // read along the beams (the tool axis), so an oblique view
+            // reads the height over the cosine of its tilt.
+            let beam_cos = -(flange.r * Vector3::z()).dot(&normal);
             let mut volts = Vec::new();
             for l in &head.lasers {
                 let spot = actual
@@ -529,7 +576,7 @@ pub fn synthesize(
                 let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
                 let noise = Normal::new(0.0, l.sigma_mm())
                     .map_err(|e| SynthError::Options(e.to_string()))?;
-                let h = mid + 1e3 * (spot.z - flat_z) + noise.sample(&mut rng);
+                let h = mid + 1e3 * (spot - flat).dot(&normal) / beam_cos + noise.sample(&mut rng);
                 volts.push(volts_for_height(l, h));
             }
             laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", volts[0], volts[1]));
@@ -546,8 +593,8 @@ pub fn synthesize(
                 .point(q, &las_pt)
                 .map_err(|e| SynthError::Options(e.to_string()))?;
             if let Some([pa_c, pa_l, pn_c, pn_l]) = prev {
-                let ec = (a_c - pa_c) - (n_c - pn_c);
-                let el = (a_l - pa_l) - (n_l - pn_l);
+                let ec = plate.tr_mul(&((a_c - pa_c) - (n_c - pn_c)));
+                let el = plate.tr_mul(&((a_l - pa_l) - (n_l - pn_l)));
                 truth_steps.push(TrueStep {
                     line: line.name.clone(),
                     step: k - 1,
@@ -588,6 +635,7 @@ pub fn synthesize(
             name: line.name.clone(),
             axis: line.axis,
             step_mm: line.step_mm,
+            tilt_deg: line.tilt_deg,
             frames: format!("{}/frames", line.name).into(),
             lasers: format!("{}/lasers.csv", line.name).into(),
             controller: format!("{}/controller.csv", line.name).into(),

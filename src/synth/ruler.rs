@@ -12,7 +12,10 @@
 //! true intersection `p0` with direction `t = (cos θ, sin θ)`; the ruler lies
 //! on the side `n = (−sin θ, cos θ)`. Mark k is centred at `p0 + k·pitch·t`
 //! (k = 0 is the centre mark), `mark_width` wide, from the edge to depth
-//! `mark_length(index0 + k)`.
+//! `mark_length(index0 + k)`. A camera that looks at the plate obliquely
+//! sees it foreshortened ([`Foreshortening`]): a unit step along the ruler
+//! images to `α·t`, one into it to `β·(cos s·n + sin s·t)`, and the marks
+//! become parallelograms (orthographic: the affine image of the plate).
 
 use image::GrayImage;
 use rand::SeedableRng;
@@ -36,6 +39,31 @@ pub enum Psf {
         /// Radius (µm).
         radius_um: f64,
     },
+}
+
+/// The affine image of the ruler's plane in an oblique view (orthographic
+/// projection): the scale along the ruler `α`, the scale into it `β` and
+/// the skew `s` of the marks' direction from the edge normal. A square
+/// view is `α = β = 1`, `s = 0`; a view tilted by τ about the ruler's
+/// direction is `β = cos τ`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Foreshortening {
+    /// α: image length per object length along the ruler.
+    pub along_scale: f64,
+    /// β: image length per object length into the ruler.
+    pub into_scale: f64,
+    /// s: angle of the marks from the edge normal, towards t (deg).
+    pub skew_deg: f64,
+}
+
+impl Default for Foreshortening {
+    fn default() -> Self {
+        Foreshortening {
+            along_scale: 1.0,
+            into_scale: 1.0,
+            skew_deg: 0.0,
+        }
+    }
 }
 
 /// Everything that defines one synthetic frame.
@@ -65,6 +93,9 @@ pub struct RulerScene {
     pub seed: u64,
     /// Fine cells per pixel side (≥ 4 gives ≥ 16 per pixel).
     pub supersample: usize,
+    /// How the plate is foreshortened (square view by default).
+    #[serde(default)]
+    pub foreshortening: Foreshortening,
 }
 
 impl RulerScene {
@@ -89,6 +120,7 @@ impl RulerScene {
             electrons_per_dn: 20.0,
             seed: 0,
             supersample: 4,
+            foreshortening: Foreshortening::default(),
         }
     }
 }
@@ -230,6 +262,16 @@ impl RulerScene {
         if !(self.read_noise_dn >= 0.0 && self.electrons_per_dn >= 0.0) {
             return Err(SceneError("noise parameters must be non-negative".into()));
         }
+        let f = self.foreshortening;
+        if !((0.5..=1.5).contains(&f.along_scale)
+            && (0.5..=1.5).contains(&f.into_scale)
+            && f.skew_deg.abs() < 30.0)
+        {
+            return Err(SceneError(format!(
+                "foreshortening α {} and β {} must be in [0.5, 1.5], the skew {}° within ±30°",
+                f.along_scale, f.into_scale, f.skew_deg
+            )));
+        }
         if !(1..=16).contains(&self.supersample) {
             return Err(SceneError(format!(
                 "supersample {} must be 1..=16",
@@ -257,8 +299,21 @@ pub fn render(
     let t = [theta.cos(), theta.sin()];
     let n = [-theta.sin(), theta.cos()];
     let p0 = camera.to_um(scene.intersection_px[0], scene.intersection_px[1]);
-    let pitch = ruler.pitch_mm * 1000.0;
+    let fs = scene.foreshortening;
+    let (alpha, beta, skew) = (fs.along_scale, fs.into_scale, fs.skew_deg.to_radians());
+    // Image pitch along t; the marks' direction into the ruler, scaled (the
+    // image of a unit object step into the ruler).
+    let pitch = ruler.pitch_mm * 1000.0 * alpha;
     let half_w = 0.5 * ruler.mark_width_mm * 1000.0;
+    let b = [
+        beta * (skew.cos() * n[0] + skew.sin() * t[0]),
+        beta * (skew.cos() * n[1] + skew.sin() * t[1]),
+    ];
+    // Dual of t for the marks' sides: a*·(α t) = 1, a*·b = 0.
+    let a_dual = [
+        (t[0] - skew.tan() * n[0]) / alpha,
+        (t[1] - skew.tan() * n[1]) / alpha,
+    ];
 
     // Margin of fine cells around the image so the PSF sees the scene
     // beyond the border.
@@ -322,35 +377,31 @@ pub fn render(
             p0[0] + k as f64 * pitch * t[0],
             p0[1] + k as f64 * pitch * t[1],
         ];
+        let ac = a_dual[0] * c[0] + a_dual[1] * c[1];
         let planes = [
             HalfPlane {
-                a: t[0],
-                b: t[1],
-                c: t[0] * c[0] + t[1] * c[1] - half_w,
+                a: a_dual[0],
+                b: a_dual[1],
+                c: ac - half_w,
             },
             HalfPlane {
-                a: -t[0],
-                b: -t[1],
-                c: -(t[0] * c[0] + t[1] * c[1]) - half_w,
+                a: -a_dual[0],
+                b: -a_dual[1],
+                c: -ac - half_w,
             },
             ruler_plane,
             HalfPlane {
                 a: -n[0],
                 b: -n[1],
-                c: -(n[0] * c[0] + n[1] * c[1]) - len,
+                c: -(n[0] * c[0] + n[1] * c[1]) - len * (n[0] * b[0] + n[1] * b[1]),
             },
         ];
+        let w = [half_w * alpha * t[0], half_w * alpha * t[1]];
         let corners = [
-            [c[0] - half_w * t[0], c[1] - half_w * t[1]],
-            [c[0] + half_w * t[0], c[1] + half_w * t[1]],
-            [
-                c[0] - half_w * t[0] + len * n[0],
-                c[1] - half_w * t[1] + len * n[1],
-            ],
-            [
-                c[0] + half_w * t[0] + len * n[0],
-                c[1] + half_w * t[1] + len * n[1],
-            ],
+            [c[0] - w[0], c[1] - w[1]],
+            [c[0] + w[0], c[1] + w[1]],
+            [c[0] - w[0] + len * b[0], c[1] - w[1] + len * b[1]],
+            [c[0] + w[0] + len * b[0], c[1] + w[1] + len * b[1]],
         ];
         let (xmin, xmax) = corners
             .iter()
@@ -430,7 +481,7 @@ pub fn render(
         intersection_px: scene.intersection_px,
         intersection_um: p0,
         edge: line(p0, t),
-        centre_mark: line(p0, n),
+        centre_mark: line(p0, [b[0] / beta, b[1] / beta]),
         marks,
         scene: scene.clone(),
     };
@@ -700,5 +751,6 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         electrons_per_dn: ranges.electrons_per_dn,
         seed,
         supersample: 4,
+        foreshortening: Foreshortening::default(),
     }
 }
