@@ -78,6 +78,43 @@ fn demo_runs_with_no_arguments() {
             .join("straightedge-demo/campaign/manifest.toml")
             .is_file()
     );
+    // Not a terminal: no progress bars on stderr.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains('\r') && !stderr.contains('█') && !stderr.contains("eta"),
+        "{stderr}"
+    );
+    // The plots beside the page, as SVG and PNG.
+    let plots = results.join("report/plots");
+    for stem in ["spectrum", "line_y1", "line_x3"] {
+        let svg = std::fs::read_to_string(plots.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg"), "{stem}.svg");
+        let png = image::open(plots.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(png.width(), 640, "{stem}.png");
+    }
+}
+
+#[test]
+fn every_subcommand_has_help_with_an_example() {
+    for cmd in [
+        &["demo"][..],
+        &["run"],
+        &["observe"],
+        &["measure"],
+        &["synth", "campaign"],
+        &["synth", "ruler"],
+        &["simulate", "paper"],
+    ] {
+        let out = straightedge().args(cmd).arg("--help").output().unwrap();
+        assert!(out.status.success(), "{cmd:?}");
+        let help = String::from_utf8_lossy(&out.stdout);
+        let example = format!("straightedge {}", cmd.join(" "));
+        assert!(
+            help.contains("Example") && help.contains(&example),
+            "{cmd:?}: {help}"
+        );
+        assert!(help.contains("--quiet"), "{cmd:?}: {help}");
+    }
 }
 
 #[test]
@@ -277,10 +314,27 @@ fn synth_campaign_run_and_observe() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("failed x1/frame_0004.png"), "{stdout}");
     assert!(dir.path().join("r2/identified.json").is_file());
-    // The report: one self-contained page, the spectrum and three plots
-    // per line, what is not identifiable, the failed frame with its error.
+    // The report: one self-contained page, the spectrum and a figure of
+    // three panels per line (each linked as PNG and SVG), what is not
+    // identifiable, the failed frame with its error.
     let html = std::fs::read_to_string(dir.path().join("r2/report/index.html")).unwrap();
-    assert_eq!(html.matches("<svg").count(), 1 + 3 * 5);
+    assert_eq!(html.matches("<svg").count(), 1 + 5);
+    for panel in [
+        "x: measured − model",
+        "y: measured − model",
+        "z: measured − model",
+    ] {
+        assert_eq!(html.matches(panel).count(), 5, "{panel}");
+    }
+    for stem in [
+        "spectrum", "line_y1", "line_y2", "line_x1", "line_x2", "line_x3",
+    ] {
+        for ext in ["png", "svg"] {
+            let f = format!("plots/{stem}.{ext}");
+            assert!(html.contains(&format!("href=\"{f}\"")), "{f} linked");
+            assert!(dir.path().join("r2/report").join(&f).is_file(), "{f}");
+        }
+    }
     assert!(html.contains("Not identifiable from this campaign"));
     assert!(html.contains("not identifiable alone"));
     assert!(html.contains("x1/frame_0004.png") && html.contains("cannot decode"));

@@ -2,11 +2,14 @@
 //! SVG, no script, no network) with the summary, the singular-value
 //! spectrum with its cut, the relative errors per line before and after
 //! calibration, the parameters with their σ and identifiability, what the
-//! campaign cannot see, and the frames.
+//! campaign cannot see, and the frames. The plots are drawn by
+//! [`super::plots`] and also saved beside the page as `plots/*.svg` and
+//! `plots/*.png`, the same drawings, for papers and slides.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::plots::{Curve, FigureSpec, Panel, figure};
 use crate::campaign::Campaign;
 use crate::identify::{IdentifyError, RankRule};
 use crate::io::{WriteError, write_atomic};
@@ -20,6 +23,9 @@ pub enum ReportError {
     /// The calibrated predictions could not be computed.
     #[error("report: {0}")]
     Identify(#[from] IdentifyError),
+    /// A plot could not be drawn.
+    #[error("report: plot: {0}")]
+    Plot(String),
     /// The page could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -33,125 +39,35 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// One plotted series: name, colour, points.
-struct Curve<'a> {
-    name: &'a str,
-    colour: &'a str,
-    points: Vec<(f64, f64)>,
+/// A file-name-safe version of a line name.
+fn file_stem(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
-/// A small SVG plot of `curves`; `log_y` plots log10 of y; `hline` draws a
-/// dashed horizontal line (value, label).
-fn plot(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    curves: &[Curve<'_>],
-    log_y: bool,
-    hline: Option<(f64, &str)>,
-) -> String {
-    let (w, h, ml, mr, mt, mb) = (560.0, 220.0, 64.0, 12.0, 24.0, 40.0);
-    let ty = |y: f64| if log_y { y.max(1e-300).log10() } else { y };
-    let all: Vec<(f64, f64)> = curves
-        .iter()
-        .flat_map(|c| c.points.iter().map(|&(x, y)| (x, ty(y))))
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .chain(
-            hline
-                .map(|(v, _)| (f64::NAN, ty(v)))
-                .into_iter()
-                .filter(|p| p.1.is_finite()),
-        )
-        .collect();
-    let xs = all.iter().map(|p| p.0).filter(|x| x.is_finite());
-    let (x0, x1) = xs.fold((f64::MAX, f64::MIN), |a, x| (a.0.min(x), a.1.max(x)));
-    let (mut y0, mut y1) = all
-        .iter()
-        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.1), a.1.max(p.1)));
-    if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
-        return format!("<p>{}: nothing to plot</p>", esc(title));
-    }
-    if (y1 - y0).abs() < 1e-12 {
-        y0 -= 1.0;
-        y1 += 1.0;
-    }
-    let dx = if (x1 - x0).abs() < 1e-12 {
-        1.0
-    } else {
-        x1 - x0
-    };
-    let px = |x: f64| ml + (x - x0) / dx * (w - ml - mr);
-    let py = |y: f64| mt + (y1 - y) / (y1 - y0) * (h - mt - mb);
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" role=\"img\"><title>{t}</title>\
-         <rect x=\"{ml}\" y=\"{mt}\" width=\"{pw}\" height=\"{ph}\" fill=\"#fff\" stroke=\"#999\"/>\
-         <text x=\"{ml}\" y=\"16\" font-size=\"13\" font-family=\"sans-serif\">{t}</text>",
-        t = esc(title),
-        pw = w - ml - mr,
-        ph = h - mt - mb
-    );
-    // Axis ticks: five on each.
-    for i in 0..=4 {
-        let f = i as f64 / 4.0;
-        let (xv, yv) = (x0 + f * dx, y0 + f * (y1 - y0));
-        let ylab = if log_y {
-            format!("1e{yv:.1}")
-        } else {
-            format!("{yv:.3}")
-        };
-        let _ = write!(
-            s,
-            "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" text-anchor=\"middle\" font-family=\"sans-serif\">{xv:.0}</text>\
-             <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" text-anchor=\"end\" font-family=\"sans-serif\">{ylab}</text>",
-            px(xv),
-            h - mb + 14.0,
-            ml - 4.0,
-            py(yv) + 3.0
-        );
-    }
-    let _ = write!(
-        s,
-        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"middle\" font-family=\"sans-serif\">{}</text>\
-         <text x=\"12\" y=\"{:.1}\" font-size=\"11\" font-family=\"sans-serif\" transform=\"rotate(-90 12 {:.1})\" text-anchor=\"middle\">{}</text>",
-        (ml + w - mr) / 2.0,
-        h - 6.0,
-        esc(x_label),
-        (mt + h - mb) / 2.0,
-        (mt + h - mb) / 2.0,
-        esc(y_label)
-    );
-    if let Some((v, label)) = hline {
-        let y = py(ty(v));
-        let _ = write!(
-            s,
-            "<line x1=\"{ml}\" x2=\"{:.1}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#c00\" stroke-dasharray=\"4 3\"/>\
-             <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" text-anchor=\"end\" fill=\"#c00\" font-family=\"sans-serif\">{}</text>",
-            w - mr,
-            w - mr - 4.0,
-            y - 4.0,
-            esc(label)
-        );
-    }
-    for (i, c) in curves.iter().enumerate() {
-        let pts: Vec<String> = c
-            .points
-            .iter()
-            .filter(|p| p.0.is_finite() && ty(p.1).is_finite())
-            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(ty(y))))
-            .collect();
-        let _ = write!(
-            s,
-            "<polyline fill=\"none\" stroke=\"{col}\" stroke-width=\"1.5\" points=\"{}\"/>\
-             <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{col}\" font-family=\"sans-serif\">{}</text>",
-            pts.join(" "),
-            ml + 8.0 + 110.0 * i as f64,
-            mt + 12.0,
-            esc(c.name),
-            col = c.colour
-        );
-    }
-    s.push_str("</svg>");
-    s
+/// Draws `spec`, writes it as `plots/<stem>.svg` and `.png` under `dir`,
+/// and returns the HTML that inlines the SVG and links both files.
+fn figure_html(dir: &Path, stem: &str, spec: &FigureSpec) -> Result<String, ReportError> {
+    let f = figure(stem, spec).map_err(ReportError::Plot)?;
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots).map_err(|source| WriteError {
+        path: plots.clone(),
+        source,
+    })?;
+    write_atomic(&plots.join(format!("{stem}.svg")), f.svg.as_bytes())?;
+    write_atomic(&plots.join(format!("{stem}.png")), &f.png)?;
+    Ok(format!(
+        "<figure>{}<figcaption><a href=\"plots/{s}.png\">PNG</a> · <a href=\"plots/{s}.svg\">SVG</a></figcaption></figure>",
+        f.svg,
+        s = esc(stem)
+    ))
 }
 
 /// Writes `<out>/report/index.html` for a finished run; returns its path.
@@ -166,7 +82,7 @@ pub fn write_report(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>straightedge calibration report</title>\
          <style>body{font-family:sans-serif;max-width:70em;margin:1em auto;color:#222}table{border-collapse:collapse;margin:.5em 0}\
          td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px}th{background:#eee}.bad{color:#a00}.ok{color:#060}\
-         img.thumb{width:120px}</style></head><body>",
+         img.thumb{width:120px}figure{margin:.5em 0}figure svg{max-width:100%;height:auto}</style></head><body>",
     );
     let _ = write!(
         h,
@@ -212,26 +128,16 @@ pub fn write_report(
         }
         _ => None,
     };
-    let sv = Curve {
-        name: "singular values",
-        colour: "#036",
-        points: id
-            .singular_values
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| **v > 0.0)
-            .map(|(i, v)| ((i + 1) as f64, *v))
-            .collect(),
-    };
+    let dir = out.join("report");
     h.push_str("<h2>Singular values</h2><p>Columns scaled by typical errors (1 mrad, 0.1 mm), rows by their σ; directions above the cut are determined.</p>");
-    h.push_str(&plot(
-        "singular values (log scale)",
-        "direction",
-        "s",
-        &[sv],
-        true,
-        cut,
-    ));
+    h.push_str(&figure_html(
+        &dir,
+        "spectrum",
+        &FigureSpec::Spectrum {
+            singular_values: id.singular_values.clone(),
+            cut: cut.map(|(v, l)| (v, l.to_string())),
+        },
+    )?);
     // Per line, before and after.
     let set = ParamSet::geometric(&campaign.robot);
     let points = head_points(campaign);
@@ -246,33 +152,42 @@ pub fn write_report(
         let steps = crate::fuse::relative_steps(&owned);
         let after = residuals_um(&result.calibrated, &set, &points, &steps)?;
         let _ = write!(h, "<h3>line {}</h3>", esc(&line.spec.name));
-        for (c, axis) in ["x", "y", "z"].iter().enumerate() {
-            let before = Curve {
-                name: "before",
-                colour: "#c60",
-                points: recs
-                    .iter()
-                    .filter_map(|r| r.error_um[c].map(|e| (r.step as f64, e)))
-                    .collect(),
-            };
-            let aft = Curve {
-                name: "after",
-                colour: "#060",
-                points: recs
-                    .iter()
-                    .zip(&after)
-                    .filter_map(|(r, a)| a[c].map(|e| (r.step as f64, e)))
-                    .collect(),
-            };
-            h.push_str(&plot(
-                &format!("{} {axis}", line.spec.name),
-                "step",
-                &format!("{axis} error (µm)"),
-                &[before, aft],
-                false,
-                None,
-            ));
-        }
+        let panels = ["x", "y", "z"]
+            .iter()
+            .enumerate()
+            .map(|(c, axis)| Panel {
+                title: format!("{axis}: measured − model"),
+                y_label: format!("{axis} error (µm)"),
+                curves: vec![
+                    Curve {
+                        label: "before (nominal)".into(),
+                        rgb: (204, 102, 0),
+                        points: recs
+                            .iter()
+                            .filter_map(|r| r.error_um[c].map(|e| (r.step as f64, e)))
+                            .collect(),
+                    },
+                    Curve {
+                        label: "after (calibrated)".into(),
+                        rgb: (0, 102, 0),
+                        points: recs
+                            .iter()
+                            .zip(&after)
+                            .filter_map(|(r, a)| a[c].map(|e| (r.step as f64, e)))
+                            .collect(),
+                    },
+                ],
+            })
+            .collect();
+        h.push_str(&figure_html(
+            &dir,
+            &format!("line_{}", file_stem(&line.spec.name)),
+            &FigureSpec::Panels {
+                title: format!("line {}: relative errors per step", line.spec.name),
+                x_label: "step".into(),
+                panels,
+            },
+        )?);
     }
     // Parameters.
     h.push_str("<h2>Parameters</h2><table><tr><th>parameter</th><th>nominal</th><th>identified error</th><th>σ</th><th>identifiability</th></tr>");
@@ -352,7 +267,6 @@ pub fn write_report(
         );
     }
     h.push_str("</table></body></html>\n");
-    let dir = out.join("report");
     std::fs::create_dir_all(&dir).map_err(|source| WriteError {
         path: dir.clone(),
         source,

@@ -2,5 +2,6 @@
 
 pub mod html;
 pub mod paper;
+pub mod plots;
 
 pub use crate::io::{WriteError, write_atomic};
