@@ -66,6 +66,15 @@ impl Head {
         if dot.abs() > 1e-6 {
             return Err("head: camera_u_axis and camera_v_axis are not perpendicular".into());
         }
+        // The optical axis is the flange's z (the tool axis, along which
+        // the lasers read too): the fusion and the synthesis assume it.
+        let axis = Vector3::from(self.camera_u_axis).cross(&Vector3::from(self.camera_v_axis));
+        if axis.x.hypot(axis.y) > 1e-6 {
+            return Err(format!(
+                "head: camera_u_axis × camera_v_axis = {:?} must be the flange's ±z (the optical axis along the tool axis)",
+                [axis.x, axis.y, axis.z]
+            ));
+        }
         if self.lasers.len() != 2 {
             return Err(format!(
                 "head.lasers: {} sensors given, the head has two",
@@ -122,8 +131,10 @@ pub struct LineSpec {
     /// plate, angle block) with the camera square to it: the frames then
     /// measure along and across the edge in the inclined plane and the
     /// lasers along its normal — the plate's axes, the base axes rotated
-    /// by this angle. Tool orientations off the vertical are what make the
-    /// flange's own offsets (d6, φ6) visible to relative moves.
+    /// by this angle. The commanded poses must look square at the plate so
+    /// declared; the fixture's actual angle is not measured. An inclined
+    /// edge turns the tool axis, but every pose along one edge shares it,
+    /// so it adds no direction the level edges lack (see docs/CAMPAIGN.md).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub tilt_deg: f64,
     /// Folder of the frames, in file-name order.

@@ -135,12 +135,15 @@ struct FrameView {
     axes: Result<(Vector3<f64>, Vector3<f64>), String>,
 }
 
-/// Largest angle between the optical axis and the plate's normal (deg).
-/// The camera sees where its axis meets the plate; only a square view puts
-/// that point under the camera point whatever the height (an oblique one
-/// moves it by height × tan(angle), and the height is only known up to the
-/// focus).
-pub const MAX_VIEW_ANGLE_DEG: f64 = 1.0;
+/// Largest angle between the commanded optical axis and the declared
+/// plate's normal (deg). The camera sees where its axis meets the plate;
+/// only a square view puts that point under the camera point whatever the
+/// height. An oblique one moves it by height × tan(angle): over the 130 µm
+/// a camera point drifts in height along a long line, 0.01° keeps that
+/// under 0.03 µm (1° would give 2.3 µm). Commanded poses are square to
+/// 1e-10°; this catches a plate declared at another tilt than the poses
+/// were taught on. The fixture's actual angle is not measured.
+pub const MAX_VIEW_ANGLE_DEG: f64 = 0.01;
 
 fn frame_view(
     setup: &FuseSetup<'_>,
@@ -158,7 +161,7 @@ fn frame_view(
             c,
             s,
             axes: Err(format!(
-                "the camera looks at the plate {square:.2}° off square (at most {MAX_VIEW_ANGLE_DEG}°)"
+                "the camera looks at the plate {square:.3}° off square (at most {MAX_VIEW_ANGLE_DEG}°)"
             )),
         });
     }
@@ -524,4 +527,58 @@ fn line_series(
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::campaign::Axis;
+    use crate::synth::campaign::{LineDesign, default_head, line_joints};
+
+    #[test]
+    fn oblique_beams_read_the_normal_height_times_the_cosine() {
+        // A pose square to a plate inclined 20° about x: its beams are 20°
+        // off the base vertical and square to the plate.
+        let robot = crate::robot::preset::kr15_2();
+        let head = default_head();
+        let (camera, ruler) = (Camera::default(), RulerSpec::default());
+        let setup = FuseSetup {
+            robot: &robot,
+            camera: &camera,
+            ruler: &ruler,
+            head: &head,
+            magnification: 2.0,
+        };
+        let line = LineDesign {
+            name: "t".into(),
+            axis: Axis::X,
+            start_m: [0.9, 0.0, 0.3],
+            steps: 0,
+            step_mm: 10.0,
+            yaw_deg: 30.0,
+            wrist_flipped: false,
+            yaw_swing_deg: 0.0,
+            tilt_deg: 20.0,
+        };
+        let q = &line_joints(&robot, &line).unwrap()[0];
+        let level = Matrix3::identity();
+        let c = beam_cos(&setup, &level, q).unwrap();
+        assert!((c - 20f64.to_radians().cos()).abs() < 1e-9, "{c}");
+        let square = beam_cos(&setup, &line.plate_axes(), q).unwrap();
+        assert!((square - 1.0).abs() < 1e-12, "{square}");
+        // Readings 0.3 mm above the middle of both ranges (2 and 2.5 mm):
+        // the height along the normal is 0.3 mm · cos 20°.
+        let h = Heights {
+            heights_mm: vec![Some(2.3), Some(2.8)],
+            mean_mm: Some(2.55),
+            tilt_rad: None,
+            flags: Vec::new(),
+        };
+        let z = normal_height_mm(&head, &h, Some(c)).unwrap();
+        assert!((z - 0.3 * c).abs() < 1e-12, "{z}");
+        // Beams more than 60° off the normal give no height: a plate at
+        // −60° is 80° from these beams.
+        let steep = crate::robot::frame::rot_x(-60f64.to_radians());
+        assert!(beam_cos(&setup, &steep, q).is_none());
+    }
 }

@@ -57,16 +57,21 @@ pub struct ObserveReport {
     /// Structural rank of random pose pairs: what relative position moves
     /// of these points can ever see.
     pub structural_max_rank: usize,
-    /// Rank at the noise and structural of random pairs of poses this head
-    /// can take over an edge with the tool axis up to ±20° off the
-    /// vertical — an inclined fixture or an oblique view — (any yaw,
-    /// height, place on the plate, either wrist): what a design with these
-    /// straight edges can reach.
+    /// Rank at the noise and structural of random edges this head can
+    /// measure, level or on fixtures inclined up to ±20° (the camera square
+    /// to the plate; any place, height, yaw, wrist), poses compared along
+    /// their own edge: what a design with these straight edges can reach.
     pub reachable_rank: [usize; 2],
-    /// The same with level edges only (tool pointing straight down, as in
-    /// the paper): a vertical tool axis hides d6 and φ6 from relative moves.
+    /// The same with level edges only (the tool pointing straight down, as
+    /// in the paper).
     #[serde(default)]
     pub level_rank: [usize; 2],
+    /// What no edge shows at the noise (the reachable set's null space).
+    #[serde(default)]
+    pub reachable_null_space: Vec<String>,
+    /// Whether the camera point lies on the tool axis (flange z).
+    #[serde(default)]
+    pub camera_on_axis: bool,
     /// Parameters the design determines alone.
     pub identified: Vec<String>,
     /// What it cannot see, by name.
@@ -400,13 +405,14 @@ fn report(
 ) -> Result<ObserveReport, ObserveError> {
     let (id, exact) = analyse_lines(robot, points, lines, graduation_sigma_m, rows)?;
     let (random, random_exact) = random_pairs(robot, points, rows)?;
-    let rank_of = |max_tilt_deg: f64| -> Result<[usize; 2], ObserveError> {
+    let judge_reach = |max_tilt_deg: f64| -> Result<Judged, ObserveError> {
         let reach = reachable_pairs(robot, points, max_tilt_deg, rows)?;
-        let (noise, exact) = analyse(robot, points, &reach)?;
-        Ok([noise.rank, exact.rank])
+        Ok(analyse(robot, points, &reach)?)
     };
-    let reachable_rank = rank_of(MAX_TILT_DEG)?;
-    let level_rank = rank_of(0.0)?;
+    let (reach, reach_exact) = judge_reach(MAX_TILT_DEG)?;
+    let reachable_rank = [reach.rank, reach_exact.rank];
+    let (level, level_exact) = judge_reach(0.0)?;
+    let level_rank = [level.rank, level_exact.rank];
     Ok(ObserveReport {
         design: name.to_string(),
         measured: rows,
@@ -420,6 +426,8 @@ fn report(
         structural_max_rank: random_exact.rank,
         reachable_rank,
         level_rank,
+        reachable_null_space: reach.null_space.iter().map(|c| c.text.clone()).collect(),
+        camera_on_axis: points.first().is_some_and(|p| p.x.hypot(p.y) < 1e-9),
         identified: id
             .identified_names()
             .iter()
@@ -511,11 +519,18 @@ pub fn report_text(r: &ObserveReport) -> String {
         r.max_rank,
         r.structural_max_rank,
     );
-    if r.measured == Rows::All && r.max_rank > r.reachable_rank[0] {
+    t.push_str(&format!(
+        "no edge shows ({}): {}\n",
+        r.reachable_null_space.len(),
+        r.reachable_null_space.join("; ")
+    ));
+    let hidden = |n: &str| r.reachable_null_space.iter().any(|c| c == n);
+    if r.measured == Rows::All && r.camera_on_axis && hidden("d6") && hidden("phi6") {
         t.push_str(
-            "  the difference: a move is measured along one edge with the camera square to it, so both poses share the tool axis (up to a turn about it); \
-             d6 shifts the head along that axis (along the optical axis, which the camera cannot see, and by the same amount in every laser reading) \
-             and φ6 turns it about the axis (the camera point is on it, the heights do not change), so no design with this head sees them\n",
+            "  why d6 and φ6: along one edge every pose looks square at the plate, so all share the tool axis (up to a turn about it); \
+             d6 shifts the head along that axis, which moves nothing the camera sees (its optical axis) and adds one constant to every laser reading, like the plate's own height; \
+             φ6 turns the head about it, which moves neither the camera point on the axis nor the heights. \
+             Random pairs of any orientation compare different tool axes, which this head never does; even then d6 could not be told from the head's own distance along the axis (the camera's focus, the lasers' zero), which the tool takes as known\n",
         );
     }
     t.push_str(&format!(

@@ -22,6 +22,45 @@ fn laser_step_sigma_um(head: &straightedge::campaign::Head) -> f64 {
     1e3 * s.sqrt() / head.lasers.len() as f64 * 2f64.sqrt()
 }
 
+/// The identified errors against the truth, on the directions the
+/// campaign determines: coefficients in the solve's scaling, each within 3σ
+/// of the truth's. Returns the rank and the sum of squares (a χ² of rank
+/// degrees of freedom).
+fn identified_against_truth(
+    c: &campaign::Campaign,
+    r: &straightedge::pipeline::RunResult,
+    truth_errors: &[f64],
+) -> (usize, f64) {
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let problem = straightedge::identify::relative::SeriesProblem {
+        nominal: &c.robot,
+        set: &set,
+        points_m: straightedge::pipeline::head_points(c),
+        series: &r.series,
+    };
+    let estimate = &r.identified.iteration.estimate;
+    let f = problem.factor(estimate).unwrap();
+    let opts = straightedge::pipeline::iterate_options(
+        &straightedge::identify::relative::NOISE_RULE,
+        &set,
+    );
+    let sol = straightedge::identify::solve(&f, &opts.rank_rule, &opts.scaling).unwrap();
+    assert_eq!(sol.rank, r.summary.rank);
+    let mut chi2 = 0.0;
+    for k in 0..sol.rank {
+        let v = sol.v.column(k);
+        let coef = |x: &[f64]| -> f64 { (0..x.len()).map(|j| v[j] * x[j] / sol.scale[j]).sum() };
+        let (ce, ct) = (coef(estimate), coef(truth_errors));
+        let sigma = 1.0 / sol.singular_values[k];
+        chi2 += ((ce - ct) / sigma).powi(2);
+        assert!(
+            (ce - ct).abs() <= 3.0 * sigma,
+            "direction {k}: identified {ce:.5}, truth {ct:.5}, σ {sigma:.5}"
+        );
+    }
+    (sol.rank, chi2)
+}
+
 #[test]
 fn synthetic_campaign_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
@@ -76,38 +115,9 @@ fn synthetic_campaign_end_to_end() {
         r.summary.rms_after_um
     );
     assert!(r.identified.iteration.termination.converged());
-    // The identified errors against the truth, on the directions the
-    // campaign determines: coefficients in the solve's scaling, each within
-    // 3σ of the truth's, and the sum of squares a χ² of that many degrees
-    // of freedom (a σ that is off by √2 either way fails this).
+    let (rank, chi2) = identified_against_truth(&c, &r, &truth.errors);
+    assert!(rank >= 10, "about ten directions or more: {rank}");
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
-    let problem = straightedge::identify::relative::SeriesProblem {
-        nominal: &c.robot,
-        set: &set,
-        points_m: straightedge::pipeline::head_points(&c),
-        series: &r.series,
-    };
-    let estimate = &r.identified.iteration.estimate;
-    let f = problem.factor(estimate).unwrap();
-    let opts = straightedge::pipeline::iterate_options(
-        &straightedge::identify::relative::NOISE_RULE,
-        &set,
-    );
-    let sol = straightedge::identify::solve(&f, &opts.rank_rule, &opts.scaling).unwrap();
-    assert_eq!(sol.rank, r.summary.rank);
-    assert!(sol.rank >= 10, "about ten directions or more: {}", sol.rank);
-    let mut chi2 = 0.0;
-    for k in 0..sol.rank {
-        let v = sol.v.column(k);
-        let coef = |x: &[f64]| -> f64 { (0..x.len()).map(|j| v[j] * x[j] / sol.scale[j]).sum() };
-        let (ce, ct) = (coef(estimate), coef(&truth.errors));
-        let sigma = 1.0 / sol.singular_values[k];
-        chi2 += ((ce - ct) / sigma).powi(2);
-        assert!(
-            (ce - ct).abs() <= 3.0 * sigma,
-            "direction {k}: identified {ce:.5}, truth {ct:.5}, σ {sigma:.5}"
-        );
-    }
     // The calibrated robot file reads back and predicts the measured moves
     // as the identification's own model does.
     let back = straightedge::robot::file::load_robot(&out.join("calibrated_robot.toml")).unwrap();
@@ -126,11 +136,10 @@ fn synthetic_campaign_end_to_end() {
             "component {c}: {after} µm after calibration (limit {limit})"
         );
     }
-    let dof = sol.rank as f64;
+    let dof = rank as f64;
     let (lo, hi) = (chi2_quantile(dof, -3.09), chi2_quantile(dof, 3.09));
     eprintln!(
-        "identifiable directions: {}, χ² of identified − truth {chi2:.1} (99.8 % band {lo:.1}–{hi:.1})",
-        sol.rank
+        "identifiable directions: {rank}, χ² of identified − truth {chi2:.1} (99.8 % band {lo:.1}–{hi:.1})"
     );
     assert!(
         chi2 >= lo && chi2 <= hi,
@@ -449,16 +458,52 @@ fn inclined_plates_measure_like_level_ones() {
     eprintln!(
         "inclined plates, per-step error vs truth (µm RMS): x {rx:.4}, y {ry:.4}, z {rz:.3} (laser {laser:.3})"
     );
-    assert!(rx <= 0.2 && ry <= 0.2, "x/y ≤ 0.2 µm RMS");
+    // A level plate gives 0.028 / 0.019 µm: the same noise here.
+    assert!(rx <= 0.05 && ry <= 0.05, "x/y ≤ 0.05 µm RMS");
     assert!(rz <= 2.0 * laser, "z within 2× the laser noise");
-    // The truth's moves are large across the inclined plane too: the test
-    // would see a plate frame mixed up with the base frame.
-    let big = truth
-        .steps
-        .iter()
-        .map(|t| t.error_um[2].abs())
-        .fold(0.0, f64::max);
-    assert!(big > 1.0, "z errors up to {big} µm");
+    // Mixing up plate and base axes would show: the true errors in base
+    // axes, computed here from the assigned errors, differ from those in
+    // the plate's axes by several times the bound.
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
+    let head_points = straightedge::pipeline::head_points(&c);
+    let mut mix = Vec::new();
+    for s in &r.steps {
+        let t = truth
+            .steps
+            .iter()
+            .find(|t| t.line == s.line && t.step == s.step)
+            .unwrap();
+        let mv = |robot: &straightedge::robot::Robot| {
+            robot.point(&s.q_rad[1], &head_points[0]).unwrap()
+                - robot.point(&s.q_rad[0], &head_points[0]).unwrap()
+        };
+        let base = (mv(&actual) - mv(&c.robot)) * 1e6;
+        mix.push(base.y - t.error_um[1]);
+        // The plate-axes truth is the base one rotated (an independent
+        // check of the synthesis's truth).
+        let plate = s.axes.tr_mul(&base);
+        assert!((plate.x - t.error_um[0]).abs() < 1e-6 && (plate.y - t.error_um[1]).abs() < 1e-6);
+    }
+    let mixed = rms(&mix);
+    eprintln!("base-axes y against plate-axes y: {mixed:.3} µm RMS");
+    assert!(mixed > 5.0 * 0.05, "{mixed}");
+    // The identification in plate axes: within 3σ of the truth on what it
+    // determines, and the calibrated model predicts the moves to the noise.
+    let (rank, chi2) = identified_against_truth(&c, &r, &truth.errors);
+    eprintln!("inclined plates: rank {rank}, χ² {chi2:.1}");
+    assert!(rank >= 6, "rank {rank}");
+    let steps = straightedge::fuse::relative_steps(&r.steps);
+    let res = residuals_um(&r.calibrated, &set, &head_points, &steps).unwrap();
+    for (comp, noise) in [(0, rx.max(0.02)), (1, ry.max(0.02)), (2, laser)] {
+        let v: Vec<f64> = res.iter().filter_map(|x| x[comp]).collect();
+        let after = rms(&v);
+        eprintln!("inclined plates, after calibration, component {comp}: {after:.4} µm RMS");
+        assert!(
+            after <= 2.0 * noise,
+            "component {comp}: {after} µm (noise {noise})"
+        );
+    }
 }
 
 #[test]
@@ -481,7 +526,7 @@ fn oblique_views_and_bad_tilts_are_refused_with_the_reason() {
     for s in &r.steps {
         assert!(s.error_um[0].is_none() && s.error_um[1].is_none());
         assert!(
-            s.excluded.iter().any(|e| e.contains("3.00° off square")),
+            s.excluded.iter().any(|e| e.contains("3.000° off square")),
             "{:?}",
             s.excluded
         );

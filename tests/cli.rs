@@ -359,7 +359,8 @@ fn synth_campaign_run_and_observe() {
     assert!(
         stdout.contains("20 at the noise (20 exact) on level edges")
             && stdout.contains("22 at the noise (22 exact)")
-            && stdout.contains("no design with this head sees them"),
+            && stdout.contains("no edge shows (4): d6; phi6; d1")
+            && stdout.contains("why d6 and φ6"),
         "{stdout}"
     );
     let out = straightedge()

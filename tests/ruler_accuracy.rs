@@ -333,6 +333,9 @@ fn foreshortened_views_measure_like_square_ones() {
     // (the cosine of the tilt about its direction), the marks skewed by s,
     // along it by α. Edge and mark lines stay lines and their intersection
     // is still the image of the mark's foot; the mark spacing scales by α.
+    // (The measurement looks for marks square to the edge: skewed by 8°
+    // they still measure within 0.015 px, at 15° the centre mark is not
+    // found. A square view skews them by ~1e-4 rad.)
     use straightedge::synth::ruler::Foreshortening;
     let camera = Camera::default();
     let mut scenes = Vec::new();
@@ -340,6 +343,7 @@ fn foreshortened_views_measure_like_square_ones() {
         (1.0, 0.996, 0.0),
         (1.0, 0.9, 0.0),
         (1.0, 0.996, 0.5),
+        (1.0, 0.97, 5.0),
         (0.95, 1.0, 0.0),
     ]
     .into_iter()

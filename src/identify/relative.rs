@@ -473,4 +473,85 @@ mod tests {
             assert!((block[set.len() * k + r] + pred[r]).abs() < 1e-15);
         }
     }
+
+    #[test]
+    fn series_in_rotated_axes_match_finite_differences() {
+        // Frames of an inclined plate: rows along its axes, offsets
+        // eliminated. Residuals against the points' positions computed here,
+        // and the factor's normal matrix against central differences of
+        // the residuals.
+        use crate::robot::frame::{rot_x, rot_y};
+        let robot = kr15_2();
+        let set = ParamSet::geometric(&robot);
+        let axes = rot_x(0.26) * rot_y(-0.1);
+        let qs: Vec<Vec<f64>> = (0..5)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                vec![0.1 + t, -1.0 + 0.5 * t, 0.5 - t, 0.2 * t, 0.8 + t, 0.3 - t]
+            })
+            .collect();
+        let points = vec![Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
+        let row = |point, component| SeriesRow {
+            point,
+            component,
+            measured_m: 0.0,
+            sigma_m: 1.0,
+        };
+        let series = vec![Series {
+            frames: qs
+                .iter()
+                .map(|q| SeriesFrame {
+                    q_rad: q.clone(),
+                    rows: vec![
+                        row(0, Component::X),
+                        row(0, Component::Y),
+                        row(1, Component::Z),
+                    ],
+                })
+                .collect(),
+            axes,
+        }];
+        let problem = SeriesProblem {
+            nominal: &robot,
+            set: &set,
+            points_m: points.clone(),
+            series: &series,
+        };
+        // Residuals: −(p_k − p̄) along each plate axis (equal weights).
+        let res = problem.residuals(&robot).unwrap();
+        let plate = |q: &[f64], p: usize| axes.tr_mul(&robot.point(q, &points[p]).unwrap());
+        let mut expect = Vec::new();
+        for (p, c) in [(0, 0), (0, 1), (1, 2)] {
+            let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[c]).collect();
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            expect.extend(v.iter().map(|x| -(x - mean)));
+        }
+        assert_eq!(res.len(), expect.len());
+        for (r, e) in res.iter().zip(&expect) {
+            assert!((r.1 - e).abs() < 1e-13, "{} vs {e}", r.1);
+        }
+        // Normal matrix: RᵀR against JᵀJ from central differences.
+        let n = set.len();
+        let h = 1e-6;
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(res.len(), n);
+        for col in 0..n {
+            let mut d = vec![0.0; n];
+            d[col] = h;
+            let plus = problem.residuals(&problem.robot_at(&d).unwrap()).unwrap();
+            d[col] = -h;
+            let minus = problem.residuals(&problem.robot_at(&d).unwrap()).unwrap();
+            for r in 0..res.len() {
+                jac[(r, col)] = (plus[r].1 - minus[r].1) / (2.0 * h);
+            }
+        }
+        let fd = jac.transpose() * &jac;
+        let rm = problem.factor(&vec![0.0; n]).unwrap().r_matrix();
+        let r = rm.view((0, 0), (n, n));
+        let diff = (r.transpose() * r - &fd).abs().max();
+        let scale = fd.abs().max();
+        assert!(
+            diff < 1e-6 * scale,
+            "normal matrices differ by {diff:e} of {scale:e}"
+        );
+    }
 }

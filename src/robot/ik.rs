@@ -194,5 +194,21 @@ mod tests {
         assert!((rotation_vector(&r) - w).norm() < 1e-12);
         let back = nalgebra::Rotation3::from_scaled_axis(rotation_vector(&r)).into_inner();
         assert!((back - r).norm() < 1e-12);
+        // The branch's edge (cos θ = −0.999), a hair short of π, and π
+        // itself about an oblique axis (angle π, axis ± a).
+        let a = Vector3::new(1.0, -2.0, 3.0).normalize();
+        for theta in [
+            (-0.999f64).acos(),
+            (-0.999f64).acos() + 1e-9,
+            std::f64::consts::PI - 1e-9,
+        ] {
+            let r = nalgebra::Rotation3::from_scaled_axis(a * theta).into_inner();
+            let w = rotation_vector(&r);
+            assert!((w - a * theta).norm() < 1e-9, "θ = {theta}: {w:?}");
+        }
+        let r = nalgebra::Rotation3::from_scaled_axis(a * std::f64::consts::PI).into_inner();
+        let w = rotation_vector(&r);
+        assert!((w.norm() - std::f64::consts::PI).abs() < 1e-12);
+        assert!(w.normalize().cross(&a).norm() < 1e-9, "{w:?}");
     }
 }

@@ -494,6 +494,13 @@ pub fn synthesize(
     let mut max_defocus: f64 = 0.0;
     let mut manifest_lines = Vec::new();
     for (li, line) in design.lines.iter().enumerate() {
+        // What `run` accepts (see `campaign::read_manifest`).
+        if !(line.tilt_deg.is_finite() && line.tilt_deg.abs() <= 45.0) {
+            return Err(SynthError::Options(format!(
+                "line `{}`: tilt_deg {} must be a number within ±45",
+                line.name, line.tilt_deg
+            )));
+        }
         let qs = line_joints(&nominal, line).map_err(|source| SynthError::Ik {
             line: line.name.clone(),
             source,
