@@ -414,13 +414,38 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
 }
 
 /// The campaign's magnification: the median over the frames that measured
-/// one (`None` when none did).
-pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<f64> {
-    let mut m: Vec<f64> = frames.iter().filter_map(|f| f.magnification).collect();
+/// one, and its 1σ (`None` when none did). The σ is the median's standard
+/// error, 1.2533·s/√n with s the frames' robust spread (1.4826·MAD), so a
+/// few odd frames do not inflate it; 0 from a single frame means unknown
+/// spread, reported as such.
+pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<Magnification> {
+    let mut m: Vec<f64> = frames
+        .iter()
+        .filter_map(|f| f.magnification)
+        .filter(|m| m.is_finite())
+        .collect();
     if m.is_empty() {
         return None;
     }
-    Some(crate::ruler::profile::median(&mut m))
+    let med = crate::ruler::profile::median(&mut m);
+    let mut dev: Vec<f64> = m.iter().map(|x| (x - med).abs()).collect();
+    let spread = 1.4826 * crate::ruler::profile::median(&mut dev);
+    Some(Magnification {
+        value: med,
+        sigma: 1.2533 * spread / (m.len() as f64).sqrt(),
+        frames: m.len(),
+    })
+}
+
+/// The campaign's measured magnification.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Magnification {
+    /// Median over the frames.
+    pub value: f64,
+    /// Its 1σ (standard error of the median).
+    pub sigma: f64,
+    /// Frames that measured one.
+    pub frames: usize,
 }
 
 /// The identification's series of one line: the frames' positions in the

@@ -76,6 +76,11 @@ pub struct RunSummary {
     pub magnification: f64,
     /// Whether `magnification` was measured.
     pub magnification_measured: bool,
+    /// 1σ of the measured magnification (the median's standard error over
+    /// the frames; 0 when not measured).
+    pub magnification_sigma: f64,
+    /// Frames whose mark spacing gave the magnification.
+    pub magnification_frames: usize,
     /// Rows of the identification.
     pub rows: usize,
     /// Rank reached.
@@ -248,8 +253,9 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         .collect();
     // The lens's magnification from every frame's mark spacing; without any
     // (no frame saw two marks) the nominal one, said in the summary.
-    let measured_magnification = campaign_magnification(&ok).filter(|m| m.is_finite() && *m > 0.0);
-    let magnification = measured_magnification.unwrap_or(campaign.camera.magnification);
+    let measured_magnification =
+        campaign_magnification(&ok).filter(|m| m.value.is_finite() && m.value > 0.0);
+    let magnification = measured_magnification.map_or(campaign.camera.magnification, |m| m.value);
     let setup = FuseSetup {
         robot: &campaign.robot,
         camera: &campaign.camera,
@@ -340,6 +346,8 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             .collect(),
         magnification,
         magnification_measured: measured_magnification.is_some(),
+        magnification_sigma: measured_magnification.map_or(0.0, |m| m.sigma),
+        magnification_frames: measured_magnification.map_or(0, |m| m.frames),
         rows: factor.rows(),
         rank: ident.rank,
         unknowns: set.len(),
@@ -453,7 +461,10 @@ pub fn summary_text(s: &RunSummary) -> String {
         t.push_str(&format!("controller log {c}\n"));
     }
     if s.magnification_measured {
-        t.push_str(&format!("magnification measured: {:.5}\n", s.magnification));
+        t.push_str(&format!(
+            "magnification measured: {:.5} ± {:.5} (1σ, {} frames)\n",
+            s.magnification, s.magnification_sigma, s.magnification_frames
+        ));
     } else {
         t.push_str(&format!(
             "magnification NOT measured (no frame saw two marks): nominal {:.5} used\n",

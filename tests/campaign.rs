@@ -106,6 +106,14 @@ fn synthetic_campaign_end_to_end() {
     assert!(rz <= 2.0 * laser, "z within 2× the laser noise");
     // The measured magnification is the lens's, not the nominal 2.0.
     assert!((r.summary.magnification - truth.true_magnification).abs() < 2e-4);
+    // And its σ holds the truth (4σ: the frames share one lens).
+    let (dm, sm) = (
+        r.summary.magnification - truth.true_magnification,
+        r.summary.magnification_sigma,
+    );
+    eprintln!("magnification − truth {dm:.2e}, σ {sm:.2e}");
+    assert!(sm > 0.0 && dm.abs() <= 4.0 * sm, "{dm:e} vs σ {sm:e}");
+    assert_eq!(r.summary.magnification_frames, 67);
     eprintln!(
         "rank {} of {}, {}; RMS before {:?} µm, after {:?} µm",
         r.summary.rank,

@@ -116,7 +116,10 @@ pub fn write_report(
         s.rms_after_um[1],
         s.rms_after_um[2],
         if s.magnification_measured {
-            format!("{:.5} (measured from the mark spacing)", s.magnification)
+            format!(
+                "{:.5} ± {:.5} (1σ; measured from the mark spacing of {} frames)",
+                s.magnification, s.magnification_sigma, s.magnification_frames
+            )
         } else {
             format!("{:.5} — NOT measured, nominal used", s.magnification)
         }
