@@ -18,7 +18,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{Head, LineData};
+use crate::campaign::{Axis, Head, LineData};
 use crate::identify::relative::{Series, SeriesFrame, SeriesRow, base_axes};
 use crate::identify::{RelativeRow, RelativeStep};
 use crate::laser::{Heights, LaserError, heights};
@@ -77,6 +77,9 @@ pub struct FuseSetup<'a> {
     pub head: &'a Head,
     /// Measured magnification of the lens (campaign median).
     pub magnification: f64,
+    /// Leave each line's straight-line drift across the ruler (its yaw on
+    /// the plate) and in z (the flat's slope) free, as well as its offsets.
+    pub free_trends: bool,
 }
 
 /// The frame's centre intersection relative to the image centre, in the
@@ -240,7 +243,7 @@ pub fn fuse(
         .map(|(h, q)| normal_height_mm(setup.head, h.as_ref().ok()?, beam_cos(setup, &plate, q)))
         .collect();
     let steps = fuse_steps(setup, line, &plate, &q, &views, (&heights, &z_mm));
-    let series = line_series(setup, &plate, &q, &views, &z_mm, &steps);
+    let series = line_series(setup, (line.spec.axis, &plate), &q, &views, &z_mm, &steps);
     (steps, series)
 }
 
@@ -456,13 +459,34 @@ pub struct Magnification {
 /// is one series of the mean laser heights (head up, heights up).
 fn line_series(
     setup: &FuseSetup<'_>,
-    plate: &Matrix3<f64>,
+    (axis, plate): (Axis, &Matrix3<f64>),
     q: &[Vec<f64>],
     views: &[Result<Option<FrameView>, &String>],
     z_mm: &[Option<f64>],
     steps: &[StepRecord],
 ) -> Vec<Series> {
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
+    // Each frame's place along the line (nominal camera point, m): the
+    // regressor of the free trends; a few µm of it do not matter.
+    let cam = setup.head.camera_point_m();
+    let along_m: Vec<f64> = q
+        .iter()
+        .map(|q| {
+            setup
+                .robot
+                .point(q, &cam)
+                .map_or(0.0, |p| plate.tr_mul(&p).dot(&axis.unit()))
+        })
+        .collect();
+    let (across, z_trends) = if setup.free_trends {
+        let across = match axis {
+            Axis::X => Component::Y,
+            Axis::Y => Component::X,
+        };
+        (vec![across], vec![Component::Z])
+    } else {
+        (Vec::new(), Vec::new())
+    };
     let mut out = Vec::new();
     let mut current: Vec<SeriesFrame> = Vec::new();
     let mut j: i64 = 0;
@@ -471,6 +495,7 @@ fn line_series(
             out.push(Series {
                 frames: std::mem::take(current),
                 axes: *plate,
+                trends: across.clone(),
             });
         } else {
             current.clear();
@@ -525,6 +550,7 @@ fn line_series(
                     sigma_m: sy * 1e-6,
                 },
             ],
+            along_m: along_m[k],
         });
     }
     close(&mut current, &mut out);
@@ -542,6 +568,7 @@ fn line_series(
                     measured_m: (*z)? * 1e-3,
                     sigma_m: sigma_mean_m,
                 }],
+                along_m: along_m[k],
             })
         })
         .collect();
@@ -549,6 +576,7 @@ fn line_series(
         out.push(Series {
             frames: z,
             axes: *plate,
+            trends: z_trends,
         });
     }
     out
@@ -557,7 +585,6 @@ fn line_series(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::campaign::Axis;
     use crate::synth::campaign::{LineDesign, default_head, line_joints};
 
     #[test]
@@ -573,6 +600,7 @@ mod tests {
             ruler: &ruler,
             head: &head,
             magnification: 2.0,
+            free_trends: false,
         };
         let line = LineDesign {
             name: "t".into(),

@@ -91,6 +91,10 @@ enum Command {
         /// Write the overlays into DIR/overlays.
         #[arg(long)]
         overlays: bool,
+        /// Leave each line's drift across the ruler (its yaw on the plate)
+        /// and in z (the flat's slope) free, as well as its offsets.
+        #[arg(long)]
+        free_trends: bool,
         /// Also write the summary as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
@@ -115,6 +119,10 @@ enum Command {
         /// the move along each ruler).
         #[arg(long, default_value = "all", value_parser = ["all", "camera", "along"])]
         rows: String,
+        /// Judge with each line's drift across the ruler and in z free, as
+        /// `run --free-trends`.
+        #[arg(long)]
+        free_trends: bool,
         /// Also write the report as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
@@ -397,12 +405,13 @@ fn synth_campaign(out: &Path, seed: u64, name: &str) -> anyhow::Result<()> {
 fn run_campaign(
     manifest: &Path,
     out: &Path,
-    overlays: bool,
+    (overlays, free_trends): (bool, bool),
     json: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
     let c = straightedge::campaign::load(manifest).map_err(|e| UsageError(e.to_string()))?;
     let options = pipeline::RunOptions {
         overlays,
+        free_trends,
         progress: !quiet() && std::io::stderr().is_terminal(),
         ..Default::default()
     };
@@ -432,7 +441,7 @@ fn demo(out: &Path, name: &str, json: Option<&Path>) -> anyhow::Result<ExitCode>
     run_campaign(
         &campaign_dir.join("manifest.toml"),
         &out.join("results"),
-        false,
+        (false, false),
         json,
     )
 }
@@ -440,18 +449,21 @@ fn demo(out: &Path, name: &str, json: Option<&Path>) -> anyhow::Result<ExitCode>
 fn observe(
     name: &str,
     manifest: Option<&Path>,
-    graduation_um: f64,
-    rows: &str,
+    (graduation_um, rows, free_trends): (f64, &str, bool),
     json: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
     if !(graduation_um.is_finite() && graduation_um >= 0.0) {
         return Err(UsageError(format!("--graduation-um: {graduation_um} must be ≥ 0")).into());
     }
-    let rows: straightedge::observe::Rows = rows.parse().map_err(UsageError)?;
+    let options = straightedge::observe::ObserveOptions {
+        graduation_sigma_um: graduation_um,
+        rows: rows.parse().map_err(UsageError)?,
+        free_trends,
+    };
     let report = match manifest {
-        Some(m) => straightedge::observe::from_manifest(m, graduation_um, rows)
+        Some(m) => straightedge::observe::from_manifest(m, &options)
             .map_err(|e| UsageError(e.to_string()))?,
-        None => straightedge::observe::from_design(&design(name)?, graduation_um, rows)?,
+        None => straightedge::observe::from_design(&design(name)?, &options)?,
     };
     say!("{}", straightedge::observe::report_text(&report));
     if let Some(j) = json {
@@ -468,19 +480,20 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             manifest,
             out,
             overlays,
+            free_trends,
             json,
-        } => run_campaign(&manifest, &out, overlays, json.as_deref()),
+        } => run_campaign(&manifest, &out, (overlays, free_trends), json.as_deref()),
         Command::Observe {
             design,
             manifest,
             graduation_um,
             rows,
+            free_trends,
             json,
         } => observe(
             &design,
             manifest.as_deref(),
-            graduation_um,
-            &rows,
+            (graduation_um, &rows, free_trends),
             json.as_deref(),
         ),
         Command::Synth {

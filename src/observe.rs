@@ -42,6 +42,9 @@ pub struct ObserveReport {
     /// Which measurements the design is judged with.
     #[serde(default)]
     pub measured: Rows,
+    /// Whether each line's drift across the ruler and in z was left free.
+    #[serde(default)]
+    pub free_trends: bool,
     /// Unknowns (the 24 DH parameters).
     pub unknowns: usize,
     /// Rank of the design with the noise a real campaign has: directions
@@ -147,6 +150,31 @@ impl std::str::FromStr for Rows {
     }
 }
 
+/// How `observe` judges a design.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObserveOptions {
+    /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read with
+    /// its calibration certificate.
+    pub graduation_sigma_um: f64,
+    /// Which of the head's measurements count.
+    pub rows: Rows,
+    /// Each line's drift across the ruler and in z free too (the ruler's
+    /// yaw on the plate, the flat's slope), as `run --free-trends`.
+    pub free_trends: bool,
+}
+
+/// The components whose drift along a line along `axis` is free.
+fn trends(free: bool, axis: Axis) -> Vec<Component> {
+    if !free {
+        return Vec::new();
+    }
+    let across = match axis {
+        Axis::X => Component::Y,
+        Axis::Y => Component::X,
+    };
+    vec![across, Component::Z]
+}
+
 /// σ of a step's x, y (two frame fits) and z (two laser pairs) (m).
 const SIGMA_XY_M: f64 = 0.04e-6;
 const SIGMA_Z_M: f64 = 0.8e-6;
@@ -194,10 +222,10 @@ fn analyse_lines(
     robot: &Robot,
     points: &[Vector3<f64>],
     lines: &[DesignLine],
-    graduation_sigma_m: f64,
-    rows: Rows,
+    options: &ObserveOptions,
 ) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
+    let (graduation_sigma_m, rows) = (options.graduation_sigma_um * 1e-6, options.rows);
     // A frame's share of a step's σ; along the ruler the graduations' own
     // errors add (every frame reads another graduation).
     let frame = |step_sigma: f64| step_sigma / std::f64::consts::SQRT_2;
@@ -219,6 +247,9 @@ fn analyse_lines(
                     .iter()
                     .map(|q| SeriesFrame {
                         q_rad: q.clone(),
+                        along_m: robot
+                            .point(q, &points[0])
+                            .map_or(0.0, |p| plate.tr_mul(&p).dot(&axis.unit())),
                         rows: [
                             (0, Component::X, sx),
                             (0, Component::Y, sy),
@@ -236,6 +267,7 @@ fn analyse_lines(
                     })
                     .collect(),
                 axes: *plate,
+                trends: trends(options.free_trends, *axis),
             }
         })
         .collect();
@@ -313,23 +345,21 @@ fn random_pairs(
 /// Random lines the head can measure: 30 straight edges, each along x or y
 /// at a random place and height on the plate, inclined by up to
 /// `max_tilt_deg` about its own axis (0: level), and 8 random poses along
-/// each (camera square to the plate, any yaw, either wrist). Poses are
-/// paired within their line only: a relative move is measured on one edge
-/// (a move between edges would need the edges' offsets, which nothing
-/// measures). Rows in the line's plate axes.
-fn reachable_pairs(
+/// each (camera square to the plate, any yaw, either wrist): one series per
+/// edge, its offsets (and free trends) eliminated as `run` does — a move is
+/// measured on one edge; a move between two edges would need their
+/// offsets, which nothing measures. Rows in the edge's plate axes.
+fn reachable_series(
     robot: &Robot,
     points: &[Vector3<f64>],
     max_tilt_deg: f64,
-    rows: Rows,
-) -> Result<Vec<RelativeStep>, ObserveError> {
-    use crate::campaign::Axis;
+    options: &ObserveOptions,
+) -> Result<Vec<Series>, ObserveError> {
     use crate::synth::campaign::{LineDesign, line_joints};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ea_c4ab);
-    let mut steps = Vec::new();
-    let mut lines = 0;
+    let mut out = Vec::new();
     for _ in 0..200 {
-        if lines >= 30 {
+        if out.len() >= 30 {
             break;
         }
         let axis = if rng.random_range(0.0..1.0) < 0.5 {
@@ -347,10 +377,10 @@ fn reachable_pairs(
             rng.random_range(-0.4..0.4),
             rng.random_range(0.0..0.45),
         ];
-        let mut qs = Vec::new();
+        let mut frames = Vec::new();
         for _ in 0..8 {
-            // A place along the edge (the inclined plate rises along y for
-            // an x edge, so the edge itself stays level).
+            // A place along the edge (the inclined plate rises across the
+            // edge, so the edge itself stays level).
             let along = rng.random_range(-0.2..0.2);
             let mut p = start;
             p[if axis == Axis::X { 0 } else { 1 }] += along;
@@ -368,31 +398,45 @@ fn reachable_pairs(
             // Poses out of reach are skipped: the design space is what the
             // arm reaches.
             if let Ok(q) = line_joints(robot, &pose) {
-                qs.extend(q);
+                frames.extend(q.into_iter().map(|q| SeriesFrame {
+                    q_rad: q,
+                    rows: rows_for(points.len(), options.rows, axis),
+                    along_m: along,
+                }));
             }
         }
-        if qs.len() < 2 {
+        if frames.len() < 2 {
             continue;
         }
-        lines += 1;
-        let plate = axis.rotation(tilt_deg.to_radians());
-        for i in 0..qs.len() {
-            for j in i + 1..qs.len() {
-                steps.push(RelativeStep {
-                    q_from_rad: qs[i].clone(),
-                    q_to_rad: qs[j].clone(),
-                    rows: rows_for(points.len(), rows, axis),
-                    axes: plate,
-                });
-            }
-        }
+        out.push(Series {
+            frames,
+            axes: axis.rotation(tilt_deg.to_radians()),
+            trends: trends(options.free_trends, axis),
+        });
     }
-    if lines < 10 {
+    if out.len() < 10 {
         return Err(ObserveError::Ik(format!(
-            "only {lines} of 200 random edges over the plate are reachable"
+            "only {} of 200 random edges over the plate are reachable",
+            out.len()
         )));
     }
-    Ok(steps)
+    Ok(out)
+}
+
+/// Rank and report of series of frames.
+fn analyse_series(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+    series: &[Series],
+) -> Result<Judged, IdentifyError> {
+    let set = ParamSet::geometric(robot);
+    let problem = SeriesProblem {
+        nominal: robot,
+        set: &set,
+        points_m: points.to_vec(),
+        series,
+    };
+    judge(&problem.factor(&vec![0.0; set.len()])?, &set)
 }
 
 fn report(
@@ -400,14 +444,14 @@ fn report(
     robot: &Robot,
     points: &[Vector3<f64>],
     lines: &[DesignLine],
-    graduation_sigma_m: f64,
-    rows: Rows,
+    options: &ObserveOptions,
 ) -> Result<ObserveReport, ObserveError> {
-    let (id, exact) = analyse_lines(robot, points, lines, graduation_sigma_m, rows)?;
+    let rows = options.rows;
+    let (id, exact) = analyse_lines(robot, points, lines, options)?;
     let (random, random_exact) = random_pairs(robot, points, rows)?;
     let judge_reach = |max_tilt_deg: f64| -> Result<Judged, ObserveError> {
-        let reach = reachable_pairs(robot, points, max_tilt_deg, rows)?;
-        Ok(analyse(robot, points, &reach)?)
+        let reach = reachable_series(robot, points, max_tilt_deg, options)?;
+        Ok(analyse_series(robot, points, &reach)?)
     };
     let (reach, reach_exact) = judge_reach(MAX_TILT_DEG)?;
     let reachable_rank = [reach.rank, reach_exact.rank];
@@ -417,7 +461,8 @@ fn report(
         design: name.to_string(),
         measured: rows,
         steps: lines.iter().map(|l| l.2.len().saturating_sub(1)).sum(),
-        graduation_sigma_um: graduation_sigma_m * 1e6,
+        graduation_sigma_um: options.graduation_sigma_um,
+        free_trends: options.free_trends,
         rows: id.rows,
         unknowns: id.parameters.len(),
         rank: id.rank,
@@ -445,8 +490,7 @@ fn report(
 /// head's measurements count.
 pub fn from_design(
     design: &Design,
-    graduation_sigma_um: f64,
-    rows: Rows,
+    options: &ObserveOptions,
 ) -> Result<ObserveReport, ObserveError> {
     let robot = preset::kr15_2();
     let head = default_head();
@@ -458,22 +502,11 @@ pub fn from_design(
         .zip(qs)
         .map(|(l, q)| (l.axis, l.plate_axes(), q))
         .collect();
-    report(
-        &design.name,
-        &robot,
-        &points,
-        &lines,
-        graduation_sigma_um * 1e-6,
-        rows,
-    )
+    report(&design.name, &robot, &points, &lines, options)
 }
 
 /// A campaign's own poses, from its controller logs (frames not needed).
-pub fn from_manifest(
-    path: &Path,
-    graduation_sigma_um: f64,
-    rows: Rows,
-) -> Result<ObserveReport, ObserveError> {
+pub fn from_manifest(path: &Path, options: &ObserveOptions) -> Result<ObserveReport, ObserveError> {
     let c = load(path)?;
     let points = default_points(&c.manifest.head);
     let lines: Vec<DesignLine> = c
@@ -492,15 +525,14 @@ pub fn from_manifest(
         &c.robot,
         &points,
         &lines,
-        graduation_sigma_um * 1e-6,
-        rows,
+        options,
     )
 }
 
 /// The report for people.
 pub fn report_text(r: &ObserveReport) -> String {
     let mut t = format!(
-        "design {}: {} steps, {} rows ({})\n\
+        "design {}: {} steps, {} rows ({}{})\n\
          rank at the measurement noise: {} of {} (graduations ±{:.1} µm 1σ; a direction counts when fixed to 0.1 of a typical error, 1 mrad / 0.1 mm); exact arithmetic (cut {CUT:e}): {}\n\
          what this head can reach, random edges with 8 random poses along each (any place, height, yaw, wrist; moves measured along one edge): {} at the noise ({} exact) on level edges, {} ({} exact) with edges also on fixtures inclined up to ±{MAX_TILT_DEG}°\n\
          what relative moves of the two head points would reach if any two poses could be compared (random pose pairs of any orientation): {} at the noise ({} exact)\n",
@@ -508,6 +540,11 @@ pub fn report_text(r: &ObserveReport) -> String {
         r.steps,
         r.rows,
         r.measured.describe(),
+        if r.free_trends {
+            "; each line's drift across the ruler and in z free"
+        } else {
+            ""
+        },
         r.rank,
         r.unknowns,
         r.graduation_sigma_um,

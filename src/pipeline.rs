@@ -81,6 +81,9 @@ pub struct RunSummary {
     pub magnification_sigma: f64,
     /// Frames whose mark spacing gave the magnification.
     pub magnification_frames: usize,
+    /// Whether each line's drift across the ruler and in z was left free.
+    #[serde(default)]
+    pub free_trends: bool,
     /// Rows of the identification.
     pub rows: usize,
     /// Rank reached.
@@ -132,6 +135,9 @@ pub struct RunOptions {
     /// Rank rule of the identification, on columns scaled by
     /// [`typical_errors`].
     pub rank_rule: RankRule,
+    /// Leave each line's drift across the ruler and in z free (the ruler's
+    /// yaw on the plate, the flat's slope): see [`FuseSetup::free_trends`].
+    pub free_trends: bool,
 }
 
 impl Default for RunOptions {
@@ -140,6 +146,7 @@ impl Default for RunOptions {
             overlays: false,
             progress: false,
             rank_rule: NOISE_RULE,
+            free_trends: false,
         }
     }
 }
@@ -262,6 +269,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         ruler: &campaign.ruler,
         head: &campaign.manifest.head,
         magnification,
+        free_trends: options.free_trends,
     };
     let mut steps = Vec::new();
     let mut series = Vec::new();
@@ -348,6 +356,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         magnification_measured: measured_magnification.is_some(),
         magnification_sigma: measured_magnification.map_or(0.0, |m| m.sigma),
         magnification_frames: measured_magnification.map_or(0, |m| m.frames),
+        free_trends: options.free_trends,
         rows: factor.rows(),
         rank: ident.rank,
         unknowns: set.len(),
@@ -476,8 +485,17 @@ pub fn summary_text(s: &RunSummary) -> String {
         s.stage_seconds[0], s.stage_seconds[1], s.stage_seconds[2]
     ));
     t.push_str(&format!(
-        "identification: {} rows, rank {} of {} unknowns, {} iterations ({})\n",
-        s.rows, s.rank, s.unknowns, s.iterations, s.termination
+        "identification: {} rows, rank {} of {} unknowns, {} iterations ({}){}\n",
+        s.rows,
+        s.rank,
+        s.unknowns,
+        s.iterations,
+        s.termination,
+        if s.free_trends {
+            "; each line's offsets and its drift across the ruler and in z free"
+        } else {
+            "; each line's offsets free"
+        }
     ));
     t.push_str(&format!(
         "relative error RMS x/y/z: before {:.3} / {:.3} / {:.3} µm, after {:.3} / {:.3} / {:.3} µm\n",

@@ -22,15 +22,14 @@ fn laser_step_sigma_um(head: &straightedge::campaign::Head) -> f64 {
     1e3 * s.sqrt() / head.lasers.len() as f64 * 2f64.sqrt()
 }
 
-/// The identified errors against the truth, on the directions the
-/// campaign determines: coefficients in the solve's scaling, each within 3σ
-/// of the truth's. Returns the rank and the sum of squares (a χ² of rank
-/// degrees of freedom).
-fn identified_against_truth(
+/// The identified errors against the truth on each direction the campaign
+/// determines, in σ of that direction (coefficients in the solve's
+/// scaling). Returns the rank and the normalised differences.
+fn direction_errors(
     c: &campaign::Campaign,
     r: &straightedge::pipeline::RunResult,
     truth_errors: &[f64],
-) -> (usize, f64) {
+) -> (usize, Vec<f64>) {
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let problem = straightedge::identify::relative::SeriesProblem {
         nominal: &c.robot,
@@ -46,19 +45,32 @@ fn identified_against_truth(
     );
     let sol = straightedge::identify::solve(&f, &opts.rank_rule, &opts.scaling).unwrap();
     assert_eq!(sol.rank, r.summary.rank);
-    let mut chi2 = 0.0;
-    for k in 0..sol.rank {
-        let v = sol.v.column(k);
-        let coef = |x: &[f64]| -> f64 { (0..x.len()).map(|j| v[j] * x[j] / sol.scale[j]).sum() };
-        let (ce, ct) = (coef(estimate), coef(truth_errors));
-        let sigma = 1.0 / sol.singular_values[k];
-        chi2 += ((ce - ct) / sigma).powi(2);
+    let z = (0..sol.rank)
+        .map(|k| {
+            let v = sol.v.column(k);
+            let coef =
+                |x: &[f64]| -> f64 { (0..x.len()).map(|j| v[j] * x[j] / sol.scale[j]).sum() };
+            (coef(estimate) - coef(truth_errors)) * sol.singular_values[k]
+        })
+        .collect();
+    (sol.rank, z)
+}
+
+/// [`direction_errors`], each within 3σ; returns the rank and the sum of
+/// squares (a χ² of rank degrees of freedom).
+fn identified_against_truth(
+    c: &campaign::Campaign,
+    r: &straightedge::pipeline::RunResult,
+    truth_errors: &[f64],
+) -> (usize, f64) {
+    let (rank, z) = direction_errors(c, r, truth_errors);
+    for (k, zk) in z.iter().enumerate() {
         assert!(
-            (ce - ct).abs() <= 3.0 * sigma,
-            "direction {k}: identified {ce:.5}, truth {ct:.5}, σ {sigma:.5}"
+            zk.abs() <= 3.0,
+            "direction {k}: identified − truth = {zk:.2}σ"
         );
     }
-    (sol.rank, chi2)
+    (rank, z.iter().map(|z| z * z).sum())
 }
 
 #[test]
@@ -292,10 +304,15 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
 
 #[test]
 fn observe_the_paper_design_against_a_richer_one() {
-    use straightedge::observe::{Rows, from_design};
+    use straightedge::observe::{ObserveOptions, Rows, from_design};
+    let opts = |graduation_sigma_um, rows| ObserveOptions {
+        graduation_sigma_um,
+        rows,
+        free_trends: false,
+    };
     use straightedge::synth::campaign::{paper_design, rich_design};
-    let paper = from_design(&paper_design(), 0.0, Rows::All).unwrap();
-    let rich = from_design(&rich_design(), 0.0, Rows::All).unwrap();
+    let paper = from_design(&paper_design(), &opts(0.0, Rows::All)).unwrap();
+    let rich = from_design(&rich_design(), &opts(0.0, Rows::All)).unwrap();
     eprintln!(
         "paper: {} at the noise, {} exact; rich: {} / {}; head-reachable pairs {:?}; any pairs {} / {}",
         paper.rank,
@@ -313,9 +330,9 @@ fn observe_the_paper_design_against_a_richer_one() {
     // Read only along the rulers (the scale readings), as the paper's
     // "about ten": 11 with certified graduations, 12 exact, and 5 with
     // DIN 865 graduations read as nominal.
-    let along = from_design(&paper_design(), 0.0, Rows::Along).unwrap();
+    let along = from_design(&paper_design(), &opts(0.0, Rows::Along)).unwrap();
     assert_eq!((along.rank, along.structural_rank), (11, 12));
-    let din = from_design(&paper_design(), 5.8, Rows::Along).unwrap();
+    let din = from_design(&paper_design(), &opts(5.8, Rows::Along)).unwrap();
     assert_eq!(din.rank, 5);
     // The richer design reaches what this head can reach on any edges,
     // level or inclined.
@@ -336,6 +353,33 @@ fn observe_the_paper_design_against_a_richer_one() {
     }
     // Two fixed points compared between any two poses would see 22.
     assert_eq!((rich.max_rank, rich.structural_max_rank), (22, 22));
+    // With each line's drift across the ruler and in z free (ruler yaw,
+    // flat slope): the paper's design drops to 12, the rich one to 19,
+    // which is what level edges allow; inclined fixtures give back 20.
+    let free = |d| {
+        from_design(
+            d,
+            &ObserveOptions {
+                free_trends: true,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    let (paper_free, rich_free) = (free(&paper_design()), free(&rich_design()));
+    eprintln!(
+        "trends free: paper {} / {}, rich {} / {}, edges level {:?}, inclined {:?}",
+        paper_free.rank,
+        paper_free.structural_rank,
+        rich_free.rank,
+        rich_free.structural_rank,
+        rich_free.level_rank,
+        rich_free.reachable_rank
+    );
+    assert_eq!((paper_free.rank, paper_free.structural_rank), (12, 17));
+    assert_eq!(rich_free.rank, 19);
+    assert_eq!(rich_free.level_rank, [19, 19]);
+    assert_eq!(rich_free.reachable_rank, [20, 20]);
 }
 
 #[test]
@@ -552,4 +596,94 @@ fn oblique_views_and_bad_tilts_are_refused_with_the_reason() {
         msg.contains("steep.toml") && msg.contains("line[0]") && msg.contains("tilt_deg 60"),
         "{msg}"
     );
+}
+
+/// RMS (µm) per component of the actual robot's positions along each line
+/// of `r` against what `model` predicts, after eliminating what the run's
+/// series leave free (offsets, and trends where free): how well the
+/// calibrated model reproduces the real motion, not the measurements.
+fn model_vs_actual_um(
+    c: &campaign::Campaign,
+    r: &straightedge::pipeline::RunResult,
+    model: &straightedge::robot::Robot,
+    actual: &straightedge::robot::Robot,
+) -> [f64; 3] {
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let points = straightedge::pipeline::head_points(c);
+    let mut series = r.series.clone();
+    for s in &mut series {
+        for f in &mut s.frames {
+            for row in &mut f.rows {
+                let p = s
+                    .axes
+                    .tr_mul(&actual.point(&f.q_rad, &points[row.point]).unwrap());
+                row.measured_m = p[row.component.index()];
+            }
+        }
+    }
+    let problem = straightedge::identify::relative::SeriesProblem {
+        nominal: model,
+        set: &set,
+        points_m: points,
+        series: &series,
+    };
+    let res = problem.residuals(model).unwrap();
+    let mut out = [0.0; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let v: Vec<f64> = res
+            .iter()
+            .filter(|(k, _)| k.index() == c)
+            .map(|(_, x)| x * 1e6)
+            .collect();
+        *o = rms(&v);
+    }
+    out
+}
+
+#[test]
+fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
+    // Rulers 100 µrad off their base axis and flats sloping 100 µrad along
+    // their lines (signs alternating): 1 µm per 10 mm step across the ruler
+    // and in z, which offsets alone take for robot errors. With each line's
+    // drift free the calibrated model follows the actual robot to the
+    // noise; with offsets only it follows the misalignment.
+    let dir = tempfile::tempdir().unwrap();
+    let truth = synthesize(
+        dir.path(),
+        &short_design(),
+        &SynthOptions {
+            ruler_yaw_urad: 100.0,
+            flat_slope_urad: 100.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
+    let laser = laser_step_sigma_um(&c.manifest.head) / 2f64.sqrt();
+    let fixed = run(&c, &dir.path().join("fixed"), &RunOptions::default()).unwrap();
+    let e_fixed = model_vs_actual_um(&c, &fixed, &fixed.calibrated, &actual);
+    let free = run(
+        &c,
+        &dir.path().join("free"),
+        &RunOptions {
+            free_trends: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let e_free = model_vs_actual_um(&c, &free, &free.calibrated, &actual);
+    eprintln!(
+        "calibrated model vs the actual robot (µm RMS x/y/z): offsets only {e_fixed:.3?} (rank {}), trends free {e_free:.3?} (rank {})",
+        fixed.summary.rank, free.summary.rank
+    );
+    // A frame's noise: ≤ 0.03 µm in x, y; the mean laser height's σ in z.
+    assert!(e_free[0] <= 0.06 && e_free[1] <= 0.06, "{e_free:?}");
+    assert!(e_free[2] <= 2.0 * laser, "{e_free:?} (laser {laser})");
+    assert!(
+        e_fixed[0].max(e_fixed[1]) > 10.0 * 0.06,
+        "offsets only should follow the misalignment: {e_fixed:?}"
+    );
+    assert!(free.summary.rank < fixed.summary.rank);
 }

@@ -230,6 +230,10 @@ pub struct SeriesFrame {
     pub q_rad: Vec<f64>,
     /// The measured components.
     pub rows: Vec<SeriesRow>,
+    /// Where the frame lies along its line (m, any origin): the regressor
+    /// of the series' free trends.
+    #[serde(default)]
+    pub along_m: f64,
 }
 
 /// Frames whose coordinates are measured against one unknown offset per
@@ -245,6 +249,12 @@ pub struct Series {
     /// Measurement axes of the rows' components (as for a step).
     #[serde(default = "base_axes")]
     pub axes: Matrix3<f64>,
+    /// Components whose straight-line drift along the line is free too,
+    /// eliminated with the offset: across the ruler its yaw on the plate,
+    /// in z the flat's slope along the line — neither is known to the
+    /// microradian. Empty: offsets only.
+    #[serde(default)]
+    pub trends: Vec<Component>,
 }
 
 /// An identification from series of frames: per series and component the
@@ -270,6 +280,39 @@ struct Group {
     jac: Vec<Vec<f64>>,
     dx: Vec<f64>,
     sigma: Vec<f64>,
+    along: Vec<f64>,
+}
+
+/// Removes from a group's rows (means already removed) their weighted
+/// least-squares slope against the frames' position along the line. With
+/// fewer than three frames, or all at one place, there is no slope to tell
+/// from the offset and nothing is removed.
+fn remove_trend(g: &mut Group, w: &[f64]) {
+    if g.dx.len() < 3 {
+        return;
+    }
+    let sw: f64 = w.iter().sum();
+    let mean = g.along.iter().zip(w).map(|(t, w)| t * w).sum::<f64>() / sw;
+    let t: Vec<f64> = g.along.iter().map(|a| a - mean).collect();
+    let stt: f64 = t.iter().zip(w).map(|(t, w)| w * t * t).sum();
+    let spread = t.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+    if !(stt > 0.0 && spread > 1e-9) {
+        return;
+    }
+    let slope = |x: &mut dyn Iterator<Item = f64>| -> f64 {
+        x.zip(&t).zip(w).map(|((x, t), w)| w * t * x).sum::<f64>() / stt
+    };
+    let b = slope(&mut g.dx.iter().copied());
+    for (x, tk) in g.dx.iter_mut().zip(&t) {
+        *x -= b * tk;
+    }
+    let n = g.jac.first().map_or(0, |r| r.len());
+    for col in 0..n {
+        let b = slope(&mut g.jac.iter().map(|r| r[col]));
+        for (r, tk) in g.jac.iter_mut().zip(&t) {
+            r[col] -= b * tk;
+        }
+    }
 }
 
 impl SeriesProblem<'_> {
@@ -321,6 +364,7 @@ impl SeriesProblem<'_> {
                                     jac: Vec::new(),
                                     dx: Vec::new(),
                                     sigma: Vec::new(),
+                                    along: Vec::new(),
                                 },
                             ));
                             let last = raw.len() - 1;
@@ -330,6 +374,7 @@ impl SeriesProblem<'_> {
                     g.jac.push(cols.iter().map(|v| v[c]).collect());
                     g.dx.push(r.measured_m - pos[c]);
                     g.sigma.push(r.sigma_m);
+                    g.along.push(f.along_m);
                 }
             }
         }
@@ -350,6 +395,9 @@ impl SeriesProblem<'_> {
                 for r in &mut g.jac {
                     r[col] -= m;
                 }
+            }
+            if s.trends.contains(&g.component) {
+                remove_trend(&mut g, &w);
             }
             out.push(g);
         }
@@ -476,10 +524,11 @@ mod tests {
 
     #[test]
     fn series_in_rotated_axes_match_finite_differences() {
-        // Frames of an inclined plate: rows along its axes, offsets
-        // eliminated. Residuals against the points' positions computed here,
-        // and the factor's normal matrix against central differences of
-        // the residuals.
+        // Frames of an inclined plate: rows along its axes, offsets (and,
+        // the second time, the y and z drift along the line) eliminated.
+        // Residuals against the points' positions computed here, and the
+        // factor's normal matrix against central differences of the
+        // residuals.
         use crate::robot::frame::{rot_x, rot_y};
         let robot = kr15_2();
         let set = ParamSet::geometric(&robot);
@@ -490,6 +539,7 @@ mod tests {
                 vec![0.1 + t, -1.0 + 0.5 * t, 0.5 - t, 0.2 * t, 0.8 + t, 0.3 - t]
             })
             .collect();
+        let along = [0.0, 0.11, 0.19, 0.32, 0.4];
         let points = vec![Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
         let row = |point, component| SeriesRow {
             point,
@@ -497,34 +547,69 @@ mod tests {
             measured_m: 0.0,
             sigma_m: 1.0,
         };
-        let series = vec![Series {
-            frames: qs
-                .iter()
-                .map(|q| SeriesFrame {
-                    q_rad: q.clone(),
-                    rows: vec![
-                        row(0, Component::X),
-                        row(0, Component::Y),
-                        row(1, Component::Z),
-                    ],
-                })
-                .collect(),
-            axes,
-        }];
+        for trends in [vec![], vec![Component::Y, Component::Z]] {
+            let series = vec![Series {
+                frames: qs
+                    .iter()
+                    .zip(along)
+                    .map(|(q, a)| SeriesFrame {
+                        q_rad: q.clone(),
+                        rows: vec![
+                            row(0, Component::X),
+                            row(0, Component::Y),
+                            row(1, Component::Z),
+                        ],
+                        along_m: a,
+                    })
+                    .collect(),
+                axes,
+                trends: trends.clone(),
+            }];
+            check_series(&robot, &set, &points, &series, &qs, &along);
+        }
+    }
+
+    /// Residuals of `series` (all rows measured 0, σ 1) against −(p − fit),
+    /// the fit a mean or a weighted line in `along` computed here, and the
+    /// factor's normal matrix against finite differences.
+    fn check_series(
+        robot: &Robot,
+        set: &ParamSet,
+        points: &[Vector3<f64>],
+        series: &[Series],
+        qs: &[Vec<f64>],
+        along: &[f64],
+    ) {
         let problem = SeriesProblem {
-            nominal: &robot,
-            set: &set,
-            points_m: points.clone(),
-            series: &series,
+            nominal: robot,
+            set,
+            points_m: points.to_vec(),
+            series,
         };
-        // Residuals: −(p_k − p̄) along each plate axis (equal weights).
-        let res = problem.residuals(&robot).unwrap();
+        let axes = series[0].axes;
+        let res = problem.residuals(robot).unwrap();
         let plate = |q: &[f64], p: usize| axes.tr_mul(&robot.point(q, &points[p]).unwrap());
         let mut expect = Vec::new();
-        for (p, c) in [(0, 0), (0, 1), (1, 2)] {
+        for (p, c, comp) in [
+            (0, 0, Component::X),
+            (0, 1, Component::Y),
+            (1, 2, Component::Z),
+        ] {
             let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[c]).collect();
-            let mean = v.iter().sum::<f64>() / v.len() as f64;
-            expect.extend(v.iter().map(|x| -(x - mean)));
+            let n = v.len() as f64;
+            let (mv, ma) = (v.iter().sum::<f64>() / n, along.iter().sum::<f64>() / n);
+            let slope = if series[0].trends.contains(&comp) {
+                let sxy: f64 = v.iter().zip(along).map(|(v, a)| (v - mv) * (a - ma)).sum();
+                let sxx: f64 = along.iter().map(|a| (a - ma).powi(2)).sum();
+                sxy / sxx
+            } else {
+                0.0
+            };
+            expect.extend(
+                v.iter()
+                    .zip(along)
+                    .map(|(x, a)| -(x - mv - slope * (a - ma))),
+            );
         }
         assert_eq!(res.len(), expect.len());
         for (r, e) in res.iter().zip(&expect) {

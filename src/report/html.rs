@@ -96,7 +96,7 @@ pub fn write_report(
         "<h2>Summary</h2><table>\
          <tr><th>frames measured / failed</th><td>{} / {}</td></tr>\
          <tr><th>steps used</th><td>{} ({} exclusions)</td></tr>\
-         <tr><th>rank</th><td>{} of {} directions determined</td></tr>\
+         <tr><th>rank</th><td>{} of {} directions determined (per line free: {})</td></tr>\
          <tr><th>iterations</th><td>{} — {}</td></tr>\
          <tr><th>relative error RMS x / y / z, before</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
          <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
@@ -107,6 +107,11 @@ pub fn write_report(
         s.steps_excluded.len(),
         s.rank,
         s.unknowns,
+        if s.free_trends {
+            "offsets, drift across the ruler and in z"
+        } else {
+            "offsets"
+        },
         s.iterations,
         esc(&s.termination),
         s.rms_before_um[0],

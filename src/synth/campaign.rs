@@ -377,6 +377,15 @@ pub struct SynthOptions {
     pub supersample: usize,
     /// Seed of every random number.
     pub seed: u64,
+    /// Each ruler's yaw on its plate (µrad, about the plate's normal; the
+    /// sign alternates from line to line): the grid plate aligns the edges
+    /// only so well. 0 by default.
+    #[serde(default)]
+    pub ruler_yaw_urad: f64,
+    /// Each flat's slope along its line (µrad; the sign alternates, opposite
+    /// to the ruler's). 0 by default.
+    #[serde(default)]
+    pub flat_slope_urad: f64,
 }
 
 impl Default for SynthOptions {
@@ -388,6 +397,8 @@ impl Default for SynthOptions {
             defocus_um_per_um: 0.06,
             supersample: 2,
             seed: 1,
+            ruler_yaw_urad: 0.0,
+            flat_slope_urad: 0.0,
         }
     }
 }
@@ -518,8 +529,15 @@ pub fn synthesize(
         let plate = line.plate_axes();
         let normal = plate.column(2).into_owned();
         let axis = line.axis.unit();
-        let along = axis * line.step_mm.signum();
+        let sign = if li % 2 == 0 { 1.0 } else { -1.0 };
+        let yaw = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(normal),
+            sign * options.ruler_yaw_urad * 1e-6,
+        );
+        let along = yaw * axis * line.step_mm.signum();
         let into = normal.cross(&along);
+        // The flat under the lasers sloping along the line.
+        let flat_normal = (normal - axis * (-sign * options.flat_slope_urad * 1e-6)).normalize();
         let cam0 = actual
             .point(&qs[0], &cam_pt)
             .map_err(|e| SynthError::Options(e.to_string()))?;
@@ -583,7 +601,8 @@ pub fn synthesize(
                 let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
                 let noise = Normal::new(0.0, l.sigma_mm())
                     .map_err(|e| SynthError::Options(e.to_string()))?;
-                let h = mid + 1e3 * (spot - flat).dot(&normal) / beam_cos + noise.sample(&mut rng);
+                let h =
+                    mid + 1e3 * (spot - flat).dot(&flat_normal) / beam_cos + noise.sample(&mut rng);
                 volts.push(volts_for_height(l, h));
             }
             laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", volts[0], volts[1]));
