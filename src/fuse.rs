@@ -419,8 +419,8 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
 /// The campaign's magnification: the median over the frames that measured
 /// one, and its 1σ (`None` when none did). The σ is the median's standard
 /// error, 1.2533·s/√n with s the frames' robust spread (1.4826·MAD), so a
-/// few odd frames do not inflate it; 0 from a single frame means unknown
-/// spread, reported as such.
+/// few odd frames do not inflate it; unknown (`None`) from fewer than three
+/// frames or when most frames agree exactly (no spread to go by).
 pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<Magnification> {
     let mut m: Vec<f64> = frames
         .iter()
@@ -435,7 +435,7 @@ pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<Magnificat
     let spread = 1.4826 * crate::ruler::profile::median(&mut dev);
     Some(Magnification {
         value: med,
-        sigma: 1.2533 * spread / (m.len() as f64).sqrt(),
+        sigma: (m.len() >= 3 && spread > 0.0).then(|| 1.2533 * spread / (m.len() as f64).sqrt()),
         frames: m.len(),
     })
 }
@@ -445,8 +445,8 @@ pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<Magnificat
 pub struct Magnification {
     /// Median over the frames.
     pub value: f64,
-    /// Its 1σ (standard error of the median).
-    pub sigma: f64,
+    /// Its 1σ (standard error of the median), when the frames tell.
+    pub sigma: Option<f64>,
     /// Frames that measured one.
     pub frames: usize,
 }
@@ -466,18 +466,11 @@ fn line_series(
     steps: &[StepRecord],
 ) -> Vec<Series> {
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
-    // Each frame's place along the line (nominal camera point, m): the
-    // regressor of the free trends; a few µm of it do not matter.
-    let cam = setup.head.camera_point_m();
-    let along_m: Vec<f64> = q
-        .iter()
-        .map(|q| {
-            setup
-                .robot
-                .point(q, &cam)
-                .map_or(0.0, |p| plate.tr_mul(&p).dot(&axis.unit()))
-        })
-        .collect();
+    // The line's axis among the plate's: what the drift runs along.
+    let along_axis = match axis {
+        Axis::X => Component::X,
+        Axis::Y => Component::Y,
+    };
     let (across, z_trends) = if setup.free_trends {
         let across = match axis {
             Axis::X => Component::Y,
@@ -496,6 +489,7 @@ fn line_series(
                 frames: std::mem::take(current),
                 axes: *plate,
                 trends: across.clone(),
+                along: along_axis,
             });
         } else {
             current.clear();
@@ -550,7 +544,6 @@ fn line_series(
                     sigma_m: sy * 1e-6,
                 },
             ],
-            along_m: along_m[k],
         });
     }
     close(&mut current, &mut out);
@@ -568,7 +561,6 @@ fn line_series(
                     measured_m: (*z)? * 1e-3,
                     sigma_m: sigma_mean_m,
                 }],
-                along_m: along_m[k],
             })
         })
         .collect();
@@ -577,6 +569,7 @@ fn line_series(
             frames: z,
             axes: *plate,
             trends: z_trends,
+            along: along_axis,
         });
     }
     out

@@ -175,6 +175,14 @@ fn trends(free: bool, axis: Axis) -> Vec<Component> {
     vec![across, Component::Z]
 }
 
+/// The plate component a line along `axis` runs along.
+fn along_of(axis: Axis) -> Component {
+    match axis {
+        Axis::X => Component::X,
+        Axis::Y => Component::Y,
+    }
+}
+
 /// σ of a step's x, y (two frame fits) and z (two laser pairs) (m).
 const SIGMA_XY_M: f64 = 0.04e-6;
 const SIGMA_Z_M: f64 = 0.8e-6;
@@ -247,9 +255,6 @@ fn analyse_lines(
                     .iter()
                     .map(|q| SeriesFrame {
                         q_rad: q.clone(),
-                        along_m: robot
-                            .point(q, &points[0])
-                            .map_or(0.0, |p| plate.tr_mul(&p).dot(&axis.unit())),
                         rows: [
                             (0, Component::X, sx),
                             (0, Component::Y, sy),
@@ -268,6 +273,7 @@ fn analyse_lines(
                     .collect(),
                 axes: *plate,
                 trends: trends(options.free_trends, *axis),
+                along: along_of(*axis),
             }
         })
         .collect();
@@ -398,10 +404,14 @@ fn reachable_series(
             // Poses out of reach are skipped: the design space is what the
             // arm reaches.
             if let Ok(q) = line_joints(robot, &pose) {
+                // Frame rows: a step's σ shared by its two frames.
+                let mut rows = rows_for(points.len(), options.rows, axis);
+                for r in &mut rows {
+                    r.sigma_m /= std::f64::consts::SQRT_2;
+                }
                 frames.extend(q.into_iter().map(|q| SeriesFrame {
                     q_rad: q,
-                    rows: rows_for(points.len(), options.rows, axis),
-                    along_m: along,
+                    rows: rows.clone(),
                 }));
             }
         }
@@ -412,6 +422,7 @@ fn reachable_series(
             frames,
             axes: axis.rotation(tilt_deg.to_radians()),
             trends: trends(options.free_trends, axis),
+            along: along_of(axis),
         });
     }
     if out.len() < 10 {

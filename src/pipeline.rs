@@ -77,9 +77,11 @@ pub struct RunSummary {
     /// Whether `magnification` was measured.
     pub magnification_measured: bool,
     /// 1σ of the measured magnification (the median's standard error over
-    /// the frames; 0 when not measured).
-    pub magnification_sigma: f64,
+    /// the frames; `None` when not measured or the frames do not tell).
+    #[serde(default)]
+    pub magnification_sigma: Option<f64>,
     /// Frames whose mark spacing gave the magnification.
+    #[serde(default)]
     pub magnification_frames: usize,
     /// Whether each line's drift across the ruler and in z was left free.
     #[serde(default)]
@@ -98,6 +100,10 @@ pub struct RunSummary {
     pub rms_before_um: [f64; 3],
     /// RMS of measured − calibrated prediction, x, y, z (µm).
     pub rms_after_um: [f64; 3],
+    /// With free drifts: RMS of the frames' residuals after calibration,
+    /// each line's offsets and drift removed, x, y, z (µm).
+    #[serde(default)]
+    pub rms_after_frames_um: Option<[f64; 3]>,
     /// Named combinations the campaign cannot see.
     pub not_identifiable: Vec<String>,
     /// Per line: does the controller log agree with nominal forward
@@ -334,6 +340,20 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
     let t_identify = t0.elapsed().as_secs_f64() - t_frames - t_fuse;
     let before = rms3(steps.iter().filter(|s| s.used()).map(|s| s.error_um));
     let after = rms3(residuals_um(&calibrated, &set, &points, &rel)?.into_iter());
+    // With each line's drift free the steps keep the ruler's yaw and the
+    // flat's slope, which the robot model does not carry: the frames'
+    // residuals with each line's offsets and drift removed say how well it
+    // fits.
+    let after_free = if options.free_trends {
+        let mut by = [Vec::new(), Vec::new(), Vec::new()];
+        for (c, x) in problem.residuals(&calibrated)? {
+            by[c.index()].push(x * 1e6);
+        }
+        let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+        Some([rms(&by[0]), rms(&by[1]), rms(&by[2])])
+    } else {
+        None
+    };
     let summary = RunSummary {
         frames_measured: ok.len(),
         frames_failed: all_frames
@@ -354,7 +374,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             .collect(),
         magnification,
         magnification_measured: measured_magnification.is_some(),
-        magnification_sigma: measured_magnification.map_or(0.0, |m| m.sigma),
+        magnification_sigma: measured_magnification.and_then(|m| m.sigma),
         magnification_frames: measured_magnification.map_or(0, |m| m.frames),
         free_trends: options.free_trends,
         rows: factor.rows(),
@@ -364,6 +384,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         iterations: report.iterations.len(),
         rms_before_um: before,
         rms_after_um: after,
+        rms_after_frames_um: after_free,
         not_identifiable: ident.null_space.iter().map(|c| c.text.clone()).collect(),
         log_checks: campaign
             .lines
@@ -447,6 +468,14 @@ pub fn steps_csv(steps: &[StepRecord]) -> String {
     s
 }
 
+/// `± σ (1σ)` of the magnification, or that it is unknown.
+pub fn magnification_sigma_text(sigma: Option<f64>) -> String {
+    match sigma {
+        Some(s) => format!("± {s:.5} (1σ)"),
+        None => "(σ unknown: too few frames, or no spread among them)".into(),
+    }
+}
+
 /// The summary for people.
 pub fn summary_text(s: &RunSummary) -> String {
     let mut t = String::new();
@@ -471,8 +500,10 @@ pub fn summary_text(s: &RunSummary) -> String {
     }
     if s.magnification_measured {
         t.push_str(&format!(
-            "magnification measured: {:.5} ± {:.5} (1σ, {} frames)\n",
-            s.magnification, s.magnification_sigma, s.magnification_frames
+            "magnification measured: {:.5} {} ({} frames)\n",
+            s.magnification,
+            magnification_sigma_text(s.magnification_sigma),
+            s.magnification_frames
         ));
     } else {
         t.push_str(&format!(
@@ -506,6 +537,12 @@ pub fn summary_text(s: &RunSummary) -> String {
         s.rms_after_um[1],
         s.rms_after_um[2]
     ));
+    if let Some(f) = s.rms_after_frames_um {
+        t.push_str(&format!(
+            "the steps keep each line's drift (ruler yaw, flat slope); per frame with each line's offsets and drift removed, after: {:.3} / {:.3} / {:.3} µm\n",
+            f[0], f[1], f[2]
+        ));
+    }
     t.push_str(&format!(
         "not identifiable from this campaign ({} combinations):\n",
         s.not_identifiable.len()

@@ -118,13 +118,13 @@ fn synthetic_campaign_end_to_end() {
     assert!(rz <= 2.0 * laser, "z within 2× the laser noise");
     // The measured magnification is the lens's, not the nominal 2.0.
     assert!((r.summary.magnification - truth.true_magnification).abs() < 2e-4);
-    // And its σ holds the truth (4σ: the frames share one lens).
+    // And its σ holds the truth (3σ).
     let (dm, sm) = (
         r.summary.magnification - truth.true_magnification,
-        r.summary.magnification_sigma,
+        r.summary.magnification_sigma.unwrap(),
     );
     eprintln!("magnification − truth {dm:.2e}, σ {sm:.2e}");
-    assert!(sm > 0.0 && dm.abs() <= 4.0 * sm, "{dm:e} vs σ {sm:e}");
+    assert!(sm > 0.0 && dm.abs() <= 3.0 * sm, "{dm:e} vs σ {sm:e}");
     assert_eq!(r.summary.magnification_frames, 67);
     eprintln!(
         "rank {} of {}, {}; RMS before {:?} µm, after {:?} µm",
@@ -355,7 +355,7 @@ fn observe_the_paper_design_against_a_richer_one() {
     assert_eq!((rich.max_rank, rich.structural_max_rank), (22, 22));
     // With each line's drift across the ruler and in z free (ruler yaw,
     // flat slope): the paper's design drops to 12, the rich one to 19,
-    // which is what level edges allow; inclined fixtures give back 20.
+    // which is what any edges allow then.
     let free = |d| {
         from_design(
             d,
@@ -379,7 +379,7 @@ fn observe_the_paper_design_against_a_richer_one() {
     assert_eq!((paper_free.rank, paper_free.structural_rank), (12, 17));
     assert_eq!(rich_free.rank, 19);
     assert_eq!(rich_free.level_rank, [19, 19]);
-    assert_eq!(rich_free.reachable_rank, [20, 20]);
+    assert_eq!(rich_free.reachable_rank, [19, 19]);
 }
 
 #[test]
@@ -544,7 +544,7 @@ fn inclined_plates_measure_like_level_ones() {
     // determines, and the calibrated model predicts the moves to the noise.
     let (rank, chi2) = identified_against_truth(&c, &r, &truth.errors);
     eprintln!("inclined plates: rank {rank}, χ² {chi2:.1}");
-    assert!(rank >= 6, "rank {rank}");
+    assert_eq!(rank, 9);
     let steps = straightedge::fuse::relative_steps(&r.steps);
     let res = residuals_um(&r.calibrated, &set, &head_points, &steps).unwrap();
     for (comp, noise) in [(0, rx.max(0.02)), (1, ry.max(0.02)), (2, laser)] {
@@ -663,7 +663,6 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
     let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
     let laser = laser_step_sigma_um(&c.manifest.head) / 2f64.sqrt();
     let fixed = run(&c, &dir.path().join("fixed"), &RunOptions::default()).unwrap();
-    let e_fixed = model_vs_actual_um(&c, &fixed, &fixed.calibrated, &actual);
     let free = run(
         &c,
         &dir.path().join("free"),
@@ -673,17 +672,39 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
         },
     )
     .unwrap();
+    // Both models measured the same way: against the actual robot's motion
+    // along each line up to the line's offsets and drift (what a line with
+    // a free drift cannot tell from the ruler's yaw or the flat's slope).
     let e_free = model_vs_actual_um(&c, &free, &free.calibrated, &actual);
+    let e_fixed = model_vs_actual_um(&c, &free, &fixed.calibrated, &actual);
+    let e_nominal = model_vs_actual_um(&c, &free, &c.robot, &actual);
     eprintln!(
-        "calibrated model vs the actual robot (µm RMS x/y/z): offsets only {e_fixed:.3?} (rank {}), trends free {e_free:.3?} (rank {})",
+        "model vs the actual robot, offsets and drift removed (µm RMS x/y/z): nominal {e_nominal:.3?}, offsets-only calibration {e_fixed:.3?} (rank {}), drift-free calibration {e_free:.3?} (rank {})",
         fixed.summary.rank, free.summary.rank
     );
-    // A frame's noise: ≤ 0.03 µm in x, y; the mean laser height's σ in z.
-    assert!(e_free[0] <= 0.06 && e_free[1] <= 0.06, "{e_free:?}");
-    assert!(e_free[2] <= 2.0 * laser, "{e_free:?} (laser {laser})");
+    // Within 3× of what docs/CAMPAIGN.md states (0.010 / 0.004 / 0.037).
     assert!(
-        e_fixed[0].max(e_fixed[1]) > 10.0 * 0.06,
-        "offsets only should follow the misalignment: {e_fixed:?}"
+        e_free[0] <= 0.03 && e_free[1] <= 0.015 && e_free[2] <= 0.11,
+        "{e_free:?}"
     );
-    assert!(free.summary.rank < fixed.summary.rank);
+    assert!(e_free[2] <= laser, "{e_free:?} (a frame's laser σ {laser})");
+    // The offsets-only calibration took the misalignment for robot errors
+    // (0.66 / 0.66 / 0.30 µm documented): at least 20× worse in x, y.
+    for k in 0..2 {
+        assert!(
+            e_fixed[k] > 20.0 * e_free[k] && e_fixed[k] > 0.2,
+            "{e_fixed:?}"
+        );
+    }
+    assert!(e_fixed[2] > 3.0 * e_free[2], "{e_fixed:?}");
+    assert_eq!((fixed.summary.rank, free.summary.rank), (12, 10));
+    // The price: up to offsets only, the drift-free model misses the robot
+    // errors that move a line's points linearly along it.
+    let e_price = model_vs_actual_um(&c, &fixed, &free.calibrated, &actual);
+    eprintln!("drift-free calibration vs the actual robot, offsets only removed: {e_price:.2?} µm");
+    assert!(e_price[0].max(e_price[1]) > 1.0, "{e_price:?}");
+    // The run says so too: the frames' residuals with the drift removed.
+    assert!(fixed.summary.rms_after_frames_um.is_none());
+    let f = free.summary.rms_after_frames_um.unwrap();
+    assert!(f[0] <= 0.06 && f[1] <= 0.06 && f[2] <= 2.0 * laser, "{f:?}");
 }

@@ -375,6 +375,17 @@ fn synth_campaign_run_and_observe() {
         "{stdout}"
     );
     let out = straightedge()
+        .args(["observe", "--design", "paper", "--free-trends"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("each line's drift across the ruler and in z free")
+            && stdout.contains("rank at the measurement noise: 12 of 24"),
+        "{stdout}"
+    );
+    let out = straightedge()
         .args(["observe", "--rows", "sideways"])
         .output()
         .unwrap();

@@ -230,10 +230,6 @@ pub struct SeriesFrame {
     pub q_rad: Vec<f64>,
     /// The measured components.
     pub rows: Vec<SeriesRow>,
-    /// Where the frame lies along its line (m, any origin): the regressor
-    /// of the series' free trends.
-    #[serde(default)]
-    pub along_m: f64,
 }
 
 /// Frames whose coordinates are measured against one unknown offset per
@@ -255,6 +251,14 @@ pub struct Series {
     /// microradian. Empty: offsets only.
     #[serde(default)]
     pub trends: Vec<Component>,
+    /// The measurement axis the line runs along: the drift's regressor is
+    /// each row's own point along it, from the nominal model.
+    #[serde(default = "along_x")]
+    pub along: Component,
+}
+
+fn along_x() -> Component {
+    Component::X
 }
 
 /// An identification from series of frames: per series and component the
@@ -284,13 +288,10 @@ struct Group {
 }
 
 /// Removes from a group's rows (means already removed) their weighted
-/// least-squares slope against the frames' position along the line. With
-/// fewer than three frames, or all at one place, there is no slope to tell
-/// from the offset and nothing is removed.
+/// least-squares slope against the rows' positions along the line. With
+/// all at one place there is no slope to tell from the offset and nothing
+/// is removed.
 fn remove_trend(g: &mut Group, w: &[f64]) {
-    if g.dx.len() < 3 {
-        return;
-    }
     let sw: f64 = w.iter().sum();
     let mean = g.along.iter().zip(w).map(|(t, w)| t * w).sum::<f64>() / sw;
     let t: Vec<f64> = g.along.iter().map(|a| a - mean).collect();
@@ -337,16 +338,30 @@ impl SeriesProblem<'_> {
         let dof = robot.dof();
         let n = self.set.len();
         let mut frames = Frames::default();
+        // The drift's regressor comes from the nominal model, so that it
+        // does not move with the parameters being solved for.
+        let nominal_kin = self.nominal.kinematics();
+        let mut nominal = Frames::default();
         // (point, component) → raw rows (J, y − p, σ).
         let mut raw: Vec<((usize, usize), Group)> = Vec::new();
         for f in &s.frames {
             kin.frames_into(&f.q_rad, &mut frames)
                 .map_err(|source| IdentifyError::Measurement { index, source })?;
+            if !s.trends.is_empty() {
+                nominal_kin
+                    .frames_into(&f.q_rad, &mut nominal)
+                    .map_err(|source| IdentifyError::Measurement { index, source })?;
+            }
             for (pi, p) in self.points_m.iter().enumerate() {
                 if !f.rows.iter().any(|r| r.point == pi) {
                     continue;
                 }
                 let pos = s.axes.tr_mul(&frames.frames[dof].point(p));
+                let along = if s.trends.is_empty() {
+                    0.0
+                } else {
+                    s.axes.tr_mul(&nominal.frames[dof].point(p))[s.along.index()]
+                };
                 let mut cols = vec![Vector3::zeros(); n];
                 position_columns(robot, &frames, p, self.set, |col, v: Vector3<f64>| {
                     cols[col] = s.axes.tr_mul(&v);
@@ -374,14 +389,16 @@ impl SeriesProblem<'_> {
                     g.jac.push(cols.iter().map(|v| v[c]).collect());
                     g.dx.push(r.measured_m - pos[c]);
                     g.sigma.push(r.sigma_m);
-                    g.along.push(f.along_m);
+                    g.along.push(along);
                 }
             }
         }
         let mut out = Vec::new();
         for (_, mut g) in raw {
-            // A single frame says nothing once its offset is free.
-            if g.dx.len() < 2 {
+            // A single frame says nothing once its offset is free, nor two
+            // once their drift is free too.
+            let free_drift = s.trends.contains(&g.component);
+            if g.dx.len() < 2 || (free_drift && g.dx.len() < 3) {
                 continue;
             }
             let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
@@ -396,7 +413,7 @@ impl SeriesProblem<'_> {
                     r[col] -= m;
                 }
             }
-            if s.trends.contains(&g.component) {
+            if free_drift {
                 remove_trend(&mut g, &w);
             }
             out.push(g);
@@ -539,7 +556,6 @@ mod tests {
                 vec![0.1 + t, -1.0 + 0.5 * t, 0.5 - t, 0.2 * t, 0.8 + t, 0.3 - t]
             })
             .collect();
-        let along = [0.0, 0.11, 0.19, 0.32, 0.4];
         let points = vec![Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
         let row = |point, component| SeriesRow {
             point,
@@ -551,34 +567,32 @@ mod tests {
             let series = vec![Series {
                 frames: qs
                     .iter()
-                    .zip(along)
-                    .map(|(q, a)| SeriesFrame {
+                    .map(|q| SeriesFrame {
                         q_rad: q.clone(),
                         rows: vec![
                             row(0, Component::X),
                             row(0, Component::Y),
                             row(1, Component::Z),
                         ],
-                        along_m: a,
                     })
                     .collect(),
                 axes,
                 trends: trends.clone(),
+                along: Component::X,
             }];
-            check_series(&robot, &set, &points, &series, &qs, &along);
+            check_series(&robot, &set, &points, &series, &qs);
         }
     }
 
     /// Residuals of `series` (all rows measured 0, σ 1) against −(p − fit),
-    /// the fit a mean or a weighted line in `along` computed here, and the
-    /// factor's normal matrix against finite differences.
+    /// the fit a mean or a line in the row's own point's plate x computed
+    /// here, and the factor's normal matrix against finite differences.
     fn check_series(
         robot: &Robot,
         set: &ParamSet,
         points: &[Vector3<f64>],
         series: &[Series],
         qs: &[Vec<f64>],
-        along: &[f64],
     ) {
         let problem = SeriesProblem {
             nominal: robot,
@@ -596,6 +610,8 @@ mod tests {
             (1, 2, Component::Z),
         ] {
             let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[c]).collect();
+            let along: Vec<f64> = qs.iter().map(|q| plate(q, p)[0]).collect();
+            let along = &along[..];
             let n = v.len() as f64;
             let (mv, ma) = (v.iter().sum::<f64>() / n, along.iter().sum::<f64>() / n);
             let slope = if series[0].trends.contains(&comp) {

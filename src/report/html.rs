@@ -99,7 +99,7 @@ pub fn write_report(
          <tr><th>rank</th><td>{} of {} directions determined (per line free: {})</td></tr>\
          <tr><th>iterations</th><td>{} — {}</td></tr>\
          <tr><th>relative error RMS x / y / z, before</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
-         <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
+         <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm{}</td></tr>\
          <tr><th>magnification</th><td>{}</td></tr></table>",
         s.frames_measured,
         s.frames_failed.len(),
@@ -120,10 +120,19 @@ pub fn write_report(
         s.rms_after_um[0],
         s.rms_after_um[1],
         s.rms_after_um[2],
+        match s.rms_after_frames_um {
+            Some(f) => format!(
+                " (the steps keep each line's drift; per frame, each line's offsets and drift removed: {:.3} / {:.3} / {:.3} µm)",
+                f[0], f[1], f[2]
+            ),
+            None => String::new(),
+        },
         if s.magnification_measured {
             format!(
-                "{:.5} ± {:.5} (1σ; measured from the mark spacing of {} frames)",
-                s.magnification, s.magnification_sigma, s.magnification_frames
+                "{:.5} {} — measured from the mark spacing of {} frames",
+                s.magnification,
+                crate::pipeline::magnification_sigma_text(s.magnification_sigma),
+                s.magnification_frames
             )
         } else {
             format!("{:.5} — NOT measured, nominal used", s.magnification)
