@@ -422,11 +422,13 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
 /// few odd frames do not inflate it; unknown (`None`) from fewer than three
 /// frames or when most frames agree exactly (no spread to go by).
 pub fn campaign_magnification(frames: &[&FrameMeasurement]) -> Option<Magnification> {
-    let mut m: Vec<f64> = frames
-        .iter()
-        .filter_map(|f| f.magnification)
-        .filter(|m| m.is_finite())
-        .collect();
+    median_magnification(frames.iter().filter_map(|f| f.magnification).collect())
+}
+
+/// [`campaign_magnification`] of the frames' values (non-finite ones
+/// skipped).
+pub fn median_magnification(values: Vec<f64>) -> Option<Magnification> {
+    let mut m: Vec<f64> = values.into_iter().filter(|m| m.is_finite()).collect();
     if m.is_empty() {
         return None;
     }
@@ -579,6 +581,29 @@ fn line_series(
 mod tests {
     use super::*;
     use crate::synth::campaign::{LineDesign, default_head, line_joints};
+
+    #[test]
+    fn the_magnification_is_the_median_with_its_standard_error() {
+        // Five frames: median 2.0, absolute deviations 0, 1, 1, 2, 2 (×1e-3)
+        // → MAD 1e-3; σ = 1.2533·1.4826·1e-3/√5. An odd frame moves the
+        // median, not the spread estimate's order.
+        let m = median_magnification(vec![2.001, 1.999, 2.0, 2.002, 1.998, f64::NAN]).unwrap();
+        assert_eq!(m.frames, 5);
+        assert!((m.value - 2.0).abs() < 1e-15);
+        let expect = 1.2533 * 1.4826 * 1e-3 / 5f64.sqrt();
+        assert!((m.sigma.unwrap() - expect).abs() < 1e-15);
+        let odd = median_magnification(vec![2.001, 1.999, 2.0, 2.002, 2.5]).unwrap();
+        assert!((odd.value - 2.001).abs() < 1e-15 && odd.sigma.unwrap() < 2.0 * expect);
+        // Two frames, or frames that agree exactly: σ unknown, not zero.
+        assert!(
+            median_magnification(vec![2.0, 2.001])
+                .unwrap()
+                .sigma
+                .is_none()
+        );
+        assert!(median_magnification(vec![2.0; 4]).unwrap().sigma.is_none());
+        assert!(median_magnification(vec![f64::NAN]).is_none());
+    }
 
     #[test]
     fn oblique_beams_read_the_normal_height_times_the_cosine() {
