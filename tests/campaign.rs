@@ -235,13 +235,20 @@ fn held_out_line_is_predicted_by_the_calibration() {
     }
 }
 
-#[test]
-fn counts_that_disagree_name_the_files() {
+/// A campaign of one line of the short design with `steps` steps, in a
+/// temporary folder.
+fn one_short_line(steps: usize) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     let mut d = short_design();
     d.lines.truncate(1);
-    d.lines[0].steps = 3;
+    d.lines[0].steps = steps;
     synthesize(dir.path(), &d, &SynthOptions::default()).unwrap();
+    dir
+}
+
+#[test]
+fn counts_that_disagree_name_the_files() {
+    let dir = one_short_line(3);
     // One laser row too few.
     let lasers = dir.path().join("y1/lasers.csv");
     let text = std::fs::read_to_string(&lasers).unwrap();
@@ -276,11 +283,7 @@ fn counts_that_disagree_name_the_files() {
 
 #[test]
 fn a_failed_frame_excludes_its_steps_and_is_listed() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut d = short_design();
-    d.lines.truncate(1);
-    d.lines[0].steps = 5;
-    synthesize(dir.path(), &d, &SynthOptions::default()).unwrap();
+    let dir = one_short_line(5);
     std::fs::write(dir.path().join("y1/frames/frame_0002.png"), b"not a png").unwrap();
     let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
     let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
@@ -560,11 +563,7 @@ fn inclined_plates_measure_like_level_ones() {
 
 #[test]
 fn oblique_views_and_bad_tilts_are_refused_with_the_reason() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut d = short_design();
-    d.lines.truncate(1);
-    d.lines[0].steps = 3;
-    synthesize(dir.path(), &d, &SynthOptions::default()).unwrap();
+    let dir = one_short_line(3);
     let m = std::fs::read_to_string(dir.path().join("manifest.toml")).unwrap();
     // A level line said to lie on a 3° fixture: the camera would look at
     // that plate 3° off square, where the height moves the point it sees.

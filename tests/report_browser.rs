@@ -5,8 +5,9 @@
 //! target/tmp/browser-check/ as a CI artefact.
 //!
 //! Needs Debian's `chromium` (or `STRAIGHTEDGE_CHROMIUM`), which a machine
-//! with only the Rust toolchain does not have: the test is ignored by
-//! default and `.ci/run` installs Chromium and runs it with `--ignored`.
+//! with only the Rust toolchain does not have: the test is built only with
+//! the `browser-check` feature; `.ci/run` installs Chromium and runs
+//! `cargo test --release --features browser-check --test report_browser`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -72,7 +73,6 @@ fn probed(page: &Path) -> PathBuf {
 }
 
 #[test]
-#[ignore = "needs Debian's chromium; .ci/run installs it and runs this with --ignored"]
 fn the_report_renders_in_chromium_without_errors() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("browser-check");
     let _ = std::fs::remove_dir_all(&dir);
