@@ -14,7 +14,7 @@ use crate::laser::{LaserError, LaserRow, LaserSpec, read_laser_csv};
 use crate::optics::{Camera, OpticsError, RulerSpec};
 use crate::robot::file::load_robot;
 use crate::robot::frame::{rot_x, rot_y};
-use crate::robot::{Robot, RobotError, preset};
+use crate::robot::{Component, Robot, RobotError, preset};
 use crate::ruler::batch::list_frames;
 
 /// The measurement head on the flange: where each sensor measures.
@@ -104,6 +104,22 @@ impl Axis {
         match self {
             Axis::X => Vector3::x(),
             Axis::Y => Vector3::y(),
+        }
+    }
+
+    /// The axis as a measurement component (plate x or y).
+    pub fn component(self) -> Component {
+        match self {
+            Axis::X => Component::X,
+            Axis::Y => Component::Y,
+        }
+    }
+
+    /// The in-plane component across a ruler along the axis.
+    pub fn across(self) -> Component {
+        match self {
+            Axis::X => Component::Y,
+            Axis::Y => Component::X,
         }
     }
 

@@ -469,16 +469,9 @@ fn line_series(
 ) -> Vec<Series> {
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
     // The line's axis among the plate's: what the drift runs along.
-    let along_axis = match axis {
-        Axis::X => Component::X,
-        Axis::Y => Component::Y,
-    };
+    let along_axis = axis.component();
     let (across, z_trends) = if setup.free_trends {
-        let across = match axis {
-            Axis::X => Component::Y,
-            Axis::Y => Component::X,
-        };
-        (vec![across], vec![Component::Z])
+        (vec![axis.across()], vec![Component::Z])
     } else {
         (Vec::new(), Vec::new())
     };

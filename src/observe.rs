@@ -119,12 +119,7 @@ impl Rows {
         match self {
             Rows::All => true,
             Rows::Camera => c != Component::Z,
-            Rows::Along => {
-                c == match axis {
-                    Axis::X => Component::X,
-                    Axis::Y => Component::Y,
-                }
-            }
+            Rows::Along => c == axis.component(),
         }
     }
 
@@ -165,21 +160,10 @@ pub struct ObserveOptions {
 
 /// The components whose drift along a line along `axis` is free.
 fn trends(free: bool, axis: Axis) -> Vec<Component> {
-    if !free {
-        return Vec::new();
-    }
-    let across = match axis {
-        Axis::X => Component::Y,
-        Axis::Y => Component::X,
-    };
-    vec![across, Component::Z]
-}
-
-/// The plate component a line along `axis` runs along.
-fn along_of(axis: Axis) -> Component {
-    match axis {
-        Axis::X => Component::X,
-        Axis::Y => Component::Y,
+    if free {
+        vec![axis.across(), Component::Z]
+    } else {
+        Vec::new()
     }
 }
 
@@ -232,7 +216,6 @@ fn analyse_lines(
     lines: &[DesignLine],
     options: &ObserveOptions,
 ) -> Result<Judged, IdentifyError> {
-    let set = ParamSet::geometric(robot);
     let (graduation_sigma_m, rows) = (options.graduation_sigma_um * 1e-6, options.rows);
     // A frame's share of a step's σ; along the ruler the graduations' own
     // errors add (every frame reads another graduation).
@@ -273,17 +256,11 @@ fn analyse_lines(
                     .collect(),
                 axes: *plate,
                 trends: trends(options.free_trends, *axis),
-                along: along_of(*axis),
+                along: axis.component(),
             }
         })
         .collect();
-    let problem = SeriesProblem {
-        nominal: robot,
-        set: &set,
-        points_m: points.to_vec(),
-        series: &series,
-    };
-    judge(&problem.factor(&vec![0.0; set.len()])?, &set)
+    analyse_series(robot, points, &series)
 }
 
 /// A design's report at the measurement noise and in exact arithmetic.
@@ -422,7 +399,7 @@ fn reachable_series(
             frames,
             axes: axis.rotation(tilt_deg.to_radians()),
             trends: trends(options.free_trends, axis),
-            along: along_of(axis),
+            along: axis.component(),
         });
     }
     if out.len() < 10 {

@@ -345,12 +345,12 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
     // residuals with each line's offsets and drift removed say how well it
     // fits.
     let after_free = if options.free_trends {
-        let mut by = [Vec::new(), Vec::new(), Vec::new()];
-        for (c, x) in problem.residuals(&calibrated)? {
-            by[c.index()].push(x * 1e6);
-        }
-        let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-        Some([rms(&by[0]), rms(&by[1]), rms(&by[2])])
+        let res = problem.residuals(&calibrated)?;
+        Some(rms3(res.into_iter().map(|(c, x)| {
+            let mut v = [None; 3];
+            v[c.index()] = Some(x * 1e6);
+            v
+        })))
     } else {
         None
     };

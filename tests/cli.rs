@@ -345,46 +345,45 @@ fn synth_campaign_run_and_observe() {
     let out = run("r3");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("lasers.csv"));
-    // observe needs no frames.
-    let out = straightedge()
-        .args(["observe", "--design", "paper"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        stdout.contains("rank at the measurement noise: 15 of 24"),
-        "{stdout}"
-    );
-    assert!(
-        stdout.contains("20 at the noise (20 exact) on level edges")
-            && stdout.contains("22 at the noise (22 exact)")
-            && stdout.contains("no edge shows (4): d6; phi6; d1")
-            && stdout.contains("why d6 and φ6"),
-        "{stdout}"
-    );
-    let out = straightedge()
-        .args(["observe", "--design", "paper", "--rows", "along"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        stdout.contains("the move along each ruler only")
-            && stdout.contains("rank at the measurement noise: 11 of 24"),
-        "{stdout}"
-    );
-    let out = straightedge()
-        .args(["observe", "--design", "paper", "--free-trends"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        stdout.contains("each line's drift across the ruler and in z free")
-            && stdout.contains("rank at the measurement noise: 12 of 24"),
-        "{stdout}"
-    );
+    // observe needs no frames: each variant's stdout holds every expected
+    // piece.
+    for (extra, expect) in [
+        (
+            &[][..],
+            &[
+                "rank at the measurement noise: 15 of 24",
+                "20 at the noise (20 exact) on level edges",
+                "22 at the noise (22 exact)",
+                "no edge shows (4): d6; phi6; d1",
+                "why d6 and φ6",
+            ][..],
+        ),
+        (
+            &["--rows", "along"],
+            &[
+                "the move along each ruler only",
+                "rank at the measurement noise: 11 of 24",
+            ],
+        ),
+        (
+            &["--free-trends"],
+            &[
+                "each line's drift across the ruler and in z free",
+                "rank at the measurement noise: 12 of 24",
+            ],
+        ),
+    ] {
+        let out = straightedge()
+            .args(["observe", "--design", "paper"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{extra:?}");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        for e in expect {
+            assert!(stdout.contains(e), "{extra:?}: {e} in {stdout}");
+        }
+    }
     let out = straightedge()
         .args(["observe", "--rows", "sideways"])
         .output()
