@@ -707,3 +707,36 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
     let f = free.summary.rms_after_frames_um.unwrap();
     assert!(f[0] <= 0.06 && f[1] <= 0.06 && f[2] <= 2.0 * laser, "{f:?}");
 }
+
+#[test]
+fn a_move_half_a_pitch_off_the_log_is_rejected_as_ambiguous() {
+    // Frame 2's logged A1 turned by 0.0327°: the computed move puts the
+    // camera point about 0.5 mm (half a pitch) from where the frames see
+    // it, so N·pitch + fine part cannot be told from its neighbour: both
+    // steps touching frame 2 are rejected along the ruler, saying why; the
+    // others are used.
+    let dir = one_short_line(4);
+    let log = dir.path().join("y1/controller.csv");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let edited: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if !l.starts_with("frame_0002.png") {
+                return l.to_string();
+            }
+            let mut f: Vec<String> = l.split(',').map(String::from).collect();
+            let a1: f64 = f[1].parse().unwrap();
+            f[1] = format!("{:.9}", a1 + 0.0327);
+            f.join(",")
+        })
+        .collect();
+    std::fs::write(&log, edited.join("\n") + "\n").unwrap();
+    let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
+    for s in &r.steps {
+        let touches = s.step == 1 || s.step == 2;
+        let ambiguous = s.excluded.iter().any(|e| e.contains("ambiguous"));
+        assert_eq!(ambiguous, touches, "step {}: {:?}", s.step, s.excluded);
+        assert_eq!(s.error_um[1].is_none(), touches, "step {}", s.step);
+    }
+}
