@@ -5,9 +5,10 @@
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use straightedge::campaign;
+use straightedge::design::paper_design;
 use straightedge::pipeline::{RunOptions, run};
 use straightedge::report::html::write_report;
-use straightedge::synth::campaign::{SynthOptions, paper_design, synthesize};
+use straightedge::synth::campaign::{SynthOptions, synthesize};
 
 fn demo() {
     let dir = tempfile::tempdir().unwrap();

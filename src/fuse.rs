@@ -18,13 +18,14 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::campaign::laser::{Heights, LaserError, heights};
 use crate::campaign::{Axis, Head, LineData};
 use crate::identify::relative::{Series, SeriesFrame, SeriesRow, base_axes};
 use crate::identify::{RelativeRow, RelativeStep};
-use crate::laser::{Heights, LaserError, heights};
 use crate::optics::{Camera, RulerSpec};
 use crate::robot::{Component, Robot};
 use crate::ruler::FrameMeasurement;
+use crate::stats;
 
 /// One step of one line.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -432,12 +433,12 @@ pub fn median_magnification(values: Vec<f64>) -> Option<Magnification> {
     if m.is_empty() {
         return None;
     }
-    let med = crate::ruler::profile::median(&mut m);
-    let mut dev: Vec<f64> = m.iter().map(|x| (x - med).abs()).collect();
-    let spread = 1.4826 * crate::ruler::profile::median(&mut dev);
+    let med = stats::median(&mut m);
+    let spread = stats::mad_sigma(&m, med);
     Some(Magnification {
         value: med,
-        sigma: (m.len() >= 3 && spread > 0.0).then(|| 1.2533 * spread / (m.len() as f64).sqrt()),
+        sigma: (m.len() >= 3 && spread > 0.0)
+            .then(|| stats::MEDIAN_EFFICIENCY * spread / (m.len() as f64).sqrt()),
         frames: m.len(),
     })
 }
@@ -573,7 +574,7 @@ fn line_series(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::campaign::{LineDesign, default_head, line_joints};
+    use crate::design::{LineDesign, default_head, line_joints};
 
     #[test]
     fn the_magnification_is_the_median_with_its_standard_error() {

@@ -63,15 +63,14 @@
 #![warn(missing_docs)]
 
 pub mod campaign;
-pub mod controller;
+pub mod design;
 pub mod fuse;
 pub mod identify;
 pub mod io;
-pub mod laser;
-pub mod observe;
 pub mod optics;
 pub mod pipeline;
 pub mod report;
 pub mod robot;
 pub mod ruler;
+pub mod stats;
 pub mod synth;

@@ -372,11 +372,11 @@ fn measure_dir(
     })
 }
 
-fn design(name: &str) -> anyhow::Result<campaign_synth::Design> {
-    campaign_synth::design_by_name(name).ok_or_else(|| {
+fn design(name: &str) -> anyhow::Result<straightedge::design::Design> {
+    straightedge::design::design_by_name(name).ok_or_else(|| {
         UsageError(format!(
             "--design: `{name}` (expected one of {})",
-            campaign_synth::DESIGNS.join(", ")
+            straightedge::design::DESIGNS.join(", ")
         ))
         .into()
     })
@@ -455,17 +455,17 @@ fn observe(
     if !(graduation_um.is_finite() && graduation_um >= 0.0) {
         return Err(UsageError(format!("--graduation-um: {graduation_um} must be ≥ 0")).into());
     }
-    let options = straightedge::observe::ObserveOptions {
+    let options = straightedge::design::judge::ObserveOptions {
         graduation_sigma_um: graduation_um,
         rows: rows.parse().map_err(UsageError)?,
         free_trends,
     };
     let report = match manifest {
-        Some(m) => straightedge::observe::from_manifest(m, &options)
+        Some(m) => straightedge::design::judge::from_manifest(m, &options)
             .map_err(|e| UsageError(e.to_string()))?,
-        None => straightedge::observe::from_design(&design(name)?, &options)?,
+        None => straightedge::design::judge::from_design(&design(name)?, &options)?,
     };
-    say!("{}", straightedge::observe::report_text(&report));
+    say!("{}", straightedge::design::judge::report_text(&report));
     if let Some(j) = json {
         write_atomic(j, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }

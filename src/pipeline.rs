@@ -17,6 +17,7 @@ use crate::identify::{
 use crate::io::{WriteError, write_atomic};
 use crate::robot::{ParamSet, Robot};
 use crate::ruler::batch::{BatchOptions, FrameResult, Outcome, measure_frames, results_csv};
+use crate::stats::rms3;
 
 /// Why a run stopped.
 #[derive(Debug, thiserror::Error)]
@@ -173,27 +174,6 @@ pub fn iterate_options(rule: &RankRule, set: &ParamSet) -> IterateOptions {
 /// laser point (z), flange frame (m).
 pub fn head_points(c: &Campaign) -> Vec<Vector3<f64>> {
     crate::campaign::default_points(&c.manifest.head)
-}
-
-/// RMS per component of `values` (µm) where present.
-fn rms3(values: impl Iterator<Item = [Option<f64>; 3]>) -> [f64; 3] {
-    let mut s = [0.0; 3];
-    let mut n = [0usize; 3];
-    for v in values {
-        for c in 0..3 {
-            if let Some(x) = v[c] {
-                s[c] += x * x;
-                n[c] += 1;
-            }
-        }
-    }
-    [0, 1, 2].map(|c| {
-        if n[c] > 0 {
-            (s[c] / n[c] as f64).sqrt()
-        } else {
-            0.0
-        }
-    })
 }
 
 /// Residuals measured − predicted by `robot` per step, x, y, z (µm).
@@ -390,12 +370,15 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             .lines
             .iter()
             .map(|l| {
-                let verdict =
-                    match crate::controller::check_log(&campaign.robot, &l.controller, 0.01, 0.001)
-                    {
-                        Ok(c) => c.message,
-                        Err(e) => e.to_string(),
-                    };
+                let verdict = match crate::campaign::controller::check_log(
+                    &campaign.robot,
+                    &l.controller,
+                    0.01,
+                    0.001,
+                ) {
+                    Ok(c) => c.message,
+                    Err(e) => e.to_string(),
+                };
                 format!("{}: {verdict}", l.spec.name)
             })
             .collect(),

@@ -3,8 +3,9 @@
 //! the campaign's truth.
 
 use straightedge::campaign::{self, CampaignError};
+use straightedge::design::short_design;
 use straightedge::pipeline::{RunOptions, residuals_um, run};
-use straightedge::synth::campaign::{SynthOptions, short_design, synthesize};
+use straightedge::synth::campaign::{SynthOptions, synthesize};
 
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
@@ -307,13 +308,13 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
 
 #[test]
 fn observe_the_paper_design_against_a_richer_one() {
-    use straightedge::observe::{ObserveOptions, Rows, from_design};
+    use straightedge::design::judge::{ObserveOptions, Rows, from_design};
     let opts = |graduation_sigma_um, rows| ObserveOptions {
         graduation_sigma_um,
         rows,
         free_trends: false,
     };
-    use straightedge::synth::campaign::{paper_design, rich_design};
+    use straightedge::design::{paper_design, rich_design};
     let paper = from_design(&paper_design(), &opts(0.0, Rows::All)).unwrap();
     let rich = from_design(&rich_design(), &opts(0.0, Rows::All)).unwrap();
     eprintln!(
@@ -394,8 +395,8 @@ fn d6_and_phi6_do_not_move_what_the_head_measures_along_one_edge() {
     // laser point by the same amount in every pose, so no relative move
     // sees it; a change of d5 does not.
     use straightedge::campaign::Axis;
+    use straightedge::design::{LineDesign, default_head, line_joints};
     use straightedge::robot::{ParamSet, preset};
-    use straightedge::synth::campaign::{LineDesign, default_head, line_joints};
     let robot = preset::kr15_2();
     let set = ParamSet::geometric(&robot);
     let names = set.names();
@@ -466,7 +467,7 @@ fn inclined_plates_measure_like_level_ones() {
     // them: frames measure in the inclined plane, the lasers along its
     // normal, and the steps agree with the truth as on a level plate.
     use straightedge::campaign::Axis;
-    use straightedge::synth::campaign::{Design, LineDesign};
+    use straightedge::design::{Design, LineDesign};
     let line = |name: &str, axis, start_m, tilt_deg, yaw_deg| LineDesign {
         name: name.into(),
         axis,

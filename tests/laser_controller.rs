@@ -5,10 +5,12 @@
 use std::path::PathBuf;
 
 use proptest::prelude::*;
-use straightedge::controller::{
+use straightedge::campaign::controller::{
     ControllerRow, check_log, read_controller_csv, row_from_pose, write_controller_csv,
 };
-use straightedge::laser::{LaserModel, LaserSpec, heights, read_laser_csv, volts_for_height};
+use straightedge::campaign::laser::{
+    LaserModel, LaserSpec, heights, read_laser_csv, volts_for_height,
+};
 use straightedge::robot::{Robot, preset};
 
 const HEADER: &str = "frame,A1,A2,A3,A4,A5,A6,X,Y,Z,A,B,C";

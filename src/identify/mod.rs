@@ -3,15 +3,17 @@
 //! that answers §8.1's "how do we know which of the parameters have been
 //! accurately identified?".
 
+pub mod identifiability;
 pub mod iterate;
-pub mod observe;
 pub mod points;
 pub mod qr;
 pub mod relative;
 pub mod solve;
 
+pub use identifiability::{
+    Combination, Identifiability, Observability, ParameterReport, identifiability,
+};
 pub use iterate::{IterateOptions, IterateReport, Iteration, Termination, iterate};
-pub use observe::{Combination, Identifiability, Observability, ParameterReport, identifiability};
 pub use points::{PointMeasurement, PointProblem};
 pub use qr::TriangularFactor;
 pub use relative::{RelativeProblem, RelativeRow, RelativeStep};

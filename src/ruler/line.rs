@@ -74,7 +74,7 @@ pub fn fit_line(points: &[LinePoint], hint: [f64; 2]) -> Option<LineFit> {
             .map(|p| line.distance(p.p_um) / p.sigma_um)
             .collect();
         let mut abs: Vec<f64> = z.iter().map(|x| x.abs()).collect();
-        let mad = super::profile::median(&mut abs) * 1.4826;
+        let mad = crate::stats::median(&mut abs) * crate::stats::MAD_TO_SIGMA;
         let scale = mad.max(1.0);
         let mut changed = false;
         for (w, zi) in robust.iter_mut().zip(&z) {

@@ -118,7 +118,7 @@ pub struct FrameMeasurement {
 
 /// Scan axis: along image columns (v varies) or rows (u varies).
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Axis {
+enum ScanAxis {
     Columns,
     Rows,
 }
@@ -131,29 +131,29 @@ struct Scan<'a> {
 
 impl Scan<'_> {
     /// Pixel size along the scan axis (µm) and the unit vector of the axis.
-    fn axis(&self, axis: Axis) -> (f64, [f64; 2]) {
+    fn axis(&self, axis: ScanAxis) -> (f64, [f64; 2]) {
         match axis {
-            Axis::Columns => (self.ph, [0.0, 1.0]),
-            Axis::Rows => (self.pw, [1.0, 0.0]),
+            ScanAxis::Columns => (self.ph, [0.0, 1.0]),
+            ScanAxis::Rows => (self.pw, [1.0, 0.0]),
         }
     }
 
     /// Lines across the image along `axis`: index (column or row) and the
     /// coordinate of its centre (px).
-    fn lines(&self, axis: Axis) -> usize {
+    fn lines(&self, axis: ScanAxis) -> usize {
         match axis {
-            Axis::Columns => self.img.width() as usize,
-            Axis::Rows => self.img.height() as usize,
+            ScanAxis::Columns => self.img.width() as usize,
+            ScanAxis::Rows => self.img.height() as usize,
         }
     }
 
     /// The samples of line `i` between scan positions [a, b] (px).
-    fn take(&self, axis: Axis, i: usize, a: f64, b: f64, out: &mut ScanLine) -> bool {
+    fn take(&self, axis: ScanAxis, i: usize, a: f64, b: f64, out: &mut ScanLine) -> bool {
         out.x.clear();
         out.y.clear();
         let len = match axis {
-            Axis::Columns => self.img.height(),
-            Axis::Rows => self.img.width(),
+            ScanAxis::Columns => self.img.height(),
+            ScanAxis::Rows => self.img.width(),
         } as f64;
         if a < 0.0 || b > len {
             return false;
@@ -164,8 +164,8 @@ impl Scan<'_> {
         let w = self.img.width() as usize;
         for j in j0..=j1 {
             let v = match axis {
-                Axis::Columns => raw[j * w + i],
-                Axis::Rows => raw[i * w + j],
+                ScanAxis::Columns => raw[j * w + i],
+                ScanAxis::Rows => raw[i * w + j],
             };
             out.x.push(j as f64 + 0.5);
             out.y.push(v as f64);
@@ -174,10 +174,10 @@ impl Scan<'_> {
     }
 
     /// The image point (µm) of position `c` (px) on line `i`.
-    fn point_um(&self, axis: Axis, i: usize, c: f64) -> [f64; 2] {
+    fn point_um(&self, axis: ScanAxis, i: usize, c: f64) -> [f64; 2] {
         match axis {
-            Axis::Columns => [(i as f64 + 0.5) * self.pw, c * self.ph],
-            Axis::Rows => [c * self.pw, (i as f64 + 0.5) * self.ph],
+            ScanAxis::Columns => [(i as f64 + 0.5) * self.pw, c * self.ph],
+            ScanAxis::Rows => [c * self.pw, (i as f64 + 0.5) * self.ph],
         }
     }
 
@@ -186,7 +186,7 @@ impl Scan<'_> {
     /// pixel point for the overlay.
     fn record(
         &self,
-        axis: Axis,
+        axis: ScanAxis,
         i: usize,
         f: &ScanFit,
         um_per_px_across: f64,
@@ -203,10 +203,10 @@ impl Scan<'_> {
 
     /// Where line `i` crosses the line through `p` (µm) with direction `d`:
     /// the scan position (px), if it does.
-    fn crossing(&self, axis: Axis, i: usize, p: [f64; 2], d: [f64; 2]) -> Option<f64> {
+    fn crossing(&self, axis: ScanAxis, i: usize, p: [f64; 2], d: [f64; 2]) -> Option<f64> {
         let (k, o) = match axis {
-            Axis::Columns => (0, 1),
-            Axis::Rows => (1, 0),
+            ScanAxis::Columns => (0, 1),
+            ScanAxis::Rows => (1, 0),
         };
         let size = [self.pw, self.ph];
         let fixed = (i as f64 + 0.5) * size[k];
@@ -219,11 +219,11 @@ impl Scan<'_> {
 }
 
 /// The axis most across a feature with unit normal `n` (µm).
-fn across(n: [f64; 2]) -> Axis {
+fn across(n: [f64; 2]) -> ScanAxis {
     if n[1].abs() >= n[0].abs() {
-        Axis::Columns
+        ScanAxis::Columns
     } else {
-        Axis::Rows
+        ScanAxis::Rows
     }
 }
 

@@ -9,6 +9,7 @@
 //! feature and then held fixed on every scan line, which leaves three
 //! unknowns (level, contrast, position) per line.
 
+use crate::stats::median;
 use std::sync::OnceLock;
 
 use nalgebra::{SMatrix, SVector};
@@ -412,22 +413,6 @@ pub fn estimate_shape(lines: &[(ScanLine, f64)], guess: Model) -> Option<Model> 
             h: median(&mut h_all),
         },
     })
-}
-
-/// Median (reorders the slice). NaN-free input expected.
-pub fn median(v: &mut [f64]) -> f64 {
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    // Selection, not a sort: this runs in every robust reweighting.
-    let (lower, &mut hi, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
-    if n % 2 == 1 {
-        hi
-    } else {
-        let lo = lower.iter().copied().fold(f64::MIN, f64::max);
-        0.5 * (lo + hi)
-    }
 }
 
 /// Full fit with the shape parameters free: returns (s, h) (h = 0 for an

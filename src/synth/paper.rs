@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::identify::observe::combination_text;
+use crate::identify::identifiability::combination_text;
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, PointMeasurement,
     PointProblem, RankRule, identifiability, iterate, solve,

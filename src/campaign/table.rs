@@ -1,5 +1,5 @@
 //! CSV files of a `frame` label and named numeric columns, with every
-//! problem located by line and column; shared with [`crate::controller`].
+//! problem located by line and column; shared with [`crate::campaign::controller`].
 
 use std::path::Path;
 

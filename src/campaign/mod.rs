@@ -2,15 +2,22 @@
 //! camera, the ruler, the measurement head and the lines, and loading every
 //! file it names with errors that say which file, which line and what.
 //!
-//! Paths in the manifest are relative to the manifest's folder.
+//! Paths in the manifest are relative to the manifest's folder. The
+//! readers of the files it names live beside it: [`laser`] (voltages to
+//! heights), [`controller`] (the controller's log) and [`table`] (the CSV
+//! reader both share).
+
+pub mod controller;
+pub mod laser;
+pub mod table;
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{ControllerError, ControllerRow, read_controller_csv};
-use crate::laser::{LaserError, LaserRow, LaserSpec, read_laser_csv};
+use crate::campaign::controller::{ControllerError, ControllerRow, read_controller_csv};
+use crate::campaign::laser::{LaserError, LaserRow, LaserSpec, read_laser_csv};
 use crate::optics::{Camera, OpticsError, RulerSpec};
 use crate::robot::file::load_robot;
 use crate::robot::frame::{rot_x, rot_y};

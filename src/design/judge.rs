@@ -12,6 +12,7 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Axis, CampaignError, default_points, load};
+use crate::design::catalogue::{Design, default_head, design_joints};
 use crate::identify::relative::{
     NOISE_RULE, Series, SeriesFrame, SeriesProblem, SeriesRow, base_axes, typical_errors,
 };
@@ -20,7 +21,6 @@ use crate::identify::{
     RelativeStep, identifiability,
 };
 use crate::robot::{Component, ParamSet, Robot, preset};
-use crate::synth::campaign::{Design, default_head, design_joints};
 
 /// Relative cut of the rank (unit-norm columns).
 pub const CUT: f64 = 1e-6;
@@ -338,7 +338,7 @@ fn reachable_series(
     max_tilt_deg: f64,
     options: &ObserveOptions,
 ) -> Result<Vec<Series>, ObserveError> {
-    use crate::synth::campaign::{LineDesign, line_joints};
+    use crate::design::catalogue::{LineDesign, line_joints};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ea_c4ab);
     let mut out = Vec::new();
     for _ in 0..200 {

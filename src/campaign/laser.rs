@@ -11,16 +11,16 @@
 
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
+use crate::campaign::table;
 
-pub mod table;
+use serde::{Deserialize, Serialize};
 
 /// Errors of laser files and readings.
 #[derive(Debug, thiserror::Error)]
 pub enum LaserError {
     /// The CSV file cannot be used (file, line, column and what).
     #[error(transparent)]
-    Csv(#[from] crate::laser::table::CsvError),
+    Csv(#[from] crate::campaign::table::CsvError),
     /// Readings and sensor descriptions do not pair up.
     #[error("{got} laser readings for {expected} sensors")]
     SensorCount {

@@ -12,7 +12,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::laser::table;
+use crate::campaign::table;
 use crate::robot::frame::{Frame, rot_zyx, skew_vector};
 use crate::robot::{Robot, RobotError};
 
@@ -21,7 +21,7 @@ use crate::robot::{Robot, RobotError};
 pub enum ControllerError {
     /// The CSV file cannot be used (file, line, column and what).
     #[error(transparent)]
-    Csv(#[from] crate::laser::table::CsvError),
+    Csv(#[from] crate::campaign::table::CsvError),
     /// Forward kinematics refused a row's axis values.
     #[error("line {line}: {source}")]
     Robot {

@@ -1,0 +1,12 @@
+//! Campaign designs: the catalogue of built-in designs ([`catalogue`]) and
+//! judging a design before anything is measured ([`judge`]): what it can
+//! identify, against what any edges the head can measure allow.
+
+pub mod catalogue;
+pub mod judge;
+
+pub use catalogue::{
+    DESIGNS, Design, LineDesign, default_head, design_by_name, design_joints, down, line_joints,
+    paper_design, rich_design, short_design,
+};
+pub use judge::{ObserveError, ObserveOptions, ObserveReport, Rows, from_design, from_manifest};
