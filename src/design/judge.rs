@@ -14,16 +14,14 @@ use serde::{Deserialize, Serialize};
 use crate::campaign::{Axis, CampaignError, default_points, load};
 use crate::design::catalogue::{Design, default_head, design_joints};
 use crate::identify::relative::{
-    NOISE_RULE, Series, SeriesFrame, SeriesProblem, SeriesRow, base_axes, typical_errors,
+    NOISE_RULE, STRUCTURAL_CUT, Series, SeriesFrame, SeriesProblem, SeriesRow, base_axes,
+    noise_rule_text, typical_errors,
 };
 use crate::identify::{
     ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
     RelativeStep, identifiability,
 };
 use crate::robot::{Component, ParamSet, Robot, preset};
-
-/// Relative cut of the rank (unit-norm columns).
-pub const CUT: f64 = 1e-6;
 
 /// Largest inclination of a fixture the head is assumed to work on (deg).
 pub const MAX_TILT_DEG: f64 = 20.0;
@@ -48,13 +46,13 @@ pub struct ObserveReport {
     /// Unknowns (the 24 DH parameters).
     pub unknowns: usize,
     /// Rank of the design with the noise a real campaign has: directions
-    /// fixed to a tenth of a typical error (1 mrad, 0.1 mm) by rows of σ
+    /// fixed to [`NOISE_FRACTION`](crate::identify::relative::NOISE_FRACTION) of a typical error by rows of σ
     /// 0.04 µm (x, y from the frames) and 0.8 µm (z from the lasers).
     pub rank: usize,
     /// The same for random pose pairs of the same points: what relative
     /// position moves can reach at that noise.
     pub max_rank: usize,
-    /// Structural rank of the design (relative cut 1e-6, unit-norm
+    /// Structural rank of the design (relative cut [`STRUCTURAL_CUT`], unit-norm
     /// columns: exact arithmetic).
     pub structural_rank: usize,
     /// Structural rank of random pose pairs: what relative position moves
@@ -284,7 +282,7 @@ fn judge(f: &crate::identify::TriangularFactor, set: &ParamSet) -> Result<Judged
         identifiability(
             f,
             &names,
-            &RankRule::Relative(CUT),
+            &RankRule::Relative(STRUCTURAL_CUT),
             &ColumnScaling::UnitNorm,
             Some(1.0),
         )?,
@@ -521,7 +519,7 @@ pub fn from_manifest(path: &Path, options: &ObserveOptions) -> Result<ObserveRep
 pub fn report_text(r: &ObserveReport) -> String {
     let mut t = format!(
         "design {}: {} steps, {} rows ({}{})\n\
-         rank at the measurement noise: {} of {} (graduations ±{:.1} µm 1σ; a direction counts when fixed to 0.1 of a typical error, 1 mrad / 0.1 mm); exact arithmetic (cut {CUT:e}): {}\n\
+         rank at the measurement noise: {} of {} (graduations ±{:.1} µm 1σ; a direction counts when {}); exact arithmetic (cut {STRUCTURAL_CUT:e}): {}\n\
          what this head can reach, random edges with 8 random poses along each (any place, height, yaw, wrist; moves measured along one edge): {} at the noise ({} exact) on level edges, {} ({} exact) with edges also on fixtures inclined up to ±{MAX_TILT_DEG}°\n\
          what relative moves of the two head points would reach if any two poses could be compared (random pose pairs of any orientation): {} at the noise ({} exact)\n",
         r.design,
@@ -536,6 +534,7 @@ pub fn report_text(r: &ObserveReport) -> String {
         r.rank,
         r.unknowns,
         r.graduation_sigma_um,
+        noise_rule_text(),
         r.structural_rank,
         r.level_rank[0],
         r.level_rank[1],

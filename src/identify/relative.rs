@@ -63,27 +63,70 @@ pub struct RelativeProblem<'a> {
     pub steps: &'a [RelativeStep],
 }
 
-/// The size of the errors a calibration looks for: 1 mrad for an angle,
-/// 0.1 mm for a length. Columns are scaled by it, so that a direction's
-/// coefficient is in units of typical errors whatever mix of angles and
-/// lengths it is — which makes the noise of a direction comparable with
-/// what it is meant to find (unit-norm columns do not: a direction along
-/// d2 + d3 looks well conditioned there and moves the parameters by metres
-/// on noise).
+/// Typical size of an angle error a calibration looks for (rad): 1 mrad.
+pub const TYPICAL_ANGLE_RAD: f64 = 1e-3;
+
+/// Typical size of a length error a calibration looks for (m): 0.1 mm.
+pub const TYPICAL_LENGTH_M: f64 = 1e-4;
+
+/// The noise rule's threshold: a direction counts as determined when the
+/// measurements fix it to this fraction of a typical error (1σ).
+pub const NOISE_FRACTION: f64 = 0.1;
+
+/// Relative cut of the structural (exact-arithmetic) rank on unit-norm
+/// columns: the paper's tolerance.
+pub const STRUCTURAL_CUT: f64 = 1e-6;
+
+/// The size of the errors a calibration looks for: [`TYPICAL_ANGLE_RAD`]
+/// for an angle, [`TYPICAL_LENGTH_M`] for a length. Columns are scaled by
+/// it, so that a direction's coefficient is in units of typical errors
+/// whatever mix of angles and lengths it is — which makes the noise of a
+/// direction comparable with what it is meant to find (unit-norm columns
+/// do not: a direction along d2 + d3 looks well conditioned there and
+/// moves the parameters by metres on noise).
 pub fn typical_errors(set: &ParamSet) -> Vec<f64> {
     set.ids()
         .iter()
-        .map(|id| if id.kind.is_length() { 1e-4 } else { 1e-3 })
+        .map(|id| {
+            if id.kind.is_length() {
+                TYPICAL_LENGTH_M
+            } else {
+                TYPICAL_ANGLE_RAD
+            }
+        })
         .collect()
 }
 
+/// The typical errors in words, e.g. "1 mrad / 0.1 mm".
+pub fn typical_errors_text() -> String {
+    format!(
+        "{} mrad / {} mm",
+        short(TYPICAL_ANGLE_RAD * 1e3),
+        short(TYPICAL_LENGTH_M * 1e3)
+    )
+}
+
+/// `x` without the round-off of a unit conversion (12 significant digits).
+fn short(x: f64) -> f64 {
+    (x * 1e12).round() / 1e12
+}
+
+/// The noise rule in words, e.g. "fixed to 0.1 of a typical error (1 mrad /
+/// 0.1 mm)".
+pub fn noise_rule_text() -> String {
+    format!(
+        "fixed to {NOISE_FRACTION} of a typical error ({})",
+        typical_errors_text()
+    )
+}
+
 /// The default truncation: keep the directions that the measurements fix
-/// to a tenth of a typical error (1σ; rows are weighted by their σ).
-/// Weaker directions would carry noise into the parameters — and, through
-/// the nonlinearity, into the next iteration.
+/// to [`NOISE_FRACTION`] of a typical error (1σ; rows are weighted by their
+/// σ). Weaker directions would carry noise into the parameters — and,
+/// through the nonlinearity, into the next iteration.
 pub const NOISE_RULE: RankRule = RankRule::Noise {
     sigma: 1.0,
-    max_std: 0.1,
+    max_std: NOISE_FRACTION,
 };
 
 /// Every row must name a point of the problem and a position component,

@@ -45,7 +45,7 @@ pub enum RankRule {
 
 impl Default for RankRule {
     fn default() -> Self {
-        RankRule::Relative(1e-6)
+        RankRule::Relative(super::relative::STRUCTURAL_CUT)
     }
 }
 

@@ -143,7 +143,7 @@ pub fn experiment_text(e: &PaperExperiment) -> String {
     );
     let _ = writeln!(
         s,
-        "   weakly visible, just above the 1e-6 cut. Its coefficient is fitted to second-order effects,"
+        "   weakly visible, just above the {PAPER_CUT:e} cut. Its coefficient is fitted to second-order effects,"
     );
     let _ = writeln!(
         s,

@@ -159,7 +159,7 @@ pub struct PaperExperiment {
 }
 
 /// The paper's singular-value cut.
-pub const PAPER_CUT: f64 = 1e-6;
+pub const PAPER_CUT: f64 = crate::identify::relative::STRUCTURAL_CUT;
 /// The paper's convergence criterion ‖JΔρ − Δx‖ (m).
 pub const PAPER_FIT_TOLERANCE: f64 = 1e-8;
 /// The gap rule used "beyond the paper".
