@@ -44,3 +44,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     }
     result.map_err(err)
 }
+
+/// Creates `path` and its parents, with the folder named in the error.
+pub fn create_dir_all(path: &Path) -> Result<(), WriteError> {
+    std::fs::create_dir_all(path).map_err(|source| WriteError {
+        path: path.to_path_buf(),
+        source,
+    })
+}

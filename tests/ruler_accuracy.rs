@@ -6,7 +6,9 @@ use rayon::prelude::*;
 
 use straightedge::optics::{Camera, RulerSpec};
 use straightedge::ruler::{FrameMeasurement, measure};
-use straightedge::synth::ruler::{Psf, RulerScene, RulerTruth, SceneRanges, random_scene, render};
+use straightedge::synth::ruler::{
+    Psf, PsfKind, RulerScene, RulerTruth, SceneRanges, random_scene, render,
+};
 
 struct Stats {
     bias: f64,
@@ -250,7 +252,7 @@ fn defocus_disk_psf() {
     let camera = Camera::default();
     let ranges = SceneRanges {
         blur_px: [1.6, 3.0],
-        disk: true,
+        psf: PsfKind::Disk,
         ..SceneRanges::default()
     };
     let scenes: Vec<RulerScene> = (0..30)

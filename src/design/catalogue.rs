@@ -55,8 +55,28 @@ pub struct Design {
     pub lines: Vec<LineDesign>,
 }
 
-/// Names of the built-in designs.
-pub const DESIGNS: &[&str] = &["paper", "rich", "short"];
+/// The built-in designs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DesignName {
+    /// [`paper_design`]: the paper's five lines.
+    Paper,
+    /// [`rich_design`]: yaws, heights and both wrists.
+    Rich,
+    /// [`short_design`]: the paper's lines, shortened.
+    Short,
+}
+
+impl DesignName {
+    /// The design.
+    pub fn design(self) -> Design {
+        match self {
+            DesignName::Paper => paper_design(),
+            DesignName::Rich => rich_design(),
+            DesignName::Short => short_design(),
+        }
+    }
+}
 
 /// The paper's campaign: two lines in y (80 steps of 10 mm), three in x
 /// (50 steps), tool pointing down at one orientation and one height, the
@@ -142,16 +162,6 @@ pub fn short_design() -> Design {
     }
     d.name = "short".into();
     d
-}
-
-/// A built-in design by name.
-pub fn design_by_name(name: &str) -> Option<Design> {
-    match name {
-        "paper" => Some(paper_design()),
-        "rich" => Some(rich_design()),
-        "short" => Some(short_design()),
-        _ => None,
-    }
 }
 
 /// The head of the synthetic campaigns: camera point 0.2 m along z₆ (the

@@ -99,7 +99,7 @@ pub enum ObserveError {
 }
 
 /// Which of the head's measurements a design is judged with.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Rows {
     /// x, y of the camera point and z of the laser point: what `run` uses.
@@ -127,18 +127,6 @@ impl Rows {
             Rows::All => "x, y of the camera point, z of the laser point",
             Rows::Camera => "x, y of the camera point only, no lasers",
             Rows::Along => "the move along each ruler only",
-        }
-    }
-}
-
-impl std::str::FromStr for Rows {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "all" => Ok(Rows::All),
-            "camera" => Ok(Rows::Camera),
-            "along" => Ok(Rows::Along),
-            _ => Err(format!("rows `{s}`: all, camera or along")),
         }
     }
 }
@@ -474,6 +462,25 @@ fn report(
 /// `graduation_sigma_um`: 1σ of the ruler's graduation positions (0 for a
 /// ruler read with its calibration certificate); `rows`: which of the
 /// head's measurements count.
+///
+/// # Example
+///
+/// The paper's lines (shortened) with every measurement: rows come from the
+/// design's poses alone, no frame is needed. Relative moves never see a
+/// constant offset of the whole chain, so some of the 24 DH parameters stay
+/// hidden, and what the design sees can never exceed what random pose
+/// pairs of the same points see:
+///
+/// ```
+/// use straightedge::design::{ObserveOptions, from_design, short_design};
+///
+/// let report = from_design(&short_design(), &ObserveOptions::default())?;
+/// assert_eq!(report.unknowns, 24);
+/// assert!(report.rank > 0 && report.rank <= report.structural_rank);
+/// assert!(report.structural_rank <= report.structural_max_rank);
+/// assert!(report.structural_max_rank < 24);
+/// # Ok::<(), straightedge::design::ObserveError>(())
+/// ```
 pub fn from_design(
     design: &Design,
     options: &ObserveOptions,

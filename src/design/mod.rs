@@ -6,7 +6,7 @@ pub mod catalogue;
 pub mod judge;
 
 pub use catalogue::{
-    DESIGNS, Design, LineDesign, default_head, design_by_name, design_joints, down, line_joints,
-    paper_design, rich_design, short_design,
+    Design, DesignName, LineDesign, default_head, design_joints, down, line_joints, paper_design,
+    rich_design, short_design,
 };
 pub use judge::{ObserveError, ObserveOptions, ObserveReport, Rows, from_design, from_manifest};

@@ -24,6 +24,44 @@ pub struct PointMeasurement {
 }
 
 /// A point-position identification problem.
+///
+/// # Example
+///
+/// The tool point of a KR-15/2 whose a₂ is 0.5 mm long and α₃ 1 mrad off,
+/// measured exactly at 40 poses; the identified model must then predict
+/// the actual robot at a pose it never saw:
+///
+/// ```
+/// use straightedge::identify::{IterateOptions, PointMeasurement, PointProblem, iterate};
+/// use straightedge::robot::{ParamSet, preset};
+///
+/// let nominal = preset::kr15_2();
+/// let set = ParamSet::geometric(&nominal);
+/// let mut errors = vec![0.0; set.len()];
+/// let names = set.names();
+/// errors[names.iter().position(|n| n == "a2").unwrap()] = 0.5e-3;
+/// errors[names.iter().position(|n| n == "alpha3").unwrap()] = 1e-3;
+/// let actual = nominal.perturbed(&set, &errors)?;
+/// let pose = |k: usize| -> Vec<f64> {
+///     (0..6).map(|j| (0.37 * (k * (j + 1)) as f64).sin()).collect()
+/// };
+/// let measurements = (0..40)
+///     .map(|k| {
+///         let q = pose(k);
+///         let p = actual.tool_point(&q)?;
+///         Ok(PointMeasurement { q_rad: q, measured_m: [p.x, p.y, p.z], sigma_m: None })
+///     })
+///     .collect::<Result<Vec<_>, straightedge::robot::RobotError>>()?;
+/// let problem = PointProblem::tool_point(&nominal, &set, &measurements, 1.0);
+/// let report = iterate(&errors.iter().map(|_| 0.0).collect::<Vec<_>>(),
+///     |d| problem.factor(d), &IterateOptions::default())?;
+/// assert!(report.termination.converged());
+/// let calibrated = problem.robot_at(&report.estimate)?;
+/// let held_out = pose(1000);
+/// let miss = calibrated.tool_point(&held_out)? - actual.tool_point(&held_out)?;
+/// assert!(miss.norm() < 1e-9, "{miss}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct PointProblem<'a> {
     /// The model being corrected (nominal parameters).
@@ -42,6 +80,14 @@ pub struct PointProblem<'a> {
     pub measurements: &'a [PointMeasurement],
 }
 
+/// The robot a factor is computed at, with its kinematics and the rows'
+/// default weight (1/σ, 1/m).
+struct Linearization<'r> {
+    kin: Kinematics<'r>,
+    robot: &'r Robot,
+    weight: f64,
+}
+
 /// Poses per folded block: large enough to amortise the fold, small enough
 /// for the block to stay in cache.
 const CHUNK: usize = 96;
@@ -50,18 +96,16 @@ const PARTS: usize = 8;
 
 impl<'a> PointProblem<'a> {
     /// Writes the weighted rows of `chunk` (measurements `first..`) into
-    /// `block`, column by column, with Δx last.
-    #[allow(clippy::too_many_arguments)]
+    /// `block`, column by column, with Δx last; `frames` is scratch.
     fn block(
         &self,
-        kin: &Kinematics<'_>,
-        robot: &Robot,
+        at: &Linearization<'_>,
         chunk: &[PointMeasurement],
         first: usize,
-        w: f64,
         frames: &mut Frames,
         block: &mut Vec<f64>,
     ) -> Result<(), IdentifyError> {
+        let (kin, robot, w) = (&at.kin, at.robot, at.weight);
         let n = self.set.len();
         let k = chunk.len() * self.rows.len();
         block.clear();
@@ -130,14 +174,17 @@ impl<'a> PointProblem<'a> {
             return Err(IdentifyError::BadSigma(self.sigma_m));
         }
         let robot = self.robot_at(delta)?;
-        let kin = robot.kinematics();
+        let at = Linearization {
+            kin: robot.kinematics(),
+            robot: &robot,
+            weight: 1.0 / self.sigma_m,
+        };
         let n = self.set.len();
-        let w = 1.0 / self.sigma_m;
         // A fixed partition, folded in order and merged in order: the
         // result does not depend on the number of threads.
         fold_in_parts(n, self.measurements, PARTS, CHUNK, |chunk, first, block| {
             let mut frames = Frames::default();
-            self.block(&kin, &robot, chunk, first, w, &mut frames, block)?;
+            self.block(&at, chunk, first, &mut frames, block)?;
             Ok(chunk.len() * self.rows.len())
         })
     }

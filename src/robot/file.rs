@@ -265,6 +265,24 @@ fn line_of(text: &str, span: Option<std::ops::Range<usize>>) -> String {
 }
 
 /// Reads a robot file.
+///
+/// # Example
+///
+/// Load the KR-15/2 and compute its tool point with every axis at zero.
+/// The DH chain is then stretched along base x with the wrist pointing
+/// down, so the point lies at x = a₁ + a₂ + a₃ and z = d₁ − d₄ − d₆ − tool:
+///
+/// ```
+/// use std::path::Path;
+/// use straightedge::robot::file::load_robot;
+///
+/// let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("testdata/kr15-2.toml");
+/// let robot = load_robot(&path)?;
+/// let p = robot.tool_point(&[0.0; 6])?;
+/// let (x, z) = (0.300 + 0.650 + 0.155, 0.675 - 0.600 - 0.140 - 0.2);
+/// assert!((p.x - x).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - z).abs() < 1e-12);
+/// # Ok::<(), straightedge::robot::RobotError>(())
+/// ```
 pub fn load_robot(path: &Path) -> Result<Robot, RobotError> {
     let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
         path: PathBuf::from(path),

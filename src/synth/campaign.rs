@@ -8,14 +8,23 @@
 //! started from the previous one; the actual poses from forward kinematics
 //! of the robot with the errors at those joint values.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::design::{Design, default_head, line_joints};
-use crate::optics::Camera;
+use crate::campaign::controller::{ControllerRow, row_from_pose, write_controller_csv};
+use crate::campaign::laser::volts_for_height;
+use crate::campaign::{Head, LineSpec, Manifest};
+use crate::design::{Design, LineDesign, default_head, line_joints};
+use crate::io::write_atomic;
+use crate::optics::{Camera, RulerSpec};
 use crate::robot::frame::Frame;
 use crate::robot::ik::IkError;
 use crate::robot::{ParamSet, Robot};
+use crate::synth::ruler::{Psf, RulerScene, render};
 
 /// The robot with `errors` (in the order of `set`) added.
 pub fn actual_robot(nominal: &Robot, set: &ParamSet, errors: &[f64]) -> Option<Robot> {
@@ -239,41 +248,128 @@ pub fn synthesize(
     design: &Design,
     options: &SynthOptions,
 ) -> Result<CampaignTruth, SynthError> {
-    use crate::campaign::controller::{row_from_pose, write_controller_csv};
-    use crate::campaign::laser::volts_for_height;
-    use crate::io::write_atomic;
-    use crate::optics::RulerSpec;
-    use crate::synth::ruler::{Psf, RulerScene, render};
-    use rand::SeedableRng;
-    use rand_distr::{Distribution, Normal};
-    use rayon::prelude::*;
-
-    let nominal = crate::robot::preset::kr15_2();
-    let set = ParamSet::geometric(&nominal);
-    if options.errors.len() != set.len() {
-        return Err(SynthError::Options(format!(
-            "{} errors given for {} parameters",
-            options.errors.len(),
-            set.len()
-        )));
-    }
-    let actual = actual_robot(&nominal, &set, &options.errors)
-        .ok_or_else(|| SynthError::Options("errors make the robot non-finite".into()))?;
-    let head = default_head();
-    let ruler = RulerSpec::default();
-    let true_camera = Camera {
-        magnification: options.true_magnification,
-        ..Camera::default()
+    let cell = Cell::new(options)?;
+    // One stream for every laser reading, in line and frame order.
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed ^ 0xca3a_16e5);
+    let mut truth = CampaignTruth {
+        design: design.clone(),
+        parameters: cell.set.names(),
+        errors: options.errors.clone(),
+        true_magnification: options.true_magnification,
+        steps: Vec::new(),
+        max_defocus_um: 0.0,
     };
-    let u_f = Vector3::from(head.camera_u_axis);
-    let v_f = Vector3::from(head.camera_v_axis);
-    let cam_pt = head.camera_point_m();
-    let las_pt = head.laser_point_m();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(options.seed ^ 0xca3a_16e5);
-    let mut truth_steps = Vec::new();
-    let mut max_defocus: f64 = 0.0;
-    let mut manifest_lines = Vec::new();
+    let mut lines = Vec::with_capacity(design.lines.len());
     for (li, line) in design.lines.iter().enumerate() {
+        let ctx = LineContext {
+            cell: &cell,
+            line,
+            index: li,
+            options,
+        };
+        lines.push(ctx.synthesize(out, &mut rng, &mut truth)?);
+    }
+    write_manifest(out, &cell, design, options.seed, lines)?;
+    let json = serde_json::to_string_pretty(&truth).map_err(options_error)?;
+    write_atomic(&out.join("truth.json"), json.as_bytes())?;
+    Ok(truth)
+}
+
+/// Any failure of the setup (non-finite robot, bad options) as
+/// [`SynthError::Options`].
+fn options_error(e: impl std::fmt::Display) -> SynthError {
+    SynthError::Options(e.to_string())
+}
+
+/// The cell every line is synthesised in: the nominal and the actual
+/// robot, the head, the ruler and the true camera.
+struct Cell {
+    nominal: Robot,
+    actual: Robot,
+    set: ParamSet,
+    head: Head,
+    ruler: RulerSpec,
+    camera: Camera,
+    /// Image u and v axes (flange frame).
+    u_f: Vector3<f64>,
+    v_f: Vector3<f64>,
+    /// Camera point and mean laser point (flange frame, m).
+    cam_pt: Vector3<f64>,
+    las_pt: Vector3<f64>,
+}
+
+impl Cell {
+    fn new(options: &SynthOptions) -> Result<Cell, SynthError> {
+        let nominal = crate::robot::preset::kr15_2();
+        let set = ParamSet::geometric(&nominal);
+        if options.errors.len() != set.len() {
+            return Err(SynthError::Options(format!(
+                "{} errors given for {} parameters",
+                options.errors.len(),
+                set.len()
+            )));
+        }
+        let actual = actual_robot(&nominal, &set, &options.errors)
+            .ok_or_else(|| SynthError::Options("errors make the robot non-finite".into()))?;
+        let head = default_head();
+        Ok(Cell {
+            u_f: Vector3::from(head.camera_u_axis),
+            v_f: Vector3::from(head.camera_v_axis),
+            cam_pt: head.camera_point_m(),
+            las_pt: head.laser_point_m(),
+            nominal,
+            actual,
+            set,
+            head,
+            ruler: RulerSpec::default(),
+            camera: Camera {
+                magnification: options.true_magnification,
+                ..Camera::default()
+            },
+        })
+    }
+}
+
+/// One line of the design being synthesised.
+struct LineContext<'a> {
+    cell: &'a Cell,
+    line: &'a LineDesign,
+    /// Its place in the design (the ruler's yaw alternates with it).
+    index: usize,
+    options: &'a SynthOptions,
+}
+
+/// A line's ruler and flat as the engineer laid them.
+struct Laid {
+    /// The plate's axes (columns x, y, z, base frame).
+    plate: Matrix3<f64>,
+    ruler: RulerPlacement,
+    /// A point of the flat under the lasers and its normal (base, m).
+    flat_m: Vector3<f64>,
+    flat_normal: Vector3<f64>,
+}
+
+/// What one frame records, and the points its step's truth needs.
+struct FrameRecord {
+    scene: RulerScene,
+    volts: [f64; 2],
+    log: ControllerRow,
+    /// Actual camera and laser points, nominal camera and laser points
+    /// (base, m).
+    points: [Vector3<f64>; 4],
+    defocus_um: f64,
+}
+
+impl LineContext<'_> {
+    /// Lays the ruler, steps the robot along the line, renders its frames
+    /// and writes its files; adds its steps to `truth`.
+    fn synthesize(
+        &self,
+        out: &std::path::Path,
+        rng: &mut ChaCha8Rng,
+        truth: &mut CampaignTruth,
+    ) -> Result<LineSpec, SynthError> {
+        let line = self.line;
         // What `run` accepts (see `campaign::read_manifest`).
         if !(line.tilt_deg.is_finite() && line.tilt_deg.abs() <= 45.0) {
             return Err(SynthError::Options(format!(
@@ -281,152 +377,39 @@ pub fn synthesize(
                 line.name, line.tilt_deg
             )));
         }
-        let qs = line_joints(&nominal, line).map_err(|source| SynthError::Ik {
+        let qs = line_joints(&self.cell.nominal, line).map_err(|source| SynthError::Ik {
             line: line.name.clone(),
             source,
         })?;
         let dir = out.join(&line.name);
         let frames_dir = dir.join("frames");
-        std::fs::create_dir_all(&frames_dir).map_err(|source| crate::io::WriteError {
-            path: frames_dir.clone(),
-            source,
-        })?;
-        // The engineer lays the ruler so that its edge passes just beside
-        // the first frame's camera point, graduations growing with the
-        // motion, the body on the +90° side (about the plate's normal); and
-        // focuses there.
-        let plate = line.plate_axes();
-        let normal = plate.column(2).into_owned();
-        let axis = line.axis.unit();
-        let sign = if li % 2 == 0 { 1.0 } else { -1.0 };
-        let yaw = nalgebra::Rotation3::from_axis_angle(
-            &nalgebra::Unit::new_normalize(normal),
-            sign * options.ruler_yaw_urad * 1e-6,
-        );
-        let along = yaw * axis * line.step_mm.signum();
-        let into = normal.cross(&along);
-        // The flat under the lasers sloping along the line.
-        let flat_normal = (normal - axis * (-sign * options.flat_slope_urad * 1e-6)).normalize();
-        let cam0 = actual
-            .point(&qs[0], &cam_pt)
-            .map_err(|e| SynthError::Options(e.to_string()))?;
-        let placement = RulerPlacement {
-            // Edge 60 µm from the camera point, graduation 0 0.2 mm behind.
-            origin_m: cam0 - into * 60e-6 - along * 0.2e-3,
-            along,
-            into,
-            normal,
-            pitch_m: ruler.pitch_mm * 1e-3,
-        };
-        // The flat under the lasers: the plate's plane through the first
-        // frame's mean laser spot.
-        let flat = actual
-            .point(&qs[0], &las_pt)
-            .map_err(|e| SynthError::Options(e.to_string()))?;
-        let mut scenes = Vec::new();
+        crate::io::create_dir_all(&frames_dir)?;
+        let laid = self.lay(&qs[0])?;
+        let mut scenes = Vec::with_capacity(qs.len());
         let mut laser_csv = String::from("frame,v1,v2\n");
-        let mut log = Vec::new();
-        // Actual and nominal camera and laser points of the previous frame.
+        let mut log = Vec::with_capacity(qs.len());
         let mut prev: Option<[Vector3<f64>; 4]> = None;
         for (k, q) in qs.iter().enumerate() {
             let name = format!("frame_{k:04}.png");
-            // The camera: the head's camera point with the flange's axes
-            // (the robot's own tool point need not be the camera's).
-            let flange = actual
-                .flange(q)
-                .map_err(|e| SynthError::Options(e.to_string()))?;
-            let pose = Frame {
-                r: flange.r,
-                p: flange.point(&cam_pt),
-            };
-            let npose = nominal
-                .tool_pose(q)
-                .map_err(|e| SynthError::Options(e.to_string()))?;
-            let view = placement.view(&pose, &u_f, &v_f, &true_camera);
-            max_defocus = max_defocus.max(view.defocus_m.abs() * 1e6);
-            let defocus_um = options.defocus_um_per_um * view.defocus_m.abs() * 1e6;
-            let sigma_um = (options.blur_px * true_camera.pixel_um()[0]).hypot(defocus_um);
-            let mut scene = RulerScene::centred(&true_camera);
-            scene.intersection_px = view.intersection_px;
-            scene.angle_deg = view.angle_deg;
-            scene.centre_index =
-                placement.scene_index(view.graduation, &pose, &u_f, &v_f, view.angle_deg);
-            scene.psf = Psf::Gaussian { sigma_um };
-            scene.ruler_dn = 150.0;
-            scene.gradient_per_mm = [0.01, -0.005];
-            scene.seed = options.seed.wrapping_mul(1_000_003) ^ ((li as u64) << 20) ^ k as u64;
-            scene.supersample = options.supersample;
-            scene.foreshortening = view.foreshortening;
-            scenes.push((name.clone(), scene));
-            // Lasers: the distance to the flat grows as the head rises;
-            // read along the beams (the tool axis), so an oblique view
-            // reads the height over the cosine of its tilt.
-            let beam_cos = -(flange.r * Vector3::z()).dot(&normal);
-            let mut volts = Vec::new();
-            for l in &head.lasers {
-                let spot = actual
-                    .point(q, &Vector3::from(l.position_m()))
-                    .map_err(|e| SynthError::Options(e.to_string()))?;
-                let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
-                let noise = Normal::new(0.0, l.sigma_mm())
-                    .map_err(|e| SynthError::Options(e.to_string()))?;
-                let h =
-                    mid + 1e3 * (spot - flat).dot(&flat_normal) / beam_cos + noise.sample(&mut rng);
-                volts.push(volts_for_height(l, h));
+            let f = self.frame(&laid, &name, k, q, rng)?;
+            truth.max_defocus_um = truth.max_defocus_um.max(f.defocus_um);
+            laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", f.volts[0], f.volts[1]));
+            log.push(f.log);
+            if let Some(p) = prev {
+                truth
+                    .steps
+                    .push(self.true_step(&laid.plate, k - 1, &p, &f.points));
             }
-            laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", volts[0], volts[1]));
-            log.push(row_from_pose(&name, q, &npose));
-            // The truth of the step just made.
-            let a_c = pose.p;
-            let a_l = actual
-                .point(q, &las_pt)
-                .map_err(|e| SynthError::Options(e.to_string()))?;
-            let n_c = nominal
-                .point(q, &cam_pt)
-                .map_err(|e| SynthError::Options(e.to_string()))?;
-            let n_l = nominal
-                .point(q, &las_pt)
-                .map_err(|e| SynthError::Options(e.to_string()))?;
-            if let Some([pa_c, pa_l, pn_c, pn_l]) = prev {
-                let ec = plate.tr_mul(&((a_c - pa_c) - (n_c - pn_c)));
-                let el = plate.tr_mul(&((a_l - pa_l) - (n_l - pn_l)));
-                truth_steps.push(TrueStep {
-                    line: line.name.clone(),
-                    step: k - 1,
-                    error_um: [ec.x * 1e6, ec.y * 1e6, el.z * 1e6],
-                });
-            }
-            prev = Some([a_c, a_l, n_c, n_l]);
+            prev = Some(f.points);
+            scenes.push((name, f.scene));
         }
-        let ruler_ref = &ruler;
-        let cam_ref = &true_camera;
-        scenes
-            .par_iter()
-            .enumerate()
-            .map(|(k, (name, scene))| {
-                let (img, _) =
-                    render(cam_ref, ruler_ref, scene).map_err(|e| SynthError::Render {
-                        line: line.name.clone(),
-                        frame: k,
-                        problem: e.to_string(),
-                    })?;
-                let mut png = Vec::new();
-                img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-                    .map_err(|e| SynthError::Render {
-                        line: line.name.clone(),
-                        frame: k,
-                        problem: e.to_string(),
-                    })?;
-                write_atomic(&frames_dir.join(name), &png)?;
-                Ok(())
-            })
-            .collect::<Result<Vec<()>, SynthError>>()?;
+        self.render(&frames_dir, &scenes)?;
         write_atomic(&dir.join("lasers.csv"), laser_csv.as_bytes())?;
         write_atomic(
             &dir.join("controller.csv"),
             write_controller_csv(&log).as_bytes(),
         )?;
-        manifest_lines.push(crate::campaign::LineSpec {
+        Ok(LineSpec {
             name: line.name.clone(),
             axis: line.axis,
             step_mm: line.step_mm,
@@ -434,36 +417,192 @@ pub fn synthesize(
             frames: format!("{}/frames", line.name).into(),
             lasers: format!("{}/lasers.csv", line.name).into(),
             controller: format!("{}/controller.csv", line.name).into(),
-        });
+        })
     }
+
+    /// The engineer lays the ruler so that its edge passes just beside the
+    /// first frame's camera point (joints `q0`), graduations growing with
+    /// the motion, the body on the +90° side (about the plate's normal);
+    /// and focuses there. The flat under the lasers is the plate's plane
+    /// through the first frame's mean laser spot, sloping along the line.
+    fn lay(&self, q0: &[f64]) -> Result<Laid, SynthError> {
+        let (line, options, actual) = (self.line, self.options, &self.cell.actual);
+        let plate = line.plate_axes();
+        let normal = plate.column(2).into_owned();
+        let axis = line.axis.unit();
+        let sign = if self.index.is_multiple_of(2) { 1.0 } else { -1.0 };
+        let yaw = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(normal),
+            sign * options.ruler_yaw_urad * 1e-6,
+        );
+        let along = yaw * axis * line.step_mm.signum();
+        let into = normal.cross(&along);
+        let flat_normal = (normal - axis * (-sign * options.flat_slope_urad * 1e-6)).normalize();
+        let cam0 = actual.point(q0, &self.cell.cam_pt).map_err(options_error)?;
+        Ok(Laid {
+            plate,
+            ruler: RulerPlacement {
+                // Edge 60 µm from the camera point, graduation 0 0.2 mm behind.
+                origin_m: cam0 - into * 60e-6 - along * 0.2e-3,
+                along,
+                into,
+                normal,
+                pitch_m: self.cell.ruler.pitch_mm * 1e-3,
+            },
+            flat_m: actual.point(q0, &self.cell.las_pt).map_err(options_error)?,
+            flat_normal,
+        })
+    }
+
+    /// Frame `k` at joints `q`: the scene the actual camera sees, the
+    /// lasers' voltages (noise from `rng`), the controller's log row.
+    fn frame(
+        &self,
+        laid: &Laid,
+        name: &str,
+        k: usize,
+        q: &[f64],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<FrameRecord, SynthError> {
+        let (cell, options) = (self.cell, self.options);
+        // The camera: the head's camera point with the flange's axes (the
+        // robot's own tool point need not be the camera's).
+        let flange = cell.actual.flange(q).map_err(options_error)?;
+        let pose = Frame {
+            r: flange.r,
+            p: flange.point(&cell.cam_pt),
+        };
+        let npose = cell.nominal.tool_pose(q).map_err(options_error)?;
+        let view = laid.ruler.view(&pose, &cell.u_f, &cell.v_f, &cell.camera);
+        let defocus_um = options.defocus_um_per_um * view.defocus_m.abs() * 1e6;
+        let sigma_um = (options.blur_px * cell.camera.pixel_um()[0]).hypot(defocus_um);
+        let mut scene = RulerScene::centred(&cell.camera);
+        scene.intersection_px = view.intersection_px;
+        scene.angle_deg = view.angle_deg;
+        scene.centre_index =
+            laid.ruler
+                .scene_index(view.graduation, &pose, &cell.u_f, &cell.v_f, view.angle_deg);
+        scene.psf = Psf::Gaussian { sigma_um };
+        scene.ruler_dn = 150.0;
+        scene.gradient_per_mm = [0.01, -0.005];
+        scene.seed = options.seed.wrapping_mul(1_000_003) ^ ((self.index as u64) << 20) ^ k as u64;
+        scene.supersample = options.supersample;
+        scene.foreshortening = view.foreshortening;
+        let volts = self.lasers(laid, &flange, q, rng)?;
+        Ok(FrameRecord {
+            scene,
+            volts,
+            log: row_from_pose(name, q, &npose),
+            points: [
+                pose.p,
+                cell.actual.point(q, &cell.las_pt).map_err(options_error)?,
+                cell.nominal.point(q, &cell.cam_pt).map_err(options_error)?,
+                cell.nominal.point(q, &cell.las_pt).map_err(options_error)?,
+            ],
+            defocus_um: view.defocus_m.abs() * 1e6,
+        })
+    }
+
+    /// The lasers' voltages at joints `q`: the distance to the flat grows
+    /// as the head rises; read along the beams (the tool axis), so an
+    /// oblique view reads the height over the cosine of its tilt.
+    fn lasers(
+        &self,
+        laid: &Laid,
+        flange: &Frame,
+        q: &[f64],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<[f64; 2], SynthError> {
+        let beam_cos = -(flange.r * Vector3::z()).dot(&laid.ruler.normal);
+        let mut volts = [0.0; 2];
+        if self.cell.head.lasers.len() != volts.len() {
+            return Err(SynthError::Options("the head needs two lasers".into()));
+        }
+        for (v, l) in volts.iter_mut().zip(&self.cell.head.lasers) {
+            let spot = self
+                .cell
+                .actual
+                .point(q, &Vector3::from(l.position_m()))
+                .map_err(options_error)?;
+            let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
+            let noise = Normal::new(0.0, l.sigma_mm()).map_err(options_error)?;
+            let h = mid
+                + 1e3 * (spot - laid.flat_m).dot(&laid.flat_normal) / beam_cos
+                + noise.sample(rng);
+            *v = volts_for_height(l, h);
+        }
+        Ok(volts)
+    }
+
+    /// The truth of step `step` from the points of the frames before
+    /// (`a`) and after (`b`): actual minus nominal move in the plate's axes.
+    fn true_step(
+        &self,
+        plate: &Matrix3<f64>,
+        step: usize,
+        a: &[Vector3<f64>; 4],
+        b: &[Vector3<f64>; 4],
+    ) -> TrueStep {
+        let ec = plate.tr_mul(&((b[0] - a[0]) - (b[2] - a[2])));
+        let el = plate.tr_mul(&((b[1] - a[1]) - (b[3] - a[3])));
+        TrueStep {
+            line: self.line.name.clone(),
+            step,
+            error_um: [ec.x * 1e6, ec.y * 1e6, el.z * 1e6],
+        }
+    }
+
+    /// Renders the scenes in parallel into `frames_dir`.
+    fn render(
+        &self,
+        frames_dir: &std::path::Path,
+        scenes: &[(String, RulerScene)],
+    ) -> Result<(), SynthError> {
+        let render_error = |frame: usize, e: &dyn std::fmt::Display| SynthError::Render {
+            line: self.line.name.clone(),
+            frame,
+            problem: e.to_string(),
+        };
+        scenes
+            .par_iter()
+            .enumerate()
+            .try_for_each(|(k, (name, scene))| {
+                let (img, _) = render(&self.cell.camera, &self.cell.ruler, scene)
+                    .map_err(|e| render_error(k, &e))?;
+                let mut png = Vec::new();
+                img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+                    .map_err(|e| render_error(k, &e))?;
+                write_atomic(&frames_dir.join(name), &png)?;
+                Ok(())
+            })
+    }
+}
+
+/// Writes `robot.toml` (the nominal robot) and `manifest.toml`.
+fn write_manifest(
+    out: &std::path::Path,
+    cell: &Cell,
+    design: &Design,
+    seed: u64,
+    lines: Vec<LineSpec>,
+) -> Result<(), SynthError> {
     write_atomic(
         &out.join("robot.toml"),
-        crate::robot::file::robot_to_toml(&nominal).as_bytes(),
+        crate::robot::file::robot_to_toml(&cell.nominal).as_bytes(),
     )?;
-    let manifest = crate::campaign::Manifest {
+    let manifest = Manifest {
         robot: "robot.toml".into(),
         camera: None,
         ruler: None,
-        head,
-        lines: manifest_lines,
+        head: cell.head.clone(),
+        lines,
     };
     let manifest = format!(
         "# Synthetic campaign `{}` (seed {}). Paths are relative to this file.\n{}",
         design.name,
-        options.seed,
-        toml::to_string(&manifest).map_err(|e| SynthError::Options(e.to_string()))?
+        seed,
+        toml::to_string(&manifest).map_err(options_error)?
     );
     write_atomic(&out.join("manifest.toml"), manifest.as_bytes())?;
-    let truth = CampaignTruth {
-        design: design.clone(),
-        parameters: set.names(),
-        errors: options.errors.clone(),
-        true_magnification: options.true_magnification,
-        steps: truth_steps,
-        max_defocus_um: max_defocus,
-    };
-    let json =
-        serde_json::to_string_pretty(&truth).map_err(|e| SynthError::Options(e.to_string()))?;
-    write_atomic(&out.join("truth.json"), json.as_bytes())?;
-    Ok(truth)
+    Ok(())
 }

@@ -1,6 +1,9 @@
-//! Synthetic data: the paper's simulated experiment (Section 8) and its
-//! noisy variants, and camera frames of the ruler with their truth.
+//! Synthetic data with their truth: the paper's simulated experiment
+//! (Section 8) and its noisy variants ([`paper`]), camera frames of the
+//! ruler ([`ruler`], one frame; [`frame_set`], a folder of them) and whole
+//! synthetic campaigns ([`campaign`]).
 
 pub mod campaign;
+pub mod frame_set;
 pub mod paper;
 pub mod ruler;

@@ -676,8 +676,20 @@ pub struct SceneRanges {
     pub electrons_per_dn: f64,
     /// Illumination gradient magnitude (relative per mm), random direction.
     pub gradient_per_mm: f64,
-    /// Use a defocus disk instead of a Gaussian.
-    pub disk: bool,
+    /// The PSF's kind: Gaussian, or a defocus disk.
+    pub psf: PsfKind,
+}
+
+/// The kind of point-spread function a random scene draws (its size from
+/// [`SceneRanges::blur_px`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PsfKind {
+    /// Gaussian of σ `blur_px`: a focused lens.
+    #[default]
+    Gaussian,
+    /// Uniform disk of radius `blur_px`: defocus.
+    Disk,
 }
 
 impl Default for SceneRanges {
@@ -693,7 +705,7 @@ impl Default for SceneRanges {
             read_noise_dn: 2.0,
             electrons_per_dn: 20.0,
             gradient_per_mm: 0.03,
-            disk: false,
+            psf: PsfKind::Gaussian,
         }
     }
 }
@@ -738,10 +750,9 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         background_dn: ranges.background_dn,
         ruler_dn: ranges.background_dn + contrast,
         mark_dn: ranges.background_dn,
-        psf: if ranges.disk {
-            Psf::Disk { radius_um: blur_um }
-        } else {
-            Psf::Gaussian { sigma_um: blur_um }
+        psf: match ranges.psf {
+            PsfKind::Disk => Psf::Disk { radius_um: blur_um },
+            PsfKind::Gaussian => Psf::Gaussian { sigma_um: blur_um },
         },
         gradient_per_mm: [
             ranges.gradient_per_mm * g_dir.cos(),

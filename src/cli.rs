@@ -1,0 +1,253 @@
+//! The command line's arguments (clap derive): part of the `straightedge`
+//! binary, not of the library. Every subcommand's help ends with an
+//! example.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use straightedge::design::{DesignName, Rows};
+use straightedge::synth::ruler::PsfKind;
+
+/// Kinematic calibration of six-axis robots from a ruled straight edge.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+pub struct Cli {
+    /// Print nothing but errors (results are still written; the exit code
+    /// still tells how it went).
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand)]
+pub enum Command {
+    /// The whole job on an embedded default: synthesise the paper's
+    /// campaign (315 frames), measure it, identify, print the summary.
+    #[command(
+        after_help = "Examples:\n  straightedge demo\n  straightedge demo --out /tmp/demo --design paper"
+    )]
+    Demo(DemoArgs),
+    /// Run a campaign: measure the frames, fuse the steps, identify.
+    #[command(
+        after_help = "Example:\n  straightedge run campaign/manifest.toml --out results/\n\n\
+        Writes frames.csv, steps.csv, identified.json, calibrated_robot.toml into\n\
+        DIR. Exit status: 0 all frames measured, 1 some frames failed (the rest\n\
+        still used), 2 a manifest or file that cannot be used."
+    )]
+    Run(RunArgs),
+    /// Identifiability of a campaign design before measuring (no frames).
+    #[command(
+        after_help = "Examples:\n  straightedge observe --design paper\n  straightedge observe --design paper --rows along\n  straightedge observe --design rich --graduation-um 5.8\n  straightedge observe --manifest campaign/manifest.toml"
+    )]
+    Observe(ObserveArgs),
+    /// Simulated experiments.
+    Simulate {
+        /// Which experiment.
+        #[command(subcommand)]
+        what: Simulate,
+    },
+    /// Synthetic data with their truth.
+    Synth {
+        /// What to synthesise.
+        #[command(subcommand)]
+        what: Synth,
+    },
+    /// Measure every frame of a folder: centre mark ∩ ruler edge, in µm.
+    #[command(
+        after_help = "Example:\n  straightedge measure frames/ --out results.csv --overlays overlays/\n\n\
+        Exit status: 0 all frames measured, 1 some failed (the others are still\n\
+        written), 2 usage error or unreadable folder/camera/ruler file."
+    )]
+    Measure(MeasureArgs),
+}
+
+/// `demo`.
+#[derive(Args)]
+pub struct DemoArgs {
+    /// Output folder (campaign and results).
+    #[arg(long, value_name = "DIR", default_value = "straightedge-demo")]
+    pub out: PathBuf,
+    /// Built-in design.
+    #[arg(long, value_enum, default_value_t = DesignName::Paper)]
+    pub design: DesignName,
+    /// Also write the summary as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// `run`.
+#[derive(Args)]
+pub struct RunArgs {
+    /// The campaign manifest (TOML).
+    pub manifest: PathBuf,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Write the overlays into DIR/overlays.
+    #[arg(long)]
+    pub overlays: bool,
+    /// Leave each line's drift across the ruler (its yaw on the plate)
+    /// and in z (the flat's slope) free, as well as its offsets.
+    #[arg(long)]
+    pub free_trends: bool,
+    /// Also write the summary as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// `observe`.
+#[derive(Args)]
+pub struct ObserveArgs {
+    /// Built-in design.
+    #[arg(long, value_enum, default_value_t = DesignName::Paper)]
+    pub design: DesignName,
+    /// Take the poses from a campaign's controller logs instead.
+    #[arg(long, value_name = "FILE")]
+    pub manifest: Option<PathBuf>,
+    /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read
+    /// with its calibration certificate; DIN 865 allows ±10 µm.
+    #[arg(long, default_value_t = 0.0, value_name = "UM", value_parser = non_negative)]
+    pub graduation_um: f64,
+    /// Which measurements count: all (x, y from the frames, z from the
+    /// lasers, as `run` uses them), camera (no lasers), along (only the
+    /// move along each ruler).
+    #[arg(long, value_enum, default_value_t = Rows::All)]
+    pub rows: Rows,
+    /// Judge with each line's drift across the ruler and in z free, as
+    /// `run --free-trends`.
+    #[arg(long)]
+    pub free_trends: bool,
+    /// Also write the report as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// `measure`.
+#[derive(Args)]
+pub struct MeasureArgs {
+    /// Folder of PNG/TIFF/PGM/BMP frames (8-bit grey).
+    pub dir: PathBuf,
+    /// CSV of the results, one row per frame.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Also write everything as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Write a debug overlay PNG per frame into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub overlays: Option<PathBuf>,
+    /// Camera file (TOML); default: Pulnix TM-6CN behind a 2× lens.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
+    /// Ruler file (TOML); default: 1 mm pitch, 0.1 mm marks.
+    #[arg(long, value_name = "FILE")]
+    pub ruler: Option<PathBuf>,
+}
+
+/// `simulate …`.
+#[derive(Subcommand)]
+pub enum Simulate {
+    /// The paper's experiment (Section 8, Tables 1–3), and what lies beyond.
+    #[command(after_help = "Example:\n  straightedge simulate paper --json paper.json")]
+    Paper {
+        /// Also write the full result as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
+}
+
+/// `synth …`.
+#[derive(Subcommand)]
+pub enum Synth {
+    /// A synthetic campaign: frames, lasers, controller logs, manifest,
+    /// truth.json, for a KR-15/2 with the paper's assigned DH errors.
+    #[command(
+        after_help = "Example:\n  straightedge synth campaign --out campaign/ --seed 1 --design paper"
+    )]
+    Campaign {
+        /// Output folder (created).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Seed of every random number.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Built-in design.
+        #[arg(long, value_enum, default_value_t = DesignName::Paper)]
+        design: DesignName,
+    },
+    /// Synthetic ruler frames (PNG) and their truth (truth.json).
+    #[command(
+        after_help = "Example:\n  straightedge synth ruler --out frames/ --count 20 --seed 1 --blur-px 0.8,1.5"
+    )]
+    Ruler(SynthRulerArgs),
+}
+
+/// `synth ruler`.
+#[derive(Args)]
+pub struct SynthRulerArgs {
+    /// Output folder (created).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Number of frames.
+    #[arg(long, default_value_t = 10)]
+    pub count: usize,
+    /// Seed of the random scene parameters and noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Blur range MIN,MAX (px): Gaussian σ, or disk radius with --psf disk.
+    #[arg(long, value_name = "MIN,MAX", default_value = "0.8,1.5", value_parser = range)]
+    pub blur_px: [f64; 2],
+    /// Contrast range MIN,MAX (DN), ruler minus background.
+    #[arg(long, value_name = "MIN,MAX", default_value = "80,160", value_parser = range)]
+    pub contrast: [f64; 2],
+    /// Edge angle range MIN,MAX (deg).
+    #[arg(long, value_name = "MIN,MAX", default_value = "0,360", value_parser = range)]
+    pub angle: [f64; 2],
+    /// Point-spread function: gaussian, or disk (defocus).
+    #[arg(long, value_enum, default_value_t = PsfKind::Gaussian)]
+    pub psf: PsfKind,
+    /// Read noise (DN).
+    #[arg(long, default_value_t = 2.0)]
+    pub read_noise: f64,
+    /// Electrons per DN for shot noise (0: none).
+    #[arg(long, default_value_t = 20.0)]
+    pub electrons_per_dn: f64,
+    /// Illumination gradient (relative change per mm).
+    #[arg(long, default_value_t = 0.03)]
+    pub gradient: f64,
+    /// Graduation pitch (mm).
+    #[arg(long, default_value_t = 1.0)]
+    pub pitch_mm: f64,
+    /// Mark width (mm).
+    #[arg(long, default_value_t = 0.10)]
+    pub mark_width_mm: f64,
+}
+
+/// `MIN,MAX` (or one value for both) of finite numbers.
+fn range(s: &str) -> Result<[f64; 2], String> {
+    let num = |t: &str| -> Result<f64, String> {
+        let v: f64 = t.parse().map_err(|_| format!("`{t}` is not a number"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("`{t}` is not finite"))
+        }
+    };
+    match s.split(',').map(str::trim).collect::<Vec<_>>().as_slice() {
+        [a] => Ok([num(a)?, num(a)?]),
+        [a, b] => Ok([num(a)?, num(b)?]),
+        _ => Err(format!("expected MIN,MAX, got `{s}`")),
+    }
+}
+
+/// A finite number ≥ 0.
+fn non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("`{s}` must be a number ≥ 0")),
+    }
+}
