@@ -8,29 +8,36 @@
 //! Stages run in sequence and each uses only the ones before it:
 //!
 //! 1. [`robot`] — kinematic models (DH, NPA-DH, GDH per joint; joint gain
-//!    and offset; base; tool), forward kinematics and the identification
-//!    Jacobians.
+//!    and offset; base; tool), forward kinematics, the identification
+//!    Jacobians and numeric inverse kinematics.
 //! 2. [`identify`] — truncated-SVD least squares on a streaming QR factor,
-//!    the iteration, and the identifiability report (rank, null space by
-//!    name, per-parameter identifiability, O1–O5, standard deviations).
+//!    the iteration, the rows of point and relative-move problems, and
+//!    [`identify::identifiability`](mod@identify::identifiability): rank, null space by name,
+//!    per-parameter identifiability, O1–O5, standard deviations.
 //! 3. [`optics`] — camera and ruler descriptions, pixels to µm.
 //! 4. [`ruler`] — one frame: the centre graduation mark's line intersected
 //!    with the ruler edge's line, sub-pixel, in µm, with its uncertainty;
 //!    debug overlays; folder batches.
-//! 5. [`laser`], [`controller`] — laser voltages to heights; the
-//!    controller's log of axis angles and computed poses.
-//! 6. [`campaign`] — the manifest and loading a campaign's files.
+//! 5. [`campaign`] — the inputs of a campaign: the manifest and loading
+//!    every file it names, laser voltages to heights
+//!    ([`campaign::laser`]), the controller's log of axis angles and
+//!    computed poses ([`campaign::controller`]), and the CSV reader both
+//!    share ([`campaign::table`]).
+//! 6. [`design`] — campaign designs: the catalogue of built-in designs
+//!    ([`design::catalogue`]) and what a design can identify before
+//!    anything is measured ([`design::judge`], the `observe` command).
 //! 7. [`fuse`] — per step, the measured move against the computed one: the
 //!    relative position errors in the base frame, with σ; and per line the
 //!    frames' positions up to an offset, which the identification uses
 //!    (steps share frames, so their errors are correlated).
-//! 8. [`pipeline`] — a whole run: measure, fuse, identify, write;
-//!    [`observe`] — what a campaign design can identify, before measuring.
+//! 8. [`pipeline`] — a whole run: measure, fuse, identify, write.
 //! 9. [`synth`] — synthetic data: the paper's simulated experiment, honest
 //!    synthetic ruler frames with their truth, and whole synthetic
 //!    campaigns (nominal inverse kinematics, actual poses with DH errors).
-//! 10. [`report`] — text and JSON for people and files ([`io`] writes files
-//!     atomically for every stage).
+//! 10. [`report`] — text, JSON and the HTML report with its plots.
+//!
+//! Two small modules serve every stage: [`io`] writes files atomically,
+//! [`stats`] holds the median, the MAD and the RMS.
 //!
 //! # Conventions
 //!

@@ -47,6 +47,19 @@ pub enum ParamKind {
 }
 
 impl ParamKind {
+    /// The tool-point offsets, x, y, z.
+    pub const TOOL: [ParamKind; 3] = [ParamKind::ToolX, ParamKind::ToolY, ParamKind::ToolZ];
+
+    /// The base pose's errors, x, y, z, then rz, ry, rx.
+    pub const BASE: [ParamKind; 6] = [
+        ParamKind::BaseX,
+        ParamKind::BaseY,
+        ParamKind::BaseZ,
+        ParamKind::BaseRz,
+        ParamKind::BaseRy,
+        ParamKind::BaseRx,
+    ];
+
     /// Whether the kind belongs to a joint (named with the joint number).
     pub fn is_joint(self) -> bool {
         matches!(
@@ -132,17 +145,7 @@ impl ParamId {
     /// Parses a name such as `phi3`, `d6`, `lambda2`, `tool_z`, `base_rx`.
     pub fn parse(name: &str) -> Result<Self, RobotError> {
         let unknown = || RobotError::UnknownParameter(name.to_string());
-        for kind in [
-            ParamKind::ToolX,
-            ParamKind::ToolY,
-            ParamKind::ToolZ,
-            ParamKind::BaseX,
-            ParamKind::BaseY,
-            ParamKind::BaseZ,
-            ParamKind::BaseRz,
-            ParamKind::BaseRy,
-            ParamKind::BaseRx,
-        ] {
+        for kind in ParamKind::TOOL.into_iter().chain(ParamKind::BASE) {
             if name == kind.prefix() {
                 return Ok(ParamId::global(kind));
             }
@@ -247,7 +250,7 @@ impl ParamSet {
                     }
                 }
                 "tool" => {
-                    for k in [ParamKind::ToolX, ParamKind::ToolY, ParamKind::ToolZ] {
+                    for k in ParamKind::TOOL {
                         push(ParamId::global(k), &mut ids);
                     }
                 }
@@ -256,14 +259,7 @@ impl ParamSet {
                     (1..=n).for_each(|j| push(ParamId::joint(ParamKind::Offset, j), &mut ids))
                 }
                 "base" => {
-                    for k in [
-                        ParamKind::BaseX,
-                        ParamKind::BaseY,
-                        ParamKind::BaseZ,
-                        ParamKind::BaseRz,
-                        ParamKind::BaseRy,
-                        ParamKind::BaseRx,
-                    ] {
+                    for k in ParamKind::BASE {
                         push(ParamId::global(k), &mut ids);
                     }
                 }

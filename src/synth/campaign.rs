@@ -430,7 +430,11 @@ impl LineContext<'_> {
         let plate = line.plate_axes();
         let normal = plate.column(2).into_owned();
         let axis = line.axis.unit();
-        let sign = if self.index.is_multiple_of(2) { 1.0 } else { -1.0 };
+        let sign = if self.index.is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        };
         let yaw = nalgebra::Rotation3::from_axis_angle(
             &nalgebra::Unit::new_normalize(normal),
             sign * options.ruler_yaw_urad * 1e-6,
