@@ -26,6 +26,16 @@ use crate::robot::{Component, ParamSet, Robot, preset};
 /// Largest inclination of a fixture the head is assumed to work on (deg).
 pub const MAX_TILT_DEG: f64 = 20.0;
 
+/// Random pose pairs that stand for "any two poses": far more rows than
+/// unknowns, so their rank is the rank relative moves allow.
+pub const RANDOM_PAIRS: usize = 2000;
+
+/// Random edges that stand for "any edges the head can measure".
+pub const RANDOM_EDGES: usize = 30;
+
+/// Random poses along each random edge (place, yaw, wrist).
+pub const POSES_PER_EDGE: usize = 8;
+
 /// The report of `straightedge observe`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ObserveReport {
@@ -277,7 +287,7 @@ fn judge(f: &crate::identify::TriangularFactor, set: &ParamSet) -> Result<Judged
     ))
 }
 
-/// The rank relative moves of `points` allow: 2 000 random pose pairs over
+/// The rank relative moves of `points` allow: [`RANDOM_PAIRS`] random pose pairs over
 /// the joint ranges (seeded).
 pub fn max_rank(robot: &Robot, points: &[Vector3<f64>]) -> Result<usize, IdentifyError> {
     Ok(random_pairs(robot, points, Rows::All)?.1.rank)
@@ -296,7 +306,7 @@ fn random_pairs(
             .map(|_| rng.random_range(-2.5..2.5))
             .collect()
     };
-    let steps: Vec<RelativeStep> = (0..2000)
+    let steps: Vec<RelativeStep> = (0..RANDOM_PAIRS)
         .map(|i| RelativeStep {
             q_from_rad: q(),
             q_to_rad: q(),
@@ -311,9 +321,9 @@ fn random_pairs(
     analyse(robot, points, &steps)
 }
 
-/// Random lines the head can measure: 30 straight edges, each along x or y
+/// Random lines the head can measure: [`RANDOM_EDGES`] straight edges, each along x or y
 /// at a random place and height on the plate, inclined by up to
-/// `max_tilt_deg` about its own axis (0: level), and 8 random poses along
+/// `max_tilt_deg` about its own axis (0: level), and [`POSES_PER_EDGE`] random poses along
 /// each (camera square to the plate, any yaw, either wrist): one series per
 /// edge, its offsets (and free trends) eliminated as `run` does — a move is
 /// measured on one edge; a move between two edges would need their
@@ -328,7 +338,7 @@ fn reachable_series(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ea_c4ab);
     let mut out = Vec::new();
     for _ in 0..200 {
-        if out.len() >= 30 {
+        if out.len() >= RANDOM_EDGES {
             break;
         }
         let axis = if rng.random_range(0.0..1.0) < 0.5 {
@@ -347,7 +357,7 @@ fn reachable_series(
             rng.random_range(0.0..0.45),
         ];
         let mut frames = Vec::new();
-        for _ in 0..8 {
+        for _ in 0..POSES_PER_EDGE {
             // A place along the edge (the inclined plate rises across the
             // edge, so the edge itself stays level).
             let along = rng.random_range(-0.2..0.2);
@@ -527,8 +537,8 @@ pub fn report_text(r: &ObserveReport) -> String {
     let mut t = format!(
         "design {}: {} steps, {} rows ({}{})\n\
          rank at the measurement noise: {} of {} (graduations ±{:.1} µm 1σ; a direction counts when {}); exact arithmetic (cut {STRUCTURAL_CUT:e}): {}\n\
-         what this head can reach, random edges with 8 random poses along each (any place, height, yaw, wrist; moves measured along one edge): {} at the noise ({} exact) on level edges, {} ({} exact) with edges also on fixtures inclined up to ±{MAX_TILT_DEG}°\n\
-         what relative moves of the two head points would reach if any two poses could be compared (random pose pairs of any orientation): {} at the noise ({} exact)\n",
+         what this head can reach, {RANDOM_EDGES} random edges with {POSES_PER_EDGE} random poses along each (any place, height, yaw, wrist; moves measured along one edge): {} at the noise ({} exact) on level edges, {} ({} exact) with edges also on fixtures inclined up to ±{MAX_TILT_DEG}°\n\
+         what relative moves of the two head points would reach if any two poses could be compared ({RANDOM_PAIRS} random pose pairs of any orientation): {} at the noise ({} exact)\n",
         r.design,
         r.steps,
         r.rows,
