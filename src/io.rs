@@ -1,4 +1,4 @@
-//! File output shared by every stage: atomic writes.
+//! File output shared by every stage: atomic writes and output folders.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -43,4 +43,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(err)
+}
+
+/// Creates `dir` and its parents (nothing to do when it exists), with the
+/// folder named in the error.
+pub fn create_dir(dir: &Path) -> Result<(), WriteError> {
+    std::fs::create_dir_all(dir).map_err(|source| WriteError {
+        path: dir.to_path_buf(),
+        source,
+    })
 }

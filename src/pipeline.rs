@@ -14,7 +14,7 @@ use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
     RelativeProblem, RelativeStep, identifiability, iterate,
 };
-use crate::io::{WriteError, write_atomic};
+use crate::io::{WriteError, create_dir, write_atomic};
 use crate::robot::{ParamSet, Robot};
 use crate::ruler::batch::{BatchOptions, FrameResult, Outcome, measure_frames, results_csv};
 use crate::stats::rms3;
@@ -205,10 +205,7 @@ pub fn residuals_um(
 
 /// Runs the whole job and writes the outputs into `out`.
 pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunResult, RunError> {
-    std::fs::create_dir_all(out).map_err(|source| WriteError {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_dir(out)?;
 
     let t0 = std::time::Instant::now();
     let mut all_frames = Vec::new();
@@ -223,10 +220,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             progress: options.progress,
         };
         if let Some(dir) = &batch.overlays {
-            std::fs::create_dir_all(dir).map_err(|source| WriteError {
-                path: dir.clone(),
-                source,
-            })?;
+            create_dir(dir)?;
         }
         let results = measure_frames(&line.frames, &campaign.camera, &campaign.ruler, &batch)?;
         per_line.push(all_frames.len()..all_frames.len() + results.len());

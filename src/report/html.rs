@@ -12,7 +12,7 @@ use std::path::Path;
 use super::plots::{Curve, FigureSpec, Panel, figure};
 use crate::campaign::Campaign;
 use crate::identify::{IdentifyError, RankRule};
-use crate::io::{WriteError, write_atomic};
+use crate::io::{WriteError, create_dir, write_atomic};
 use crate::pipeline::{RunResult, head_points, residuals_um};
 use crate::robot::ParamSet;
 use crate::ruler::batch::Outcome;
@@ -57,10 +57,7 @@ fn file_stem(name: &str) -> String {
 fn figure_html(dir: &Path, stem: &str, spec: &FigureSpec) -> Result<String, ReportError> {
     let f = figure(stem, spec).map_err(ReportError::Plot)?;
     let plots = dir.join("plots");
-    std::fs::create_dir_all(&plots).map_err(|source| WriteError {
-        path: plots.clone(),
-        source,
-    })?;
+    create_dir(&plots)?;
     write_atomic(&plots.join(format!("{stem}.svg")), f.svg.as_bytes())?;
     write_atomic(&plots.join(format!("{stem}.png")), &f.png)?;
     Ok(format!(
@@ -284,10 +281,7 @@ pub fn write_report(
         );
     }
     h.push_str("</table></body></html>\n");
-    std::fs::create_dir_all(&dir).map_err(|source| WriteError {
-        path: dir.clone(),
-        source,
-    })?;
+    create_dir(&dir)?;
     let path = dir.join("index.html");
     write_atomic(&path, h.as_bytes())?;
     Ok(path)
