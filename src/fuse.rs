@@ -24,8 +24,145 @@ use crate::identify::relative::{Series, SeriesFrame, SeriesRow, base_axes};
 use crate::identify::{RelativeRow, RelativeStep};
 use crate::optics::{Camera, RulerSpec};
 use crate::robot::{Component, Robot};
-use crate::ruler::FrameMeasurement;
+use crate::ruler::{FrameError, FrameMeasurement};
 use crate::stats;
+
+/// Why a step, or one component of it, is not used. `Display` gives the
+/// sentence steps.csv and the summary show.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Exclusion {
+    /// The logged axis angles give no pose in the nominal model.
+    AxisAnglesUnusable,
+    /// One of the step's frames was not measured.
+    FrameFailed {
+        /// The frame's file name.
+        frame: String,
+        /// Why the measurement failed.
+        error: FrameError,
+    },
+    /// One of the step's frames was measured but cannot be placed on the
+    /// plate.
+    FrameView {
+        /// The frame's file name.
+        frame: String,
+        /// What is wrong with the view.
+        problem: ViewProblem,
+    },
+    /// The ruler seen in the step's first frame runs across the line.
+    RulerAcrossLine {
+        /// The first frame's file name.
+        frame: String,
+        /// The plate axis the line runs along.
+        axis: Axis,
+    },
+    /// Graduations counted plus the fine part land more than a quarter
+    /// pitch from the commanded move along the ruler, so N is not certain.
+    AmbiguousAlong {
+        /// Measured minus commanded move along the ruler (µm).
+        off_um: f64,
+        /// The commanded move along the ruler (µm).
+        commanded_um: f64,
+    },
+    /// z: the laser beams are more than 60° off the plate's normal.
+    BeamsOblique,
+    /// z: a laser reading was flagged (out of range, not finite, ...).
+    LaserFlag {
+        /// The flag, as the laser module words it.
+        flag: String,
+    },
+    /// z: the laser readings could not be converted.
+    LaserReading {
+        /// The laser module's error message.
+        error: String,
+    },
+    /// A component was measured but its value or σ is not usable.
+    ComponentUnusable {
+        /// x, y or z.
+        component: Component,
+        /// The measured move (µm).
+        measured_um: Option<f64>,
+        /// Its 1σ (µm).
+        sigma_um: Option<f64>,
+    },
+}
+
+impl std::fmt::Display for Exclusion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Exclusion::AxisAnglesUnusable => write!(f, "the logged axis angles are not usable"),
+            Exclusion::FrameFailed { frame, error } => write!(f, "frame {frame} failed: {error}"),
+            Exclusion::FrameView { frame, problem } => write!(f, "frame {frame}: {problem}"),
+            Exclusion::RulerAcrossLine { frame, axis } => write!(
+                f,
+                "the ruler seen in frame {frame} does not run along the plate's {axis:?}"
+            ),
+            Exclusion::AmbiguousAlong {
+                off_um,
+                commanded_um,
+            } => write!(
+                f,
+                "the fine part of the move along the ruler is ambiguous: {off_um:.1} µm from the commanded {commanded_um:.1} µm"
+            ),
+            Exclusion::BeamsOblique => write!(
+                f,
+                "z not used: the laser beams are more than 60° off the plate's normal"
+            ),
+            Exclusion::LaserFlag { flag } => write!(f, "z not used: {flag}"),
+            Exclusion::LaserReading { error } => write!(f, "z not used: {error}"),
+            Exclusion::ComponentUnusable {
+                component,
+                measured_um,
+                sigma_um,
+            } => write!(
+                f,
+                "{} not used: measured {measured_um:?} µm with σ {sigma_um:?} µm",
+                component_name(*component)
+            ),
+        }
+    }
+}
+
+/// A component's name as the tables write it.
+fn component_name(c: Component) -> &'static str {
+    match c {
+        Component::X => "x",
+        Component::Y => "y",
+        Component::Z => "z",
+        Component::Rx => "rx",
+        Component::Ry => "ry",
+        Component::Rz => "rz",
+    }
+}
+
+/// Why a measured frame cannot be placed on the plate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ViewProblem {
+    /// The commanded optical axis is more than [`MAX_VIEW_ANGLE_DEG`] off
+    /// the declared plate's normal.
+    OffSquare {
+        /// Angle between the optical axis and the plate's normal (deg).
+        angle_deg: f64,
+    },
+    /// The ruler seen runs along neither the plate's x nor its y (more
+    /// than 10° from both).
+    NotAlongPlateAxes,
+}
+
+impl std::fmt::Display for ViewProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ViewProblem::OffSquare { angle_deg } => write!(
+                f,
+                "the camera looks at the plate {angle_deg:.3}° off square (at most {MAX_VIEW_ANGLE_DEG}°)"
+            ),
+            ViewProblem::NotAlongPlateAxes => {
+                write!(f, "the ruler seen does not run along the plate's x or y")
+            }
+        }
+    }
+}
 
 /// One step of one line.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -49,7 +186,7 @@ pub struct StepRecord {
     /// Graduations passed (N).
     pub graduations: Option<i64>,
     /// Why the step (or a component) is not used; empty when all is used.
-    pub excluded: Vec<String>,
+    pub excluded: Vec<Exclusion>,
     /// Axis angles before and after (rad).
     #[serde(skip)]
     pub q_rad: [Vec<f64>; 2],
@@ -136,7 +273,7 @@ fn snap(v: &Vector3<f64>, max_deg: f64) -> Option<Vector3<f64>> {
 struct FrameView {
     c: [f64; 2],
     s: [f64; 2],
-    axes: Result<(Vector3<f64>, Vector3<f64>), String>,
+    axes: Result<(Vector3<f64>, Vector3<f64>), ViewProblem>,
 }
 
 /// Largest angle between the commanded optical axis and the declared
@@ -164,9 +301,7 @@ fn frame_view(
         return Some(FrameView {
             c,
             s,
-            axes: Err(format!(
-                "the camera looks at the plate {square:.3}° off square (at most {MAX_VIEW_ANGLE_DEG}°)"
-            )),
+            axes: Err(ViewProblem::OffSquare { angle_deg: square }),
         });
     }
     let (u_p, v_p) = (
@@ -178,7 +313,7 @@ fn frame_view(
         snap(&(u_p * (-t[1]) + v_p * t[0]), 10.0),
     ) {
         (Some(t_p), Some(n_p)) => Ok((t_p, n_p)),
-        _ => Err("the ruler seen does not run along the plate's x or y".to_string()),
+        _ => Err(ViewProblem::NotAlongPlateAxes),
     };
     Some(FrameView { c, s, axes })
 }
@@ -217,7 +352,7 @@ fn laser_mean_sigma_mm(head: &Head) -> f64 {
 pub fn fuse(
     setup: &FuseSetup<'_>,
     line: &LineData,
-    frames: &[Result<&FrameMeasurement, String>],
+    frames: &[Result<&FrameMeasurement, &FrameError>],
 ) -> (Vec<StepRecord>, Vec<Series>) {
     // Loading guarantees one row per frame; a caller that builds a line by
     // hand gets the common part, never a panic.
@@ -228,10 +363,10 @@ pub fn fuse(
         .min(line.lasers.len());
     let q: Vec<Vec<f64>> = line.controller[..count].iter().map(|r| r.q_rad()).collect();
     let plate = line.spec.plate_axes();
-    let views: Vec<Result<Option<FrameView>, &String>> = frames[..count]
+    let views: Vec<Result<Option<FrameView>, &FrameError>> = frames[..count]
         .iter()
         .zip(&q)
-        .map(|(f, q)| f.as_ref().map(|m| frame_view(setup, &plate, m, q)))
+        .map(|(f, q)| f.map(|m| frame_view(setup, &plate, m, q)))
         .collect();
     let heights: Vec<Result<Heights, LaserError>> = line.lasers[..count]
         .iter()
@@ -254,7 +389,7 @@ fn fuse_steps(
     line: &LineData,
     plate: &Matrix3<f64>,
     q: &[Vec<f64>],
-    views: &[Result<Option<FrameView>, &String>],
+    views: &[Result<Option<FrameView>, &FrameError>],
     (heights, z_mm): (&[Result<Heights, LaserError>], &[Option<f64>]),
 ) -> Vec<StepRecord> {
     let robot = setup.robot;
@@ -292,8 +427,7 @@ fn fuse_steps(
         ) {
             (Ok(a), Ok(b), Ok(c), Ok(d)) => (a, b, c, d),
             _ => {
-                rec.excluded
-                    .push("the logged axis angles are not usable".into());
+                rec.excluded.push(Exclusion::AxisAnglesUnusable);
                 out.push(rec);
                 continue;
             }
@@ -312,11 +446,10 @@ fn fuse_steps(
                         let n = ((commanded - g) / pitch_um).round();
                         let along = n * pitch_um + g;
                         if (along - commanded).abs() > 0.25 * pitch_um {
-                            rec.excluded.push(format!(
-                                "the fine part of the move along the ruler is ambiguous: {:.1} µm from the commanded {:.1} µm",
-                                along - commanded,
-                                commanded
-                            ));
+                            rec.excluded.push(Exclusion::AmbiguousAlong {
+                                off_um: along - commanded,
+                                commanded_um: commanded,
+                            });
                         } else {
                             let across = -(cb[1] - ca[1]);
                             let moved = t_b * along + n_b * across;
@@ -332,24 +465,30 @@ fn fuse_steps(
                             rec.sigma_um[1] = Some(sy);
                         }
                     }
-                    (Err(why), _) => rec.excluded.push(format!("frame {}: {why}", rec.frames[0])),
-                    (_, Err(why)) => rec.excluded.push(format!("frame {}: {why}", rec.frames[1])),
-                    _ => rec.excluded.push(format!(
-                        "the ruler seen in frame {} does not run along the plate's {:?}",
-                        rec.frames[0], line.spec.axis
-                    )),
+                    (Err(problem), _) => rec.excluded.push(Exclusion::FrameView {
+                        frame: rec.frames[0].clone(),
+                        problem: *problem,
+                    }),
+                    (_, Err(problem)) => rec.excluded.push(Exclusion::FrameView {
+                        frame: rec.frames[1].clone(),
+                        problem: *problem,
+                    }),
+                    _ => rec.excluded.push(Exclusion::RulerAcrossLine {
+                        frame: rec.frames[0].clone(),
+                        axis: line.spec.axis,
+                    }),
                 }
             }
-            (Err(e), _) => rec
-                .excluded
-                .push(format!("frame {} failed: {e}", rec.frames[0])),
-            (_, Err(e)) => rec
-                .excluded
-                .push(format!("frame {} failed: {e}", rec.frames[1])),
+            (Err(e), _) => rec.excluded.push(Exclusion::FrameFailed {
+                frame: rec.frames[0].clone(),
+                error: (*e).clone(),
+            }),
+            (_, Err(e)) => rec.excluded.push(Exclusion::FrameFailed {
+                frame: rec.frames[1].clone(),
+                error: (*e).clone(),
+            }),
             // The logged axis angles were refused above already.
-            _ => rec
-                .excluded
-                .push("the logged axis angles are not usable".into()),
+            _ => rec.excluded.push(Exclusion::AxisAnglesUnusable),
         }
         // z from the lasers.
         match (&heights[k], &heights[k + 1]) {
@@ -358,28 +497,29 @@ fn fuse_steps(
                     rec.measured_um[2] = Some(1e3 * (b - a));
                     rec.sigma_um[2] = Some(laser_sigma_um * std::f64::consts::SQRT_2);
                 }
-                _ if ha.flags.is_empty() && hb.flags.is_empty() => rec.excluded.push(
-                    "z not used: the laser beams are more than 60° off the plate's normal".into(),
-                ),
+                _ if ha.flags.is_empty() && hb.flags.is_empty() => {
+                    rec.excluded.push(Exclusion::BeamsOblique)
+                }
                 _ => {
                     for f in ha.flags.iter().chain(&hb.flags) {
-                        rec.excluded.push(format!("z not used: {f}"));
+                        rec.excluded.push(Exclusion::LaserFlag { flag: f.clone() });
                     }
                 }
             },
-            (Err(e), _) | (_, Err(e)) => rec.excluded.push(format!("z not used: {e}")),
+            (Err(e), _) | (_, Err(e)) => rec.excluded.push(Exclusion::LaserReading {
+                error: e.to_string(),
+            }),
         }
-        for c in 0..3 {
+        for (c, component) in Component::POSITION.into_iter().enumerate() {
             // A component whose value or σ is not usable is dropped, with
             // the reason, rather than stopping the identification.
             let usable = matches!((rec.measured_um[c], rec.sigma_um[c]), (Some(m), Some(s)) if m.is_finite() && s.is_finite() && s > 0.0);
             if rec.measured_um[c].is_some() && !usable {
-                rec.excluded.push(format!(
-                    "{} not used: measured {:?} µm with σ {:?} µm",
-                    ["x", "y", "z"][c],
-                    rec.measured_um[c],
-                    rec.sigma_um[c]
-                ));
+                rec.excluded.push(Exclusion::ComponentUnusable {
+                    component,
+                    measured_um: rec.measured_um[c],
+                    sigma_um: rec.sigma_um[c],
+                });
                 rec.measured_um[c] = None;
                 rec.sigma_um[c] = None;
             }
@@ -464,7 +604,7 @@ fn line_series(
     setup: &FuseSetup<'_>,
     (axis, plate): (Axis, &Matrix3<f64>),
     q: &[Vec<f64>],
-    views: &[Result<Option<FrameView>, &String>],
+    views: &[Result<Option<FrameView>, &FrameError>],
     z_mm: &[Option<f64>],
     steps: &[StepRecord],
 ) -> Vec<Series> {
@@ -597,6 +737,76 @@ mod tests {
         );
         assert!(median_magnification(vec![2.0; 4]).unwrap().sigma.is_none());
         assert!(median_magnification(vec![f64::NAN]).is_none());
+    }
+
+    #[test]
+    fn exclusions_read_as_steps_csv_writes_them() {
+        let cases = [
+            (
+                Exclusion::AxisAnglesUnusable,
+                "the logged axis angles are not usable",
+            ),
+            (
+                Exclusion::FrameFailed {
+                    frame: "f.png".into(),
+                    error: FrameError::Decode("bad".into()),
+                },
+                "frame f.png failed: cannot decode image: bad",
+            ),
+            (
+                Exclusion::FrameView {
+                    frame: "f.png".into(),
+                    problem: ViewProblem::OffSquare { angle_deg: 3.0 },
+                },
+                "frame f.png: the camera looks at the plate 3.000° off square (at most 0.01°)",
+            ),
+            (
+                Exclusion::FrameView {
+                    frame: "f.png".into(),
+                    problem: ViewProblem::NotAlongPlateAxes,
+                },
+                "frame f.png: the ruler seen does not run along the plate's x or y",
+            ),
+            (
+                Exclusion::RulerAcrossLine {
+                    frame: "f.png".into(),
+                    axis: Axis::Y,
+                },
+                "the ruler seen in frame f.png does not run along the plate's Y",
+            ),
+            (
+                Exclusion::AmbiguousAlong {
+                    off_um: 512.34,
+                    commanded_um: 10_000.0,
+                },
+                "the fine part of the move along the ruler is ambiguous: 512.3 µm from the commanded 10000.0 µm",
+            ),
+            (
+                Exclusion::BeamsOblique,
+                "z not used: the laser beams are more than 60° off the plate's normal",
+            ),
+            (
+                Exclusion::LaserFlag {
+                    flag: "laser L2: 11.3 mm outside its range 0–10 mm".into(),
+                },
+                "z not used: laser L2: 11.3 mm outside its range 0–10 mm",
+            ),
+            (
+                Exclusion::ComponentUnusable {
+                    component: Component::Y,
+                    measured_um: Some(1.5),
+                    sigma_um: None,
+                },
+                "y not used: measured Some(1.5) µm with σ None µm",
+            ),
+        ];
+        for (e, text) in cases {
+            assert_eq!(e.to_string(), text);
+            // Serialized with its kind, and read back the same.
+            let json = serde_json::to_string(&e).unwrap();
+            assert!(json.starts_with("{\"kind\":"), "{json}");
+            assert_eq!(serde_json::from_str::<Exclusion>(&json).unwrap(), e);
+        }
     }
 
     #[test]

@@ -259,7 +259,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             .iter()
             .map(|r| match &r.outcome {
                 Outcome::Ok { measurement } => Ok(measurement.as_ref()),
-                Outcome::Failed { error } => Err(error.to_string()),
+                Outcome::Failed { error } => Err(error),
             })
             .collect();
         let (line_steps, line_series) = fuse(&setup, line, &frames);
@@ -343,7 +343,7 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
             .flat_map(|s| {
                 s.excluded
                     .iter()
-                    .map(|e| (s.line.clone(), s.step, e.clone()))
+                    .map(|e| (s.line.clone(), s.step, e.to_string()))
             })
             .collect(),
         magnification,
@@ -439,7 +439,12 @@ pub fn steps_csv(steps: &[StepRecord]) -> String {
             opt(r.sigma_um[0]),
             opt(r.sigma_um[1]),
             opt(r.sigma_um[2]),
-            r.excluded.join("; ").replace('"', "'")
+            r.excluded
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+                .replace('"', "'")
         ));
     }
     s

@@ -4,6 +4,7 @@
 
 use straightedge::campaign::{self, CampaignError};
 use straightedge::design::short_design;
+use straightedge::fuse::{Exclusion, ViewProblem};
 use straightedge::pipeline::{RunOptions, residuals_um, run};
 use straightedge::synth::campaign::{SynthOptions, synthesize};
 
@@ -296,7 +297,10 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
         assert!(s.error_um[2].is_some(), "z still measured by the lasers");
         if touches {
             assert!(
-                s.excluded.iter().any(|e| e.contains("frame_0002.png")),
+                s.excluded.iter().any(|e| matches!(
+                    e,
+                    Exclusion::FrameFailed { frame, .. } if frame == "frame_0002.png"
+                )),
                 "{:?}",
                 s.excluded
             );
@@ -578,7 +582,13 @@ fn oblique_views_and_bad_tilts_are_refused_with_the_reason() {
     for s in &r.steps {
         assert!(s.error_um[0].is_none() && s.error_um[1].is_none());
         assert!(
-            s.excluded.iter().any(|e| e.contains("3.000° off square")),
+            s.excluded.iter().any(|e| matches!(
+                e,
+                Exclusion::FrameView {
+                    problem: ViewProblem::OffSquare { angle_deg },
+                    ..
+                } if (angle_deg - 3.0).abs() < 5e-4
+            )),
             "{:?}",
             s.excluded
         );
@@ -736,7 +746,10 @@ fn a_move_half_a_pitch_off_the_log_is_rejected_as_ambiguous() {
     let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
     for s in &r.steps {
         let touches = s.step == 1 || s.step == 2;
-        let ambiguous = s.excluded.iter().any(|e| e.contains("ambiguous"));
+        let ambiguous = s
+            .excluded
+            .iter()
+            .any(|e| matches!(e, Exclusion::AmbiguousAlong { .. }));
         assert_eq!(ambiguous, touches, "step {}: {:?}", s.step, s.excluded);
         assert_eq!(s.error_um[1].is_none(), touches, "step {}", s.step);
     }
