@@ -416,13 +416,11 @@ fn run_campaign(
         ..Default::default()
     };
     let result = pipeline::run(&c, out, &options)?;
-    let t_report = std::time::Instant::now();
-    let report = straightedge::report::html::write_report(&c, &result, out)?;
-    let report_s = t_report.elapsed().as_secs_f64();
+    let (report, report_s) = (&result.report, result.summary.times.report_s);
     say!("{}", pipeline::summary_text(&result.summary));
     sayln!(
         "wrote frames.csv, steps.csv, identified.json, calibrated_robot.toml and {} (with its plots, {report_s:.2} s) to {}",
-        report.strip_prefix(out).unwrap_or(&report).display(),
+        report.strip_prefix(out).unwrap_or(report).display(),
         out.display()
     );
     if let Some(j) = json {

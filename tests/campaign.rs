@@ -132,7 +132,7 @@ fn synthetic_campaign_end_to_end() {
         "rank {} of {}, {}; RMS before {:?} µm, after {:?} µm",
         r.summary.rank,
         r.summary.unknowns,
-        r.summary.termination,
+        r.summary.termination.describe(),
         r.summary.rms_before_um,
         r.summary.rms_after_um
     );
@@ -290,7 +290,7 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
     let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
     let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
     assert_eq!(r.summary.frames_failed.len(), 1);
-    assert_eq!(r.summary.frames_failed[0].0, "y1/frame_0002.png");
+    assert_eq!(r.summary.frames_failed[0].frame, "y1/frame_0002.png");
     for s in &r.steps {
         let touches = s.step == 1 || s.step == 2;
         assert_eq!(s.error_um[0].is_none(), touches, "step {}", s.step);

@@ -5,24 +5,25 @@
 //! campaign cannot see, and the frames. The plots are drawn by
 //! [`super::plots`] and also saved beside the page as `plots/*.svg` and
 //! `plots/*.png`, the same drawings, for papers and slides.
+//!
+//! A formatter only: everything it shows comes from the run's
+//! [`RunResult`] (the per-step residuals before and after calibration
+//! included), so the report computes no kinematics. The run writes it as
+//! its last stage ([`crate::pipeline::run`]).
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::plots::{Curve, FigureSpec, Panel, figure};
 use crate::campaign::Campaign;
-use crate::identify::{IdentifyError, RankRule};
+use crate::identify::{Identifiability, RankRule};
 use crate::io::{WriteError, create_dir, write_atomic};
-use crate::pipeline::{RunResult, head_points, residuals_um};
-use crate::robot::ParamSet;
+use crate::pipeline::{IdentifiedParameter, LineErrors, RunResult, RunSummary};
 use crate::ruler::batch::Outcome;
 
 /// Why the report could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    /// The calibrated predictions could not be computed.
-    #[error("report: {0}")]
-    Identify(#[from] IdentifyError),
     /// A plot could not be drawn.
     #[error("report: plot: {0}")]
     Plot(String),
@@ -67,14 +68,37 @@ fn figure_html(dir: &Path, stem: &str, spec: &FigureSpec) -> Result<String, Repo
     ))
 }
 
-/// Writes `<out>/report/index.html` for a finished run; returns its path.
+/// Where [`write_report`] puts the page: `<out>/report/index.html`.
+pub fn index_path(out: &Path) -> PathBuf {
+    out.join("report").join("index.html")
+}
+
+/// Writes `<out>/report/index.html` for a finished run, with its plots in
+/// `<out>/report/plots/`; returns the page's path. `campaign` gives the
+/// title (robot and manifest).
 pub fn write_report(
     campaign: &Campaign,
     result: &RunResult,
     out: &Path,
-) -> Result<std::path::PathBuf, ReportError> {
-    let s = &result.summary;
+) -> Result<PathBuf, ReportError> {
+    let dir = out.join("report");
     let id = &result.identified.identifiability;
+    let mut h = page_head(campaign);
+    h.push_str(&summary_section(&result.summary));
+    h.push_str(&spectrum_section(&dir, id)?);
+    h.push_str(&lines_section(&dir, &result.line_errors)?);
+    h.push_str(&parameters_section(&result.identified.parameters));
+    h.push_str(&blind_spots_section(id));
+    h.push_str(&frames_section(result));
+    h.push_str("</body></html>\n");
+    create_dir(&dir)?;
+    let path = index_path(out);
+    write_atomic(&path, h.as_bytes())?;
+    Ok(path)
+}
+
+/// The page up to its first section: style and title.
+fn page_head(campaign: &Campaign) -> String {
     let mut h = String::from(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>straightedge calibration report</title>\
          <style>body{font-family:sans-serif;max-width:70em;margin:1em auto;color:#222}table{border-collapse:collapse;margin:.5em 0}\
@@ -87,85 +111,98 @@ pub fn write_report(
         esc(&campaign.robot.name),
         esc(&campaign.path.display().to_string())
     );
-    // Summary.
-    let _ = write!(
-        h,
+    h
+}
+
+/// The summary table.
+fn summary_section(s: &RunSummary) -> String {
+    let free = if s.free_trends {
+        "offsets, drift across the ruler and in z"
+    } else {
+        "offsets"
+    };
+    let frames_after = match s.rms_after_frames_um {
+        Some(f) => format!(
+            " (the steps keep each line's drift; per frame, each line's offsets and drift removed: {:.3} / {:.3} / {:.3} µm)",
+            f[0], f[1], f[2]
+        ),
+        None => String::new(),
+    };
+    let magnification = if s.magnification_measured {
+        format!(
+            "{:.5} {} — measured from the mark spacing of {} frames",
+            s.magnification,
+            crate::pipeline::magnification_sigma_text(s.magnification_sigma),
+            s.magnification_frames
+        )
+    } else {
+        format!("{:.5} — NOT measured, nominal used", s.magnification)
+    };
+    let (b, a) = (s.rms_before_um, s.rms_after_um);
+    format!(
         "<h2>Summary</h2><table>\
          <tr><th>frames measured / failed</th><td>{} / {}</td></tr>\
          <tr><th>steps used</th><td>{} ({} exclusions)</td></tr>\
-         <tr><th>rank</th><td>{} of {} directions determined (per line free: {})</td></tr>\
+         <tr><th>rank</th><td>{} of {} directions determined (per line free: {free})</td></tr>\
          <tr><th>iterations</th><td>{} — {}</td></tr>\
          <tr><th>relative error RMS x / y / z, before</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
-         <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm{}</td></tr>\
-         <tr><th>magnification</th><td>{}</td></tr></table>",
+         <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm{frames_after}</td></tr>\
+         <tr><th>magnification</th><td>{magnification}</td></tr></table>",
         s.frames_measured,
         s.frames_failed.len(),
         s.steps_used,
         s.steps_excluded.len(),
         s.rank,
         s.unknowns,
-        if s.free_trends {
-            "offsets, drift across the ruler and in z"
-        } else {
-            "offsets"
-        },
         s.iterations,
-        esc(&s.termination),
-        s.rms_before_um[0],
-        s.rms_before_um[1],
-        s.rms_before_um[2],
-        s.rms_after_um[0],
-        s.rms_after_um[1],
-        s.rms_after_um[2],
-        match s.rms_after_frames_um {
-            Some(f) => format!(
-                " (the steps keep each line's drift; per frame, each line's offsets and drift removed: {:.3} / {:.3} / {:.3} µm)",
-                f[0], f[1], f[2]
-            ),
-            None => String::new(),
-        },
-        if s.magnification_measured {
-            format!(
-                "{:.5} {} — measured from the mark spacing of {} frames",
-                s.magnification,
-                crate::pipeline::magnification_sigma_text(s.magnification_sigma),
-                s.magnification_frames
-            )
-        } else {
-            format!("{:.5} — NOT measured, nominal used", s.magnification)
-        }
-    );
-    // Singular values with the cut.
+        esc(s.termination.describe()),
+        b[0],
+        b[1],
+        b[2],
+        a[0],
+        a[1],
+        a[2],
+    )
+}
+
+/// The singular values with the cut.
+fn spectrum_section(dir: &Path, id: &Identifiability) -> Result<String, ReportError> {
     let cut = match &id.rank_rule {
         RankRule::Noise { sigma, max_std } => {
             Some((sigma / max_std, "cut: fixed to 0.1 typical error"))
         }
         _ => None,
     };
-    let dir = out.join("report");
-    h.push_str("<h2>Singular values</h2><p>Columns scaled by typical errors (1 mrad, 0.1 mm), rows by their σ; directions above the cut are determined.</p>");
+    let mut h = String::from(
+        "<h2>Singular values</h2><p>Columns scaled by typical errors (1 mrad, 0.1 mm), rows by their σ; directions above the cut are determined.</p>",
+    );
     h.push_str(&figure_html(
-        &dir,
+        dir,
         "spectrum",
         &FigureSpec::Spectrum {
             singular_values: id.singular_values.clone(),
             cut: cut.map(|(v, l)| (v, l.to_string())),
         },
     )?);
-    // Per line, before and after.
-    let set = ParamSet::geometric(&campaign.robot);
-    let points = head_points(campaign);
-    h.push_str("<h2>Relative errors per line</h2><p>Measured move minus the nominal model's (before) and minus the calibrated model's (after), per step.</p>");
-    for line in &campaign.lines {
-        let recs: Vec<_> = result
-            .steps
-            .iter()
-            .filter(|r| r.line == line.spec.name && r.used())
-            .collect();
-        let owned: Vec<_> = recs.iter().map(|r| (*r).clone()).collect();
-        let steps = crate::fuse::relative_steps(&owned);
-        let after = residuals_um(&result.calibrated, &set, &points, &steps)?;
-        let _ = write!(h, "<h3>line {}</h3>", esc(&line.spec.name));
+    Ok(h)
+}
+
+/// Per line, the relative errors per step before and after calibration.
+fn lines_section(dir: &Path, lines: &[LineErrors]) -> Result<String, ReportError> {
+    let mut h = String::from(
+        "<h2>Relative errors per line</h2><p>Measured move minus the nominal model's (before) and minus the calibrated model's (after), per step.</p>",
+    );
+    for line in lines {
+        let _ = write!(h, "<h3>line {}</h3>", esc(&line.line));
+        // Per component c, the steps' errors before or after calibration.
+        let points = |c: usize, after: bool| -> Vec<(f64, f64)> {
+            (line.steps.iter())
+                .filter_map(|s| {
+                    let e = if after { s.after_um[c] } else { s.before_um[c] };
+                    e.map(|e| (s.step as f64, e))
+                })
+                .collect()
+        };
         let panels = ["x", "y", "z"]
             .iter()
             .enumerate()
@@ -176,36 +213,35 @@ pub fn write_report(
                     Curve {
                         label: "before (nominal)".into(),
                         rgb: (204, 102, 0),
-                        points: recs
-                            .iter()
-                            .filter_map(|r| r.error_um[c].map(|e| (r.step as f64, e)))
-                            .collect(),
+                        points: points(c, false),
                     },
                     Curve {
                         label: "after (calibrated)".into(),
                         rgb: (0, 102, 0),
-                        points: recs
-                            .iter()
-                            .zip(&after)
-                            .filter_map(|(r, a)| a[c].map(|e| (r.step as f64, e)))
-                            .collect(),
+                        points: points(c, true),
                     },
                 ],
             })
             .collect();
         h.push_str(&figure_html(
-            &dir,
-            &format!("line_{}", file_stem(&line.spec.name)),
+            dir,
+            &format!("line_{}", file_stem(&line.line)),
             &FigureSpec::Panels {
-                title: format!("line {}: relative errors per step", line.spec.name),
+                title: format!("line {}: relative errors per step", line.line),
                 x_label: "step".into(),
                 panels,
             },
         )?);
     }
-    // Parameters.
-    h.push_str("<h2>Parameters</h2><table><tr><th>parameter</th><th>nominal</th><th>identified error</th><th>σ</th><th>identifiability</th></tr>");
-    for p in &result.identified.parameters {
+    Ok(h)
+}
+
+/// The parameters: identified error with σ where determined alone.
+fn parameters_section(parameters: &[IdentifiedParameter]) -> String {
+    let mut h = String::from(
+        "<h2>Parameters</h2><table><tr><th>parameter</th><th>nominal</th><th>identified error</th><th>σ</th><th>identifiability</th></tr>",
+    );
+    for p in parameters {
         let unit =
             if p.name.starts_with('a') && !p.name.starts_with("alpha") || p.name.starts_with('d') {
                 ("mm", 1e3)
@@ -236,8 +272,12 @@ pub fn write_report(
         );
     }
     h.push_str("</table>");
-    // What it cannot see.
-    h.push_str("<h2>Not identifiable from this campaign</h2><ul>");
+    h
+}
+
+/// What the campaign cannot see, and O1–O5.
+fn blind_spots_section(id: &Identifiability) -> String {
+    let mut h = String::from("<h2>Not identifiable from this campaign</h2><ul>");
     for c in &id.null_space {
         let _ = write!(h, "<li><code>{}</code></li>", esc(&c.text));
     }
@@ -248,31 +288,28 @@ pub fn write_report(
          <tr><td>{:.3e}</td><td>{:.3e}</td><td>{:.3e}</td><td>{:.3e}</td><td>{:.3e}</td></tr></table>",
         o.directions, o.o1, o.o2, o.o3, o.o4, o.o5
     );
-    // Frames.
-    h.push_str(
+    h
+}
+
+/// Every frame: measured or why not, with its overlay when there is one.
+fn frames_section(result: &RunResult) -> String {
+    let mut h = String::from(
         "<h2>Frames</h2><table><tr><th>frame</th><th>status</th><th>overlay / error</th></tr>",
     );
-    for f in &result.frames {
-        // `line/frame_0001.png` → `line/frame_0001.overlay.png`.
-        let rel_overlay = match f.frame.rsplit_once('.') {
-            Some((stem, _)) => format!("{stem}.overlay.png"),
-            None => format!("{}.overlay.png", f.frame),
-        };
-        let overlay = out.join("overlays").join(&rel_overlay);
+    for (k, f) in result.frames.iter().enumerate() {
         let (status, detail) = match &f.outcome {
             Outcome::Ok { .. } => ("<span class=\"ok\">ok</span>", String::new()),
             Outcome::Failed { error } => {
                 ("<span class=\"bad\">failed</span>", esc(&error.to_string()))
             }
         };
-        let thumb = if overlay.is_file() {
-            let rel = format!("../overlays/{rel_overlay}");
-            format!(
+        // The page is in <out>/report, the overlays in <out>/overlays.
+        let thumb = match result.overlays.get(k).and_then(Option::as_ref) {
+            Some(rel) => format!(
                 "<a href=\"{r}\"><img class=\"thumb\" src=\"{r}\" alt=\"overlay\"></a> ",
-                r = esc(&rel)
-            )
-        } else {
-            String::new()
+                r = esc(&format!("../{rel}"))
+            ),
+            None => String::new(),
         };
         let _ = write!(
             h,
@@ -280,9 +317,6 @@ pub fn write_report(
             esc(&f.frame)
         );
     }
-    h.push_str("</table></body></html>\n");
-    create_dir(&dir)?;
-    let path = dir.join("index.html");
-    write_atomic(&path, h.as_bytes())?;
-    Ok(path)
+    h.push_str("</table>");
+    h
 }

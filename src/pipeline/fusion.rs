@@ -1,0 +1,57 @@
+//! Stage 3: each line's frames and laser readings fused into steps (for
+//! steps.csv and people) and frames' series (for the identification).
+
+use super::measure::{MagnificationUsed, Measured};
+use crate::campaign::Campaign;
+use crate::fuse::{FuseSetup, StepRecord, fuse, relative_steps};
+use crate::identify::RelativeStep;
+use crate::identify::relative::Series;
+use crate::ruler::batch::Outcome;
+
+/// The fused campaign.
+pub(super) struct Fused {
+    /// Every line's steps, in line order.
+    pub steps: Vec<StepRecord>,
+    /// The frames' series the identification uses.
+    pub series: Vec<Series>,
+    /// The used steps as the identification's relative steps, in the
+    /// order of `steps`.
+    pub relative: Vec<RelativeStep>,
+}
+
+/// Fuses every line at the campaign's magnification.
+pub(super) fn fuse_lines(
+    campaign: &Campaign,
+    measured: &Measured,
+    magnification: &MagnificationUsed,
+    free_trends: bool,
+) -> Fused {
+    let setup = FuseSetup {
+        robot: &campaign.robot,
+        camera: &campaign.camera,
+        ruler: &campaign.ruler,
+        head: &campaign.manifest.head,
+        magnification: magnification.value,
+        free_trends,
+    };
+    let mut steps = Vec::new();
+    let mut series = Vec::new();
+    for (line, range) in campaign.lines.iter().zip(&measured.per_line) {
+        let frames: Vec<_> = measured.frames[range.clone()]
+            .iter()
+            .map(|r| match &r.outcome {
+                Outcome::Ok { measurement } => Ok(measurement.as_ref()),
+                Outcome::Failed { error } => Err(error),
+            })
+            .collect();
+        let (line_steps, line_series) = fuse(&setup, line, &frames);
+        series.extend(line_series);
+        steps.extend(line_steps);
+    }
+    let relative = relative_steps(&steps);
+    Fused {
+        steps,
+        series,
+        relative,
+    }
+}

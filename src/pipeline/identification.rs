@@ -1,0 +1,257 @@
+//! Stages 4 and 5: the DH errors identified from the frames' series, and
+//! the calibrated model judged against the measurements once, for the
+//! summary and the report.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use super::fusion::Fused;
+use super::{RunError, RunOptions};
+use crate::campaign::Campaign;
+use crate::identify::relative::{SeriesProblem, typical_errors};
+use crate::identify::{
+    ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
+    RelativeProblem, RelativeStep, identifiability, iterate,
+};
+use crate::robot::{ParamSet, Robot};
+use crate::stats::rms3;
+
+/// One identified parameter.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct IdentifiedParameter {
+    /// Name.
+    pub name: String,
+    /// Nominal value (rad or m).
+    pub nominal: f64,
+    /// Identified error (rad or m).
+    pub error: f64,
+    /// 1σ of the estimate (rad or m).
+    pub sigma: f64,
+    /// Identifiability 0..1.
+    pub identifiability: f64,
+    /// Determined alone.
+    pub identifiable: bool,
+}
+
+/// Everything `identified.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Identified {
+    /// Per parameter.
+    pub parameters: Vec<IdentifiedParameter>,
+    /// The identification's report (rank, combinations, O1–O5, σ).
+    pub identifiability: Identifiability,
+    /// The iteration.
+    pub iteration: IterateReport,
+}
+
+/// The iteration settings of a campaign identification.
+pub fn iterate_options(rule: &RankRule, set: &ParamSet) -> IterateOptions {
+    IterateOptions {
+        rank_rule: rule.clone(),
+        scaling: ColumnScaling::Given(typical_errors(set)),
+        fit_tolerance: 0.0,
+        step_tolerance: 1e-11,
+        max_iterations: 10,
+        divergence_factor: 1e3,
+    }
+}
+
+/// The two measured points of the head: the camera point (x, y) and the
+/// laser point (z), flange frame (m).
+pub fn head_points(c: &Campaign) -> Vec<Vector3<f64>> {
+    crate::campaign::default_points(&c.manifest.head)
+}
+
+/// Residuals measured − predicted by `robot` per step, x, y, z (µm).
+pub fn residuals_um(
+    robot: &Robot,
+    set: &ParamSet,
+    points: &[Vector3<f64>],
+    steps: &[RelativeStep],
+) -> Result<Vec<[Option<f64>; 3]>, IdentifyError> {
+    let problem = RelativeProblem {
+        nominal: robot,
+        set,
+        points_m: points.to_vec(),
+        steps,
+    };
+    let pred = problem.predicted(robot)?;
+    let mut out = Vec::new();
+    let mut i = 0;
+    for s in steps {
+        let mut r = [None; 3];
+        for row in &s.rows {
+            r[row.component.index()] = Some(1e6 * (row.measured_m - pred[i]));
+            i += 1;
+        }
+        out.push(r);
+    }
+    Ok(out)
+}
+
+/// The identification of a campaign.
+pub(super) struct Identification {
+    /// What identified.json holds.
+    pub identified: Identified,
+    /// Nominal + identified errors.
+    pub calibrated: Robot,
+    /// The parameters identified (the geometric set).
+    pub set: ParamSet,
+    /// The head's measured points (m, flange frame).
+    pub points: Vec<Vector3<f64>>,
+    /// Rows of the identification.
+    pub rows: usize,
+}
+
+/// Identifies the geometric DH errors from the frames' series (offsets,
+/// and drifts where free, eliminated per line).
+pub(super) fn identify(
+    campaign: &Campaign,
+    fused: &Fused,
+    options: &RunOptions,
+) -> Result<Identification, RunError> {
+    if fused.relative.is_empty() {
+        return Err(RunError::NoSteps(format!(
+            "{} steps, none measured",
+            fused.steps.len()
+        )));
+    }
+    let set = ParamSet::geometric(&campaign.robot);
+    let points = head_points(campaign);
+    // The frames, not the steps: two steps share a frame, so their errors
+    // are correlated; each frame's are its own.
+    let problem = SeriesProblem {
+        nominal: &campaign.robot,
+        set: &set,
+        points_m: points.clone(),
+        series: &fused.series,
+    };
+    let iopts = iterate_options(&options.rank_rule, &set);
+    let report = iterate(&vec![0.0; set.len()], |d| problem.factor(d), &iopts)?;
+    let factor = problem.factor(&report.estimate)?;
+    let names = set.names();
+    let ident = identifiability(
+        &factor,
+        &names,
+        &options.rank_rule,
+        &iopts.scaling,
+        Some(1.0),
+    )?;
+    let calibrated = problem.robot_at(&report.estimate)?;
+    let nominal_values = campaign.robot.values(&set).map_err(IdentifyError::from)?;
+    let parameters = names
+        .iter()
+        .zip(nominal_values.iter().zip(&report.estimate))
+        .zip(&ident.per_parameter)
+        .map(|((name, (nominal, error)), p)| IdentifiedParameter {
+            name: name.clone(),
+            nominal: *nominal,
+            error: *error,
+            sigma: p.std,
+            identifiability: p.identifiability,
+            identifiable: p.identifiable,
+        })
+        .collect();
+    Ok(Identification {
+        identified: Identified {
+            parameters,
+            identifiability: ident,
+            iteration: report,
+        },
+        calibrated,
+        rows: factor.rows(),
+        set,
+        points,
+    })
+}
+
+/// One used step's relative errors (µm), x, y, z; `None` where the
+/// component was not used.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StepErrors {
+    /// Step number k (frames k → k+1).
+    pub step: usize,
+    /// Measured − nominal model's move (µm).
+    pub before_um: [Option<f64>; 3],
+    /// Measured − calibrated model's move (µm).
+    pub after_um: [Option<f64>; 3],
+}
+
+/// One line's used steps, before and after calibration.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LineErrors {
+    /// Line name.
+    pub line: String,
+    /// Its used steps, in step order.
+    pub steps: Vec<StepErrors>,
+}
+
+/// The calibrated model against the measurements.
+pub(super) struct Evaluation {
+    /// RMS of measured − nominal per step, x, y, z (µm).
+    pub rms_before_um: [f64; 3],
+    /// RMS of measured − calibrated per step, x, y, z (µm).
+    pub rms_after_um: [f64; 3],
+    /// With free drifts: RMS of the frames' residuals, each line's
+    /// offsets and drift removed, x, y, z (µm).
+    pub rms_after_frames_um: Option<[f64; 3]>,
+    /// Per campaign line, in its order.
+    pub lines: Vec<LineErrors>,
+}
+
+/// The residuals of every used step before and after calibration, per
+/// line and as RMS.
+pub(super) fn evaluate(
+    campaign: &Campaign,
+    fused: &Fused,
+    id: &Identification,
+    free_trends: bool,
+) -> Result<Evaluation, RunError> {
+    let used: Vec<_> = fused.steps.iter().filter(|s| s.used()).collect();
+    // One residual per used step, in the same order (relative_steps keeps
+    // the used steps in order).
+    let after = residuals_um(&id.calibrated, &id.set, &id.points, &fused.relative)?;
+    let lines = campaign
+        .lines
+        .iter()
+        .map(|l| LineErrors {
+            line: l.spec.name.clone(),
+            steps: used
+                .iter()
+                .zip(&after)
+                .filter(|(s, _)| s.line == l.spec.name)
+                .map(|(s, a)| StepErrors {
+                    step: s.step,
+                    before_um: s.error_um,
+                    after_um: *a,
+                })
+                .collect(),
+        })
+        .collect();
+    // With each line's drift free the steps keep the ruler's yaw and the
+    // flat's slope, which the robot model does not carry: the frames'
+    // residuals with each line's offsets and drift removed say how well it
+    // fits.
+    let rms_after_frames_um = if free_trends {
+        let problem = SeriesProblem {
+            nominal: &campaign.robot,
+            set: &id.set,
+            points_m: id.points.clone(),
+            series: &fused.series,
+        };
+        let res = problem.residuals(&id.calibrated)?;
+        Some(rms3(res.into_iter().map(|(c, x)| {
+            let mut v = [None; 3];
+            v[c.index()] = Some(x * 1e6);
+            v
+        })))
+    } else {
+        None
+    };
+    Ok(Evaluation {
+        rms_before_um: rms3(used.iter().map(|s| s.error_um)),
+        rms_after_um: rms3(after.into_iter()),
+        rms_after_frames_um,
+        lines,
+    })
+}

@@ -1,0 +1,206 @@
+//! The whole job on a campaign, as [`run`] calls its stages (one file
+//! each):
+//!
+//! 1. measure every line's frames (`measure.rs`);
+//! 2. the lens's magnification from the frames' mark spacing (`measure.rs`);
+//! 3. fuse each line into steps and frames' series (`fusion.rs`);
+//! 4. identify the DH errors from the series, and
+//! 5. compute the calibrated model's residuals once, for the summary and
+//!    the report (`identification.rs`);
+//! 6. write frames.csv and steps.csv (after stage 3, so they exist even
+//!    when nothing can be identified), identified.json and
+//!    calibrated_robot.toml, each atomically (`outputs.rs`);
+//! 7. summarise (`summary.rs`);
+//! 8. write `report/index.html` with its plots.
+//!
+//! Module order: the stages use only the modules before this one in the
+//! crate's order, and the report comes after it. The one call forward is
+//! stage 8, into [`crate::report::html::write_report`], which formats this
+//! module's results and computes nothing itself (no kinematics, no
+//! residuals): the data it shows are in [`RunResult`].
+
+mod fusion;
+mod identification;
+mod measure;
+mod outputs;
+mod summary;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub use identification::{
+    Identified, IdentifiedParameter, LineErrors, StepErrors, head_points, iterate_options,
+    residuals_um,
+};
+pub use outputs::steps_csv;
+pub use summary::{
+    ExcludedStep, FailedFrame, LineLogCheck, LogVerdict, RunSummary, StageTimes,
+    magnification_sigma_text, summary_text,
+};
+
+use crate::campaign::Campaign;
+use crate::fuse::StepRecord;
+use crate::identify::relative::{NOISE_RULE, Series};
+use crate::identify::{IdentifyError, RankRule};
+use crate::io::{WriteError, create_dir};
+use crate::report::html::{ReportError, write_report};
+use crate::robot::Robot;
+use crate::ruler::batch::FrameResult;
+
+/// Why a run stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Output could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The identification failed.
+    #[error("identification: {0}")]
+    Identify(#[from] IdentifyError),
+    /// Nothing left to identify from.
+    #[error("no usable steps: {0}")]
+    NoSteps(String),
+    /// The report could not be made (every other output is written).
+    #[error(transparent)]
+    Report(#[from] ReportError),
+}
+
+/// Everything a run produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// Per frame, named `<line>/<file>`.
+    pub frames: Vec<FrameResult>,
+    /// `overlays[i]` is `frames[i]`'s overlay, relative to the output
+    /// folder (`/` separated), when there is one.
+    pub overlays: Vec<Option<String>>,
+    /// Per step.
+    pub steps: Vec<StepRecord>,
+    /// The frames' series the identification used.
+    pub series: Vec<Series>,
+    /// The identification.
+    pub identified: Identified,
+    /// The calibrated robot (nominal + identified errors).
+    pub calibrated: Robot,
+    /// Per campaign line, its used steps' errors before and after
+    /// calibration (what the report plots).
+    pub line_errors: Vec<LineErrors>,
+    /// The summary.
+    pub summary: RunSummary,
+    /// The report page, `<out>/report/index.html`.
+    pub report: PathBuf,
+}
+
+/// Options of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Overlays into `<out>/overlays` when set.
+    pub overlays: bool,
+    /// Progress bar.
+    pub progress: bool,
+    /// Rank rule of the identification, on columns scaled by
+    /// [`typical_errors`](crate::identify::relative::typical_errors).
+    pub rank_rule: RankRule,
+    /// Leave each line's drift across the ruler and in z free (the ruler's
+    /// yaw on the plate, the flat's slope): see
+    /// [`FuseSetup::free_trends`](crate::fuse::FuseSetup::free_trends).
+    pub free_trends: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            overlays: false,
+            progress: false,
+            rank_rule: NOISE_RULE,
+            free_trends: false,
+        }
+    }
+}
+
+/// Wall time between successive calls (s).
+struct Lap(Instant);
+
+impl Lap {
+    fn start() -> Lap {
+        Lap(Instant::now())
+    }
+
+    /// Seconds since the previous lap (or the start).
+    fn next(&mut self) -> f64 {
+        let now = Instant::now();
+        let s = (now - self.0).as_secs_f64();
+        self.0 = now;
+        s
+    }
+}
+
+/// Runs the whole job and writes the outputs into `out`: frames.csv,
+/// steps.csv, identified.json, calibrated_robot.toml and
+/// `report/index.html` with its plots.
+///
+/// ```
+/// use straightedge::{campaign, design, pipeline, synth};
+///
+/// // The short design with one step a line, to keep the example quick.
+/// let mut d = design::short_design();
+/// for line in &mut d.lines {
+///     line.steps = 1;
+/// }
+/// let dir = tempfile::tempdir()?;
+/// let options = synth::campaign::SynthOptions {
+///     seed: 1,
+///     ..Default::default()
+/// };
+/// synth::campaign::synthesize(&dir.path().join("campaign"), &d, &options)?;
+/// let c = campaign::load(&dir.path().join("campaign/manifest.toml"))?;
+/// let out = dir.path().join("results");
+/// let r = pipeline::run(&c, &out, &pipeline::RunOptions::default())?;
+/// assert_eq!(r.report, out.join("report/index.html"));
+/// assert!(r.report.is_file());
+/// assert!(r.summary.frames_failed.is_empty());
+/// assert!(r.summary.rank > 0 && r.summary.rank < r.summary.unknowns);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunResult, RunError> {
+    create_dir(out)?;
+    let mut lap = Lap::start();
+    let mut times = StageTimes::default();
+    let measured = measure::measure_lines(campaign, out, options)?;
+    times.measure_s = lap.next();
+    let magnification = measure::magnification(campaign, &measured);
+    let fused = fusion::fuse_lines(campaign, &measured, &magnification, options.free_trends);
+    times.fuse_s = lap.next();
+    outputs::write_measurements(out, &measured.frames, &fused.steps)?;
+    times.write_s = lap.next();
+    let identification = identification::identify(campaign, &fused, options)?;
+    let evaluation =
+        identification::evaluate(campaign, &fused, &identification, options.free_trends)?;
+    times.identify_s = lap.next();
+    outputs::write_identification(campaign, out, &identification)?;
+    times.write_s += lap.next();
+    let mut summary = summary::summarise(&summary::StageOutputs {
+        campaign,
+        measured: &measured,
+        magnification: &magnification,
+        fused: &fused,
+        identification: &identification,
+        evaluation: &evaluation,
+        free_trends: options.free_trends,
+    });
+    summary.times = times;
+    let mut result = RunResult {
+        frames: measured.frames,
+        overlays: measured.overlays,
+        steps: fused.steps,
+        series: fused.series,
+        identified: identification.identified,
+        calibrated: identification.calibrated,
+        line_errors: evaluation.lines,
+        summary,
+        report: crate::report::html::index_path(out),
+    };
+    // Only the report from here on: the summary is not a stage.
+    lap.next();
+    result.report = write_report(campaign, &result, out)?;
+    result.summary.times.report_s = lap.next();
+    Ok(result)
+}

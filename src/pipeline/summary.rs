@@ -1,0 +1,328 @@
+//! The run's summary: typed figures for files and callers, and its text
+//! for people ([`summary_text`]).
+
+use serde::{Deserialize, Serialize};
+
+use super::fusion::Fused;
+use super::identification::{Evaluation, Identification};
+use super::measure::{MagnificationUsed, Measured};
+use crate::campaign::Campaign;
+use crate::campaign::controller::{LogCheck, check_log};
+use crate::fuse::Exclusion;
+use crate::identify::Termination;
+use crate::ruler::FrameError;
+use crate::ruler::batch::Outcome;
+
+/// Tolerances of the controller-log check: logged against computed TCP
+/// position (mm) and orientation (deg).
+const LOG_TOLERANCE_MM: f64 = 0.01;
+const LOG_TOLERANCE_DEG: f64 = 0.001;
+
+/// A frame that could not be measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FailedFrame {
+    /// `<line>/<file>`.
+    pub frame: String,
+    /// Why.
+    pub error: FrameError,
+}
+
+/// One reason a step (or a component of it) is not used.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExcludedStep {
+    /// Line name.
+    pub line: String,
+    /// Step number k (frames k → k+1).
+    pub step: usize,
+    /// Why.
+    pub exclusion: Exclusion,
+}
+
+/// What the check of a line's controller log found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum LogVerdict {
+    /// Compared with nominal forward kinematics (agreeing or not: see
+    /// [`LogCheck::consistent`]).
+    Checked(LogCheck),
+    /// The log could not be compared.
+    NotChecked {
+        /// The controller module's error message.
+        error: String,
+    },
+}
+
+impl std::fmt::Display for LogVerdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LogVerdict::Checked(c) => f.write_str(&c.message),
+            LogVerdict::NotChecked { error } => f.write_str(error),
+        }
+    }
+}
+
+/// One line's controller log against nominal forward kinematics of its
+/// axis angles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LineLogCheck {
+    /// Line name.
+    pub line: String,
+    /// What the check found.
+    pub verdict: LogVerdict,
+}
+
+/// Wall time of the run's stages (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Frames: decode and measure (s).
+    pub measure_s: f64,
+    /// The magnification and the fusion of the steps (s).
+    pub fuse_s: f64,
+    /// The identification and its residuals (s).
+    pub identify_s: f64,
+    /// frames.csv, steps.csv, identified.json, calibrated_robot.toml (s).
+    pub write_s: f64,
+    /// The HTML report with its plots (s).
+    pub report_s: f64,
+}
+
+/// The run's summary.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Frames measured.
+    pub frames_measured: usize,
+    /// Frames that failed, with why.
+    pub frames_failed: Vec<FailedFrame>,
+    /// Steps used (any component).
+    pub steps_used: usize,
+    /// Every reason a step or a component was not used.
+    pub steps_excluded: Vec<ExcludedStep>,
+    /// Magnification measured over the campaign (the nominal one when no
+    /// frame measured it: `magnification_measured` false).
+    pub magnification: f64,
+    /// Whether `magnification` was measured.
+    pub magnification_measured: bool,
+    /// 1σ of the measured magnification (the median's standard error over
+    /// the frames; `None` when not measured or the frames do not tell).
+    #[serde(default)]
+    pub magnification_sigma: Option<f64>,
+    /// Frames whose mark spacing gave the magnification.
+    #[serde(default)]
+    pub magnification_frames: usize,
+    /// Whether each line's drift across the ruler and in z was left free.
+    #[serde(default)]
+    pub free_trends: bool,
+    /// Rows of the identification.
+    pub rows: usize,
+    /// Rank reached.
+    pub rank: usize,
+    /// Unknowns.
+    pub unknowns: usize,
+    /// Why the iteration stopped.
+    pub termination: Termination,
+    /// Iterations.
+    pub iterations: usize,
+    /// RMS of the relative errors x, y, z before calibration (µm).
+    pub rms_before_um: [f64; 3],
+    /// RMS of measured − calibrated prediction, x, y, z (µm).
+    pub rms_after_um: [f64; 3],
+    /// With free drifts: RMS of the frames' residuals after calibration,
+    /// each line's offsets and drift removed, x, y, z (µm).
+    #[serde(default)]
+    pub rms_after_frames_um: Option<[f64; 3]>,
+    /// Named combinations the campaign cannot see.
+    pub not_identifiable: Vec<String>,
+    /// Per line: does the controller log agree with nominal forward
+    /// kinematics of its axis angles?
+    pub log_checks: Vec<LineLogCheck>,
+    /// Wall time of the stages.
+    pub times: StageTimes,
+}
+
+/// What the stages produced, for the summary.
+pub(super) struct StageOutputs<'a> {
+    /// The campaign run.
+    pub campaign: &'a Campaign,
+    /// Stage 1.
+    pub measured: &'a Measured,
+    /// Stage 2.
+    pub magnification: &'a MagnificationUsed,
+    /// Stage 3.
+    pub fused: &'a Fused,
+    /// Stage 4.
+    pub identification: &'a Identification,
+    /// Stage 5.
+    pub evaluation: &'a Evaluation,
+    /// Whether each line's drift was free.
+    pub free_trends: bool,
+}
+
+/// The summary of the stages' outputs (times still zero: the caller
+/// fills them in as the stages finish).
+pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
+    let id = &o.identification.identified;
+    let m = o.magnification.measured;
+    RunSummary {
+        frames_measured: o.measured.measurements().len(),
+        frames_failed: o
+            .measured
+            .frames
+            .iter()
+            .filter_map(|f| match &f.outcome {
+                Outcome::Failed { error } => Some(FailedFrame {
+                    frame: f.frame.clone(),
+                    error: error.clone(),
+                }),
+                Outcome::Ok { .. } => None,
+            })
+            .collect(),
+        steps_used: o.fused.relative.len(),
+        steps_excluded: o
+            .fused
+            .steps
+            .iter()
+            .flat_map(|s| {
+                s.excluded.iter().map(|e| ExcludedStep {
+                    line: s.line.clone(),
+                    step: s.step,
+                    exclusion: e.clone(),
+                })
+            })
+            .collect(),
+        magnification: o.magnification.value,
+        magnification_measured: m.is_some(),
+        magnification_sigma: m.and_then(|m| m.sigma),
+        magnification_frames: m.map_or(0, |m| m.frames),
+        free_trends: o.free_trends,
+        rows: o.identification.rows,
+        rank: id.identifiability.rank,
+        unknowns: o.identification.set.len(),
+        termination: id.iteration.termination,
+        iterations: id.iteration.iterations.len(),
+        rms_before_um: o.evaluation.rms_before_um,
+        rms_after_um: o.evaluation.rms_after_um,
+        rms_after_frames_um: o.evaluation.rms_after_frames_um,
+        not_identifiable: id
+            .identifiability
+            .null_space
+            .iter()
+            .map(|c| c.text.clone())
+            .collect(),
+        log_checks: check_logs(o.campaign),
+        times: StageTimes::default(),
+    }
+}
+
+/// Every line's controller log against nominal forward kinematics.
+fn check_logs(campaign: &Campaign) -> Vec<LineLogCheck> {
+    campaign
+        .lines
+        .iter()
+        .map(|l| LineLogCheck {
+            line: l.spec.name.clone(),
+            verdict: match check_log(
+                &campaign.robot,
+                &l.controller,
+                LOG_TOLERANCE_MM,
+                LOG_TOLERANCE_DEG,
+            ) {
+                Ok(c) => LogVerdict::Checked(c),
+                Err(e) => LogVerdict::NotChecked {
+                    error: e.to_string(),
+                },
+            },
+        })
+        .collect()
+}
+
+/// `± σ (1σ)` of the magnification, or that it is unknown.
+pub fn magnification_sigma_text(sigma: Option<f64>) -> String {
+    match sigma {
+        Some(s) => format!("± {s:.5} (1σ)"),
+        None => "(σ unknown: too few frames, or no spread among them)".into(),
+    }
+}
+
+/// The summary for people.
+pub fn summary_text(s: &RunSummary) -> String {
+    let mut t = inputs_text(s);
+    t.push_str(&identification_text(s));
+    t
+}
+
+/// Frames, steps, controller logs, magnification and times.
+fn inputs_text(s: &RunSummary) -> String {
+    let mut t = format!(
+        "frames: {} measured, {} failed\n",
+        s.frames_measured,
+        s.frames_failed.len()
+    );
+    for f in &s.frames_failed {
+        t.push_str(&format!("  failed {}: {}\n", f.frame, f.error));
+    }
+    t.push_str(&format!(
+        "steps: {} used; {} exclusions\n",
+        s.steps_used,
+        s.steps_excluded.len()
+    ));
+    for e in s.steps_excluded.iter().take(10) {
+        t.push_str(&format!("  {} step {}: {}\n", e.line, e.step, e.exclusion));
+    }
+    for c in &s.log_checks {
+        t.push_str(&format!("controller log {}: {}\n", c.line, c.verdict));
+    }
+    if s.magnification_measured {
+        t.push_str(&format!(
+            "magnification measured: {:.5} {} ({} frames)\n",
+            s.magnification,
+            magnification_sigma_text(s.magnification_sigma),
+            s.magnification_frames
+        ));
+    } else {
+        t.push_str(&format!(
+            "magnification NOT measured (no frame saw two marks): nominal {:.5} used\n",
+            s.magnification
+        ));
+    }
+    t.push_str(&format!(
+        "time: frames {:.2} s, fusion {:.3} s, identification {:.3} s\n",
+        s.times.measure_s, s.times.fuse_s, s.times.identify_s
+    ));
+    t
+}
+
+/// The identification: rank, RMS before and after, what it cannot see.
+fn identification_text(s: &RunSummary) -> String {
+    let mut t = format!(
+        "identification: {} rows, rank {} of {} unknowns, {} iterations ({}){}\n",
+        s.rows,
+        s.rank,
+        s.unknowns,
+        s.iterations,
+        s.termination.describe(),
+        if s.free_trends {
+            "; each line's offsets and its drift across the ruler and in z free"
+        } else {
+            "; each line's offsets free"
+        }
+    );
+    let (b, a) = (s.rms_before_um, s.rms_after_um);
+    t.push_str(&format!(
+        "relative error RMS x/y/z: before {:.3} / {:.3} / {:.3} µm, after {:.3} / {:.3} / {:.3} µm\n",
+        b[0], b[1], b[2], a[0], a[1], a[2]
+    ));
+    if let Some(f) = s.rms_after_frames_um {
+        t.push_str(&format!(
+            "the steps keep each line's drift (ruler yaw, flat slope); per frame with each line's offsets and drift removed, after: {:.3} / {:.3} / {:.3} µm\n",
+            f[0], f[1], f[2]
+        ));
+    }
+    t.push_str(&format!(
+        "not identifiable from this campaign ({} combinations):\n",
+        s.not_identifiable.len()
+    ));
+    for c in &s.not_identifiable {
+        t.push_str(&format!("  {c}\n"));
+    }
+    t
+}
