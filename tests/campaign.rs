@@ -5,7 +5,7 @@
 use straightedge::campaign::{self, CampaignError};
 use straightedge::design::short_design;
 use straightedge::fuse::{Exclusion, ViewProblem};
-use straightedge::pipeline::{RunOptions, residuals_um, run};
+use straightedge::pipeline::{RunOptions, residuals_um, run, summary_text};
 use straightedge::synth::campaign::{SynthOptions, synthesize};
 
 fn rms(v: &[f64]) -> f64 {
@@ -85,6 +85,15 @@ fn synthetic_campaign_end_to_end() {
     for f in ["frames.csv", "steps.csv", "identified.json"] {
         assert!(out.join(f).is_file(), "{f} written");
     }
+    // The library's run writes the report too, and says where and how long.
+    assert_eq!(r.report, out.join("report/index.html"));
+    assert!(r.report.is_file());
+    assert!(r.summary.times.report_s > 0.0 && r.summary.times.measure_s > 0.0);
+    // The summary reads back from its JSON (to the last digit serde_json
+    // keeps: compared as text).
+    let json = serde_json::to_string(&r.summary).unwrap();
+    let back: straightedge::pipeline::RunSummary = serde_json::from_str(&json).unwrap();
+    assert_eq!(summary_text(&back), summary_text(&r.summary));
     assert!(
         r.summary.frames_failed.is_empty(),
         "{:?}",
@@ -146,6 +155,15 @@ fn synthetic_campaign_end_to_end() {
     let steps = straightedge::fuse::relative_steps(&r.steps);
     let points = straightedge::pipeline::head_points(&c);
     let res = residuals_um(&back, &set, &points, &steps).unwrap();
+    // The per-line errors the report plots are the calibrated model's
+    // residuals of the used steps, line by line.
+    let own = residuals_um(&r.calibrated, &set, &points, &steps).unwrap();
+    let plotted: Vec<_> = r.line_errors.iter().flat_map(|l| &l.steps).collect();
+    assert_eq!(r.line_errors.len(), c.lines.len());
+    assert_eq!(plotted.len(), own.len());
+    for (p, o) in plotted.iter().zip(&own) {
+        assert_eq!(p.after_um, *o, "step {}", p.step);
+    }
     for (c, limit) in [
         (0, 3.0 * rx.max(0.02)),
         (1, 3.0 * ry.max(0.02)),
@@ -291,6 +309,10 @@ fn a_failed_frame_excludes_its_steps_and_is_listed() {
     let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
     assert_eq!(r.summary.frames_failed.len(), 1);
     assert_eq!(r.summary.frames_failed[0].frame, "y1/frame_0002.png");
+    let json = serde_json::to_string(&r.summary).unwrap();
+    let back: straightedge::pipeline::RunSummary = serde_json::from_str(&json).unwrap();
+    assert_eq!(back.frames_failed, r.summary.frames_failed);
+    assert_eq!(back.steps_excluded, r.summary.steps_excluded);
     for s in &r.steps {
         let touches = s.step == 1 || s.step == 2;
         assert_eq!(s.error_um[0].is_none(), touches, "step {}", s.step);
