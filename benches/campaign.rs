@@ -7,7 +7,6 @@ use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use straightedge::campaign;
 use straightedge::design::paper_design;
 use straightedge::pipeline::{RunOptions, run};
-use straightedge::report::html::write_report;
 use straightedge::synth::campaign::{SynthOptions, synthesize};
 
 fn demo() {
@@ -20,8 +19,7 @@ fn demo() {
     .unwrap();
     let c = campaign::load(&dir.path().join("campaign/manifest.toml")).unwrap();
     let out = dir.path().join("results");
-    let r = run(&c, &out, &RunOptions::default()).unwrap();
-    write_report(&c, &r, &out).unwrap();
+    run(&c, &out, &RunOptions::default()).unwrap();
 }
 
 fn bench(c: &mut Criterion) {

@@ -191,13 +191,11 @@ fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
         ..Default::default()
     };
     let result = pipeline::run(&c, &a.out, &options)?;
-    let t_report = std::time::Instant::now();
-    let report = straightedge::report::html::write_report(&c, &result, &a.out)?;
-    let report_s = t_report.elapsed().as_secs_f64();
+    let (report, report_s) = (&result.report, result.summary.times.report_s);
     say!("{}", pipeline::summary_text(&result.summary));
     say!(
         "wrote frames.csv, steps.csv, identified.json, calibrated_robot.toml and {} (with its plots, {report_s:.2} s) to {}\n",
-        report.strip_prefix(&a.out).unwrap_or(&report).display(),
+        report.strip_prefix(&a.out).unwrap_or(report).display(),
         a.out.display()
     );
     write_json(a.json.as_deref(), &result.summary)?;
