@@ -20,16 +20,23 @@ pub struct Levels {
     pub p1_p99: [f64; 2],
 }
 
+/// The histogram is taken on every this-many-th row: over 100 000 pixels,
+/// plenty for the statistics; whole rows, so that a pattern of alternating
+/// columns is not mistaken for a blank frame.
+const LEVEL_ROW_STEP: usize = 4;
+
+/// Percentiles of the grey-level range ([`Levels::p1_p99`]): the spread
+/// without the few hot or dead pixels and specks at the extremes.
+const RANGE_PERCENTILES: [f64; 2] = [0.01, 0.99];
+
 /// Otsu's two-class split of the histogram and the class medians, from
-/// every fourth row (over 100 000 pixels: plenty for the statistics; whole
-/// rows, so that a pattern of alternating columns is not mistaken for a
-/// blank frame).
+/// every fourth row (`LEVEL_ROW_STEP`).
 pub fn levels(img: &GrayImage) -> Levels {
     // Four partial histograms: neighbouring pixels mostly share a bin, and
     // one histogram would make every increment wait for the previous one.
     let mut parts = [[0u64; 256]; 4];
     let w = img.width() as usize;
-    for row in img.as_raw().chunks(w.max(1)).step_by(4) {
+    for row in img.as_raw().chunks(w.max(1)).step_by(LEVEL_ROW_STEP) {
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
             parts[0][q[0] as usize] += 1;
@@ -83,7 +90,10 @@ pub fn levels(img: &GrayImage) -> Levels {
         dark_dn: percentile(0, thr, 0.5),
         bright_dn: percentile((thr + 1).min(255), 255, 0.5),
         saturated: hist[255] as f64 / total_f,
-        p1_p99: [percentile(0, 255, 0.01), percentile(0, 255, 0.99)],
+        p1_p99: [
+            percentile(0, 255, RANGE_PERCENTILES[0]),
+            percentile(0, 255, RANGE_PERCENTILES[1]),
+        ],
     }
 }
 
@@ -121,8 +131,84 @@ pub struct CoarseEdge {
     pub concentration: f64,
 }
 
-/// Spacing of the coarse gradient lattice (px): one sample per GRID² px.
+impl CoarseEdge {
+    /// Unit direction along the edge, the ruler on its +90° side.
+    pub(crate) fn along(&self) -> [f64; 2] {
+        [self.normal[1], -self.normal[0]]
+    }
+
+    /// The edge's point nearest the origin (µm).
+    pub(crate) fn base(&self) -> [f64; 2] {
+        [
+            self.offset_um * self.normal[0],
+            self.offset_um * self.normal[1],
+        ]
+    }
+}
+
+/// Spacing of the coarse gradient lattice (px): one sample per GRID² px,
+/// some 12 000 samples in a 752 × 582 frame, while an edge across the view
+/// still crosses over a hundred cells.
 const GRID: usize = 6;
+
+/// Gradient magnitude (DN per pixel) a lattice sample needs, as a fraction
+/// of the contrast: a blurred edge's peak gradient, A/(σ√2π), is twice
+/// that even at σ = 2.5 px, while flat ruler and background, noise
+/// included, stay far below.
+const GRADIENT_FRACTION: f64 = 0.08;
+
+/// Fewest strong lattice gradients for an edge search: fewer is a blank or
+/// nearly blank frame.
+const MIN_GRADIENTS: usize = 20;
+
+/// Bins of the gradient-orientation histogram: 1° each.
+const ORIENTATION_BINS: usize = 360;
+
+/// The orientation histogram is smoothed over ±this many bins (±3°): the
+/// gradients of one blurred, noisy edge scatter by a few degrees.
+const ORIENTATION_SMOOTH_BINS: usize = 3;
+
+/// The edge normal is refined as the mean direction of the gradients within
+/// this angle of the histogram's peak (deg): the peak's own spread.
+const REFINE_CONE_DEG: f64 = 8.0;
+
+/// Gradients whose direction is within acos(0.97) ≈ 14° of the normal
+/// count towards the edge offset: the refined normal is good to a degree
+/// or two, a mark's end is 90° off.
+const ALONG_NORMAL_COS: f64 = 0.97;
+
+/// Bin width of the offset histogram (µm): about half a pixel.
+const OFFSET_BIN_UM: f64 = 2.0;
+
+/// The offset histogram is smoothed over ±this many bins (±4 µm): the
+/// jittered lattice samples a blurred edge within a pixel or two of it.
+const OFFSET_SMOOTH_BINS: usize = 2;
+
+/// Samples within this distance of the offset peak (µm) are on the edge
+/// and give its line: about two pixels, where the lattice meets a blurred
+/// edge's gradient.
+const ON_EDGE_UM: f64 = 8.0;
+
+/// Fewest samples on the edge for their principal axis to replace the
+/// gradients' mean direction.
+const MIN_LINE_SAMPLES: usize = 5;
+
+/// The samples on the edge must spread along their principal axis with this
+/// many times the variance across it to count as a line (a 10:1 ratio of
+/// extents): a blob of samples gives no direction.
+const MIN_ELONGATION: f64 = 100.0;
+
+/// A strong gradient of the lattice: position (µm), unit direction and
+/// magnitude (DN/µm).
+struct Gradient {
+    p: [f64; 2],
+    g: [f64; 2],
+    m: f64,
+}
+
+/// A gradient along the edge normal: its offset `n·p` (µm), magnitude and
+/// position (µm).
+type Offset = (f64, f64, [f64; 2]);
 
 /// Finds the edge: the dominant gradient direction whose opposite is weak
 /// (mark sides come in opposite pairs, the edge does not), then the offset
@@ -130,14 +216,45 @@ const GRID: usize = 6;
 pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge> {
     let contrast = lv.bright_dn - lv.dark_dn;
     let [pw, ph] = camera.pixel_um();
+    let grads = lattice_gradients(img, camera, contrast);
+    if grads.len() < MIN_GRADIENTS {
+        return None;
+    }
+    let n = edge_normal(&grads)?;
+    let offs = along_normal(&grads, n);
+    if offs.is_empty() {
+        return None;
+    }
+    let (centre, peak_w) = offset_peak(&offs);
+    let (n, offset_um) = principal_line(&offs, centre, n);
+    // What a full-length step would give: its gradient integrates to the
+    // contrast across the edge, sampled once per GRID × GRID px.
+    let [fw, fh] = camera.field_um();
+    let length = edge_length_in_view(n, offset_um, fw, fh);
+    let expected = contrast * length / ((GRID * GRID) as f64 * pw * ph);
+    Some(CoarseEdge {
+        normal: n,
+        offset_um,
+        support: if expected > 0.0 {
+            peak_w / expected
+        } else {
+            0.0
+        },
+        concentration: peak_w / offs.iter().map(|o| o.1).sum::<f64>().max(f64::MIN_POSITIVE),
+    })
+}
+
+/// 3×3 Sobel gradients on a sparse lattice, in integers, those above the
+/// threshold. One sample per GRID × GRID cell at a hashed offset within the
+/// cell (a jittered grid): a plain grid misses an edge parallel to the
+/// pixel rows or columns that falls between its lines, and any regular
+/// pattern misses lines along one of its own directions.
+fn lattice_gradients(img: &GrayImage, camera: &Camera, contrast: f64) -> Vec<Gradient> {
+    let [pw, ph] = camera.pixel_um();
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
-    // 3×3 Sobel gradients on a sparse lattice, in integers. One sample per GRID × GRID cell at a hashed offset within the cell (a
-    // jittered grid): a plain grid misses an edge parallel to the pixel
-    // rows or columns that falls between its lines, and any regular
-    // pattern misses lines along one of its own directions.
-    let mut grads: Vec<([f64; 2], [f64; 2], f64)> = Vec::new();
-    let thr = 0.08 * contrast;
+    let mut grads = Vec::new();
+    let thr = GRADIENT_FRACTION * contrast;
     let (sx, sy) = (1.0 / (8.0 * pw), 1.0 / (8.0 * ph));
     // The test |g|·pw > thr on squared integers, so that the flat ruler and
     // background (almost every sample) cost one branch and no root; thr2 is
@@ -172,34 +289,42 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
                 let (gx, gy) = (ix as f64 * sx, iy as f64 * sy);
                 let m2 = gx * gx + gy * gy;
                 let m = m2.sqrt();
-                grads.push((
-                    [(u as f64 + 0.5) * pw, (v as f64 + 0.5) * ph],
-                    [gx / m, gy / m],
+                grads.push(Gradient {
+                    p: [(u as f64 + 0.5) * pw, (v as f64 + 0.5) * ph],
+                    g: [gx / m, gy / m],
                     m,
-                ));
+                });
             }
         }
     }
-    if grads.len() < 20 {
-        return None;
-    }
-    const BINS: usize = 360;
+    grads
+}
+
+/// The edge normal: the orientation whose gradient weight minus that of
+/// the opposite orientation is largest, refined as the mean direction of
+/// the gradients near it.
+fn edge_normal(grads: &[Gradient]) -> Option<[f64; 2]> {
+    const BINS: usize = ORIENTATION_BINS;
+    const H: usize = ORIENTATION_SMOOTH_BINS;
     let mut hist = vec![0.0; BINS];
-    for (_, g, m) in &grads {
+    for Gradient { g, m, .. } in grads {
         let a = g[1].atan2(g[0]).to_degrees().rem_euclid(360.0);
         hist[(a as usize) % BINS] += m;
     }
-    let smooth = |i: usize| -> f64 { (0..7).map(|k| hist[(i + BINS + k - 3) % BINS]).sum() };
+    let smooth = |i: usize| -> f64 {
+        (0..2 * H + 1)
+            .map(|k| hist[(i + BINS + k - H) % BINS])
+            .sum()
+    };
     let (best, _) = (0..BINS)
-        .map(|i| (i, smooth(i) - smooth((i + 180) % BINS)))
+        .map(|i| (i, smooth(i) - smooth((i + BINS / 2) % BINS)))
         .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
-    // Refine: mean direction of gradients within ±8° of the peak.
     let a0 = (best as f64 + 0.5).to_radians();
     let (c0, s0) = (a0.cos(), a0.sin());
-    let cos8 = 8f64.to_radians().cos();
+    let cone = REFINE_CONE_DEG.to_radians().cos();
     let (mut sx, mut sy) = (0.0, 0.0);
-    for (_, g, m) in &grads {
-        if g[0] * c0 + g[1] * s0 > cos8 {
+    for Gradient { g, m, .. } in grads {
+        if g[0] * c0 + g[1] * s0 > cone {
             sx += m * g[0];
             sy += m * g[1];
         }
@@ -208,42 +333,52 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     if norm == 0.0 {
         return None;
     }
-    let n = [sx / norm, sy / norm];
-    // Offset: histogram of n·p for gradients along n, 2 µm bins.
-    let mut offs: Vec<(f64, f64, [f64; 2])> = Vec::new();
-    for (p, g, m) in &grads {
-        if g[0] * n[0] + g[1] * n[1] > 0.97 {
-            offs.push((n[0] * p[0] + n[1] * p[1], *m, *p));
-        }
-    }
-    if offs.is_empty() {
-        return None;
-    }
+    Some([sx / norm, sy / norm])
+}
+
+/// The gradients along the normal `n`, with their offsets `n·p`.
+fn along_normal(grads: &[Gradient], n: [f64; 2]) -> Vec<Offset> {
+    grads
+        .iter()
+        .filter(|gr| gr.g[0] * n[0] + gr.g[1] * n[1] > ALONG_NORMAL_COS)
+        .map(|gr| (n[0] * gr.p[0] + n[1] * gr.p[1], gr.m, gr.p))
+        .collect()
+}
+
+/// The offset (µm) with the most gradient weight, and that weight: the
+/// peak of a smoothed histogram of the offsets (non-empty).
+fn offset_peak(offs: &[Offset]) -> (f64, f64) {
+    const H: usize = OFFSET_SMOOTH_BINS;
     // (A perfectly sharp edge may give one offset only: hi = lo is fine.)
     let (lo, hi) = offs
         .iter()
         .fold((f64::MAX, f64::MIN), |a, o| (a.0.min(o.0), a.1.max(o.0)));
-    let bins = ((hi - lo) / 2.0) as usize + 1;
+    let bins = ((hi - lo) / OFFSET_BIN_UM) as usize + 1;
     let mut oh = vec![0.0; bins];
-    for (o, m, _) in &offs {
-        oh[(((o - lo) / 2.0) as usize).min(bins - 1)] += m;
+    for (o, m, _) in offs {
+        oh[(((o - lo) / OFFSET_BIN_UM) as usize).min(bins - 1)] += m;
     }
     let sm = |i: usize| -> f64 {
-        (i.saturating_sub(2)..(i + 3).min(bins))
+        (i.saturating_sub(H)..(i + H + 1).min(bins))
             .map(|k| oh[k])
             .sum()
     };
     let (peak, peak_w) = (0..bins)
         .map(|i| (i, sm(i)))
         .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
-    let centre = lo + (peak as f64 + 0.5) * 2.0;
-    // The line through the samples on the edge, weighted by gradient: their
-    // positions span the view, so its direction is good to a small fraction
-    // of a degree, where the mean gradient orientation is good to about one
-    // degree.
+    (lo + (peak as f64 + 0.5) * OFFSET_BIN_UM, peak_w)
+}
+
+/// The line through the samples on the edge (within [`ON_EDGE_UM`] of the
+/// offset `centre`), weighted by gradient: unit normal (turned like `n`)
+/// and offset (µm). Their positions span the view, so its direction is
+/// good to a small fraction of a degree, where the mean gradient
+/// orientation `n` is good to about one degree; `n` stays when the samples
+/// do not spread along a line.
+fn principal_line(offs: &[Offset], centre: f64, n: [f64; 2]) -> ([f64; 2], f64) {
     let on_edge: Vec<([f64; 2], f64)> = offs
         .iter()
-        .filter(|(o, _, _)| (o - centre).abs() < 8.0)
+        .filter(|(o, _, _)| (o - centre).abs() < ON_EDGE_UM)
         .map(|&(_, m, p)| (p, m))
         .collect();
     let sw: f64 = on_edge.iter().map(|e| e.1).sum();
@@ -265,7 +400,7 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
             0.5 * (sxx + syy) + (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt(),
             0.5 * (sxx + syy) - (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt(),
         );
-        on_edge.len() >= 5 && l1 > 100.0 * l2.max(0.0) && l1 > 0.0
+        on_edge.len() >= MIN_LINE_SAMPLES && l1 > MIN_ELONGATION * l2.max(0.0) && l1 > 0.0
     };
     let n = if spread_ok {
         let m = [-theta.sin(), theta.cos()];
@@ -277,22 +412,7 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     } else {
         n
     };
-    let offset_um = n[0] * mean[0] + n[1] * mean[1];
-    // What a full-length step would give: its gradient integrates to the
-    // contrast across the edge, sampled once per GRID × GRID px.
-    let [fw, fh] = camera.field_um();
-    let length = edge_length_in_view(n, offset_um, fw, fh);
-    let expected = contrast * length / ((GRID * GRID) as f64 * pw * ph);
-    Some(CoarseEdge {
-        normal: n,
-        offset_um,
-        support: if expected > 0.0 {
-            peak_w / expected
-        } else {
-            0.0
-        },
-        concentration: peak_w / offs.iter().map(|o| o.1).sum::<f64>().max(f64::MIN_POSITIVE),
-    })
+    (n, n[0] * mean[0] + n[1] * mean[1])
 }
 
 /// Length of the line `n·p = o` inside the rectangle `[0, w] × [0, h]` (µm).
@@ -323,8 +443,27 @@ pub struct CoarseMark {
     pub width_um: f64,
 }
 
+/// Depths into the ruler (µm) between which the profile along the edge is
+/// averaged: clear of the edge's blur, and inside every mark (each at least
+/// 0.5 mm long).
+const PROFILE_DEPTHS_UM: [f64; 2] = [150.0, 400.0];
+
+/// Depths averaged, evenly spaced over [`PROFILE_DEPTHS_UM`]: dust on one
+/// of them does not make a mark.
+const PROFILE_DEPTH_COUNT: usize = 4;
+
+/// A profile sample needs at least this many of its depths inside the
+/// image, or it is unknown (and no mark run may end on it).
+const MIN_PROFILE_DEPTHS: usize = 2;
+
+/// A dark run is a mark when its width is within this range of the nominal
+/// mark width (fractions): wide enough for a slanted, blurred mark cut at
+/// mid-level, narrow enough to reject specks of dust and dark stretches
+/// several marks wide.
+const MARK_WIDTH_RANGE: [f64; 2] = [0.4, 2.5];
+
 /// Finds the marks on a profile along the edge, averaged over depths
-/// 0.15–0.40 mm into the ruler (every mark is at least 0.5 mm long).
+/// 0.15–0.40 mm into the ruler (`PROFILE_DEPTHS_UM`).
 pub fn marks(
     img: &GrayImage,
     camera: &Camera,
@@ -333,16 +472,19 @@ pub fn marks(
     lv: &Levels,
 ) -> Vec<CoarseMark> {
     let n = e.normal;
-    let t = [n[1], -n[0]];
+    let t = e.along();
     let [pw, ph] = camera.pixel_um();
     let [fw, fh] = camera.field_um();
     let step = pw.min(ph);
     let diag = (fw * fw + fh * fh).sqrt();
     let mid = 0.5 * (lv.dark_dn + lv.bright_dn);
-    let base = [e.offset_um * n[0], e.offset_um * n[1]];
+    let base = e.base();
     let s_centre = t[0] * fw / 2.0 + t[1] * fh / 2.0;
     let count = (2.0 * diag / step) as usize;
-    let depths: Vec<f64> = (0..4).map(|k| 150.0 + 250.0 / 3.0 * k as f64).collect();
+    let [near, far] = PROFILE_DEPTHS_UM;
+    let depths: Vec<f64> = (0..PROFILE_DEPTH_COUNT)
+        .map(|k| near + (far - near) / (PROFILE_DEPTH_COUNT - 1) as f64 * k as f64)
+        .collect();
     let mut prof: Vec<Option<f64>> = Vec::with_capacity(count);
     let s0 = s_centre - diag;
     for i in 0..count {
@@ -356,7 +498,7 @@ pub fn marks(
                 k += 1;
             }
         }
-        prof.push((k >= 2).then(|| sum / k as f64));
+        prof.push((k >= MIN_PROFILE_DEPTHS).then(|| sum / k as f64));
     }
     let width = ruler.mark_width_mm * 1000.0;
     let mut out = Vec::new();
@@ -373,7 +515,8 @@ pub fn marks(
             }
             if i < prof.len() && prof[i].is_some() {
                 let wd = (i - start) as f64 * step;
-                if wd > 0.4 * width && wd < 2.5 * width {
+                let [narrow, wide] = MARK_WIDTH_RANGE;
+                if wd > narrow * width && wd < wide * width {
                     out.push(CoarseMark {
                         s_um: s0 + (start as f64 + i as f64 - 1.0) * 0.5 * step,
                         width_um: wd,
