@@ -53,6 +53,19 @@ impl LineFit {
 /// Tukey biweight tuning constant (95 % efficiency at the normal).
 const TUKEY_C: f64 = 4.685;
 
+/// Reweighting rounds at most: they stop as soon as no weight changes, so
+/// this only bounds the time of weights that keep trading places.
+const IRLS_ITERATIONS: usize = 8;
+
+/// Floor of the residual scale, in units of the points' own σ: a line
+/// whose points scatter less than their σ says does not make the Tukey
+/// cut tighter than the fits' own precision.
+const MIN_SCALE: f64 = 1.0;
+
+/// A weight that moves by less than this counts as unchanged: far below
+/// any effect on the line.
+const WEIGHT_TOL: f64 = 1e-6;
+
 /// Fits a line to `points` with iteratively reweighted total least squares
 /// (weights `1/σ²` times Tukey's biweight of the normalised residual; the
 /// residual scale from the MAD, never below the points' own σ). The
@@ -68,14 +81,14 @@ pub fn fit_line(points: &[LinePoint], hint: [f64; 2]) -> Option<LineFit> {
     }
     let mut robust = vec![1.0; n];
     let mut line = weighted_tls(points, &robust, hint)?;
-    for _ in 0..8 {
+    for _ in 0..IRLS_ITERATIONS {
         let z: Vec<f64> = points
             .iter()
             .map(|p| line.distance(p.p_um) / p.sigma_um)
             .collect();
         let mut abs: Vec<f64> = z.iter().map(|x| x.abs()).collect();
         let mad = crate::stats::median(&mut abs) * crate::stats::MAD_TO_SIGMA;
-        let scale = mad.max(1.0);
+        let scale = mad.max(MIN_SCALE);
         let mut changed = false;
         for (w, zi) in robust.iter_mut().zip(&z) {
             let u = zi / (TUKEY_C * scale);
@@ -84,7 +97,7 @@ pub fn fit_line(points: &[LinePoint], hint: [f64; 2]) -> Option<LineFit> {
             } else {
                 0.0
             };
-            if (nw - *w).abs() > 1e-6 {
+            if (nw - *w).abs() > WEIGHT_TOL {
                 changed = true;
             }
             *w = nw;

@@ -16,8 +16,66 @@ use nalgebra::{SMatrix, SVector};
 
 /// A per-line fit stops after a position step smaller than this (px).
 const STOP_PX: f64 = 5e-3;
+
+/// The Φ table covers ±this many σ: beyond, Φ is 0 or 1 to within 1e-15.
 const TABLE_HALF_RANGE: f64 = 8.0;
+
+/// Table nodes per σ: linear interpolation is then good to 2e-6 in Φ.
 const TABLE_STEPS_PER_UNIT: f64 = 128.0;
+
+/// Fewest samples a scan line's fit accepts: more than the unknowns of any
+/// fit (five in the shape fit), so that the residuals have a spread.
+pub(crate) const MIN_SAMPLES: usize = 6;
+
+/// Gauss–Newton steps before a per-line fit gives up: from a coarse
+/// position it converges in about five, warm-started in two or three.
+const MAX_ITERATIONS: usize = 12;
+
+/// A Gauss–Newton step moves the position by at most this (px): a wild
+/// step on a nearly flat stretch cannot jump off the feature.
+const MAX_STEP_PX: f64 = 2.0;
+
+/// Without a neighbour's levels, they are first guessed from the window's
+/// outer 1/END_PARTS on each side, which lie on the flat levels.
+const END_PARTS: usize = 4;
+
+/// A shape estimate is the median of at least this many lines' shape fits.
+const MIN_SHAPE_FITS: usize = 3;
+
+/// Starting Levenberg–Marquardt damping of the shape fit: nearly
+/// Gauss–Newton, since the held fit before it put the position close.
+const LM_LAMBDA_START: f64 = 1e-3;
+
+/// The damping falls by this factor after an accepted step: back towards
+/// Gauss–Newton's fast convergence.
+const LM_LAMBDA_DOWN: f64 = 0.3;
+
+/// The damping rises by this factor after a rejected step: a few
+/// rejections reach short gradient-descent steps.
+const LM_LAMBDA_UP: f64 = 10.0;
+
+/// Floor of the damping: a later rejection can still raise it to matter
+/// within a few steps.
+const LM_LAMBDA_MIN: f64 = 1e-9;
+
+/// Past this damping the steps no longer lower the cost: the fit failed.
+const LM_LAMBDA_MAX: f64 = 1e6;
+
+/// Levenberg–Marquardt steps of a shape fit before it gives up.
+const LM_MAX_ITERATIONS: usize = 30;
+
+/// The shape fit has converged after a position step below this (px) and
+/// a blur step below this fraction of the blur: the shape is then good to
+/// about 1e-5 (unit test below), and it only tunes the model.
+const LM_STOP: f64 = 1e-3;
+
+/// Floor of the blur σ during the shape fit (px): keeps 1/s finite for a
+/// sharp edge (the pixel box alone is σ ≈ 0.29 px).
+const MIN_BLUR_PX: f64 = 0.05;
+
+/// Floor of the bar half-width during the shape fit (px): a bar narrower
+/// than a pixel is no graduation mark.
+const MIN_HALF_WIDTH_PX: f64 = 0.5;
 
 fn erfc_precise(x: f64) -> f64 {
     // Complementary error function with relative error < 1.2e-7 (Chebyshev
@@ -204,14 +262,14 @@ pub fn fit(
     with_trend: bool,
 ) -> Option<ScanFit> {
     let n = line.x.len();
-    if n < 6 {
+    if n < MIN_SAMPLES {
         return None;
     }
     let (mut a, mut b) = match start {
         Some(ab) => ab,
         None => {
             // Levels from the ends of the window.
-            let q = (n / 4).max(1);
+            let q = (n / END_PARTS).max(1);
             let lo: f64 = line.y[..q].iter().sum::<f64>() / q as f64;
             let hi: f64 = line.y[n - q..].iter().sum::<f64>() / q as f64;
             match model {
@@ -234,7 +292,7 @@ pub fn fit(
     let mut converged = false;
     let mut jtj = SMatrix::<f64, 4, 4>::zeros();
     let mut ss = 0.0;
-    for _ in 0..12 {
+    for _ in 0..MAX_ITERATIONS {
         // Normal equations of the four unknowns, upper triangle accumulated
         // by hand (the hot loop of the whole measurement).
         let mut m = [0.0; 10];
@@ -276,14 +334,15 @@ pub fn fit(
     finish(converged, [a, b, c, g], ss, n, 4, cov_cc)
 }
 
-/// Moves the position by the Gauss–Newton step `dc` (clamped to ±2 px):
-/// `None` when it leaves the data, `Some(true)` when the fit has converged.
+/// Moves the position by the Gauss–Newton step `dc` (clamped to
+/// ±[`MAX_STEP_PX`]): `None` when it leaves the data, `Some(true)` when the
+/// fit has converged.
 /// Gauss–Newton converges quadratically here: after a step below STOP_PX
 /// the remaining error is of order STOP_PX² (≈1e-5 px), far below the
 /// noise and the 0.003 px bias budget.
 #[inline]
 fn advance(c: &mut f64, dc: f64, xmin: f64, xmax: f64) -> Option<bool> {
-    *c += dc.clamp(-2.0, 2.0);
+    *c += dc.clamp(-MAX_STEP_PX, MAX_STEP_PX);
     if !(c.is_finite() && *c > xmin && *c < xmax) {
         return None;
     }
@@ -326,7 +385,7 @@ fn fit_held(line: &ScanLine, pm: &Prepared, a0: f64, b0: f64, c0: f64) -> Option
     let mut m = [0.0; 6];
     let mut ss = 0.0;
     let mut converged = false;
-    for _ in 0..12 {
+    for _ in 0..MAX_ITERATIONS {
         // d(model)/d(a, b, c) = (1, u, b·u'): the sums of 1 and of r need
         // no per-sample product.
         m = [n as f64, 0.0, 0.0, 0.0, 0.0, 0.0];
@@ -402,7 +461,7 @@ pub fn estimate_shape(lines: &[(ScanLine, f64)], guess: Model) -> Option<Model> 
             h_all.push(h);
         }
     }
-    if s_all.len() < 3 {
+    if s_all.len() < MIN_SHAPE_FITS {
         return None;
     }
     let s = median(&mut s_all);
@@ -466,8 +525,8 @@ fn fit_shape(line: &ScanLine, guess: Model, c0: f64) -> Option<(f64, f64)> {
         (cost, jtj, jtr)
     };
     let (mut current, mut jtj, mut jtr) = normal(&p);
-    let mut lambda = 1e-3;
-    for _ in 0..30 {
+    let mut lambda = LM_LAMBDA_START;
+    for _ in 0..LM_MAX_ITERATIONS {
         let mut damped = jtj;
         for k in 0..5 {
             damped[(k, k)] *= 1.0 + lambda;
@@ -477,20 +536,24 @@ fn fit_shape(line: &ScanLine, guess: Model, c0: f64) -> Option<(f64, f64)> {
         for k in 0..5 {
             trial[k] += step[k];
         }
-        trial[3] = trial[3].max(0.05);
-        trial[4] = if is_bar { trial[4].max(0.5) } else { 0.0 };
+        trial[3] = trial[3].max(MIN_BLUR_PX);
+        trial[4] = if is_bar {
+            trial[4].max(MIN_HALF_WIDTH_PX)
+        } else {
+            0.0
+        };
         let (c, jtj_t, jtr_t) = normal(&trial);
         if c <= current {
-            let small = step[2].abs() < 1e-3 && step[3].abs() < 1e-3 * p[3];
+            let small = step[2].abs() < LM_STOP && step[3].abs() < LM_STOP * p[3];
             p = trial;
             (current, jtj, jtr) = (c, jtj_t, jtr_t);
-            lambda = (lambda * 0.3).max(1e-9);
+            lambda = (lambda * LM_LAMBDA_DOWN).max(LM_LAMBDA_MIN);
             if small {
                 return (p[3].is_finite() && p[1] > 0.0).then_some((p[3], p[4]));
             }
         } else {
-            lambda *= 10.0;
-            if lambda > 1e6 {
+            lambda *= LM_LAMBDA_UP;
+            if lambda > LM_LAMBDA_MAX {
                 break;
             }
         }
