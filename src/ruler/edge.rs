@@ -1,0 +1,134 @@
+//! The ruler edge to sub-pixel: every scan line across the coarse edge,
+//! away from the marks, fitted with the blurred-step model, and the points
+//! fitted with a robust line.
+
+use super::coarse::{CoarseEdge, CoarseMark};
+use super::line::{LineFit, fit_line};
+use super::profile::{Model, estimate_shape, fit};
+use super::scan::{
+    Across, BLUR_GUESS_PX, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan, fit_reach,
+};
+use super::{FrameError, MARK_CLEARANCE_UM, too_many_rejected};
+
+/// Widest reach of an edge fit window across the edge (px): it bounds the
+/// window of a badly defocused edge, whose flat levels would otherwise take
+/// in the illumination gradient the edge model does not fit.
+const MAX_EDGE_REACH_PX: f64 = 14.0;
+
+/// Farthest an edge fit may end from where it started (px): beyond it the
+/// fit has locked onto something else (a mark's end, dust).
+const MAX_EDGE_MOVE_PX: f64 = 3.0;
+
+/// Fewest scan lines that must fit an edge: a real edge crosses hundreds;
+/// fewer means it is mostly hidden, or no edge at all.
+const MIN_EDGE_POINTS: usize = 20;
+
+/// The edge measured.
+pub(super) struct MeasuredEdge {
+    /// Its line (µm).
+    pub line: LineFit,
+    /// The points (px) the line was fitted to.
+    pub points_px: Vec<[f64; 2]>,
+    /// The blur σ of the fitted edge model (µm).
+    pub blur_um: f64,
+}
+
+/// Measures the edge near the coarse edge `ce`, skipping the scan lines
+/// near the coarse marks (`width_um` wide) and the fits with less than a
+/// fraction of the frame's `contrast` (DN).
+pub(super) fn measure_edge(
+    scan: &Scan<'_>,
+    ce: &CoarseEdge,
+    coarse_marks: &[CoarseMark],
+    width_um: f64,
+    contrast: f64,
+) -> Result<MeasuredEdge, FrameError> {
+    let n = ce.normal;
+    let t = ce.along();
+    // The edge model rises along the scan; where the ruler lies towards
+    // lower coordinates the samples are negated (the position is unchanged).
+    let across = Across::new(scan, n, t, true);
+    let candidates = edge_lines(&across, ce, coarse_marks, width_um);
+    let (model, s_edge) = edge_shape(&across, &candidates)?;
+    let limits = LineFits {
+        half: fit_reach(s_edge).clamp(MIN_FIT_REACH_PX, across.stretched(MAX_EDGE_REACH_PX)),
+        stride: 1,
+        contrast_dn: contrast,
+        max_move_px: MAX_EDGE_MOVE_PX,
+    };
+    // No illumination trend for the edge: a trend is even about an edge
+    // where the position is odd, so it cannot bias it, while fitting it
+    // would cost precision.
+    let points = across.fit_lines(&candidates, &limits, |_, line, c, start| {
+        fit(line, model, c, start, false)
+    });
+    let line = edge_line(&points, t)?;
+    Ok(MeasuredEdge {
+        line,
+        points_px: points.px,
+        blur_um: s_edge * across.pix * across.cos,
+    })
+}
+
+/// The scan lines across the coarse edge that stay clear of every coarse
+/// mark (by [`MARK_CLEARANCE_UM`] plus the shape window's reach along the
+/// edge): index and coarse position (px).
+fn edge_lines(
+    across: &Across<'_>,
+    ce: &CoarseEdge,
+    coarse_marks: &[CoarseMark],
+    width_um: f64,
+) -> Vec<(usize, f64)> {
+    let t = ce.along();
+    let foot = across.reach_along(across.stretched(SHAPE_REACH_PX));
+    let near_mark = |p: [f64; 2]| {
+        let s = t[0] * p[0] + t[1] * p[1];
+        coarse_marks
+            .iter()
+            .any(|m| (s - m.s_um).abs() < 0.5 * width_um + MARK_CLEARANCE_UM + foot)
+    };
+    across.candidates(ce.base(), t, |p| !near_mark(p))
+}
+
+/// The edge model with its blur estimated once on a few lines, and that
+/// blur (px along the scan).
+fn edge_shape(
+    across: &Across<'_>,
+    candidates: &[(usize, f64)],
+) -> Result<(Model, f64), FrameError> {
+    let shape_lines = across.shape_lines(candidates, across.stretched(SHAPE_REACH_PX));
+    let guess = Model::Edge {
+        s: across.stretched(BLUR_GUESS_PX),
+    };
+    // The blur only tunes the model (the position stays unbiased for any
+    // symmetric model), so a failed estimate falls back to the guess; a
+    // profile that is no edge at all fails the per-line fits.
+    let model = estimate_shape(&shape_lines, guess).unwrap_or(guess);
+    match model {
+        Model::Edge { s } => Ok((model, s)),
+        Model::Bar { .. } => Err(FrameError::Internal(
+            "the edge's shape estimate returned a bar".into(),
+        )),
+    }
+}
+
+/// The robust line through the edge points, directed along `t`; it fails
+/// on too few points or too many rejected.
+fn edge_line(points: &Points, t: [f64; 2]) -> Result<LineFit, FrameError> {
+    if points.um.len() < MIN_EDGE_POINTS {
+        return Err(FrameError::NoEdge(format!(
+            "only {} scan lines fit an edge",
+            points.um.len()
+        )));
+    }
+    let edge =
+        fit_line(&points.um, t).ok_or_else(|| FrameError::NoEdge("line fit failed".into()))?;
+    if too_many_rejected(&edge) {
+        return Err(FrameError::NoEdge(format!(
+            "the edge points do not lie on a line ({} of {} rejected)",
+            edge.points_rejected,
+            edge.points_rejected + edge.points_used
+        )));
+    }
+    Ok(edge)
+}

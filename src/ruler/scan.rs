@@ -1,0 +1,308 @@
+//! Scan lines across a straight feature (the edge or a mark): which image
+//! columns (or rows) cross it, their samples in a window, and the
+//! warm-started per-line fits whose positions become the feature's line
+//! points.
+
+use image::GrayImage;
+
+use super::line::LinePoint;
+use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
+
+/// Floor of |cos| (scan axis against the feature's normal) when a window is
+/// stretched along the scan: a guard only, since the scan runs along the
+/// axis most across the feature, so |cos| ≥ 1/√2 and the floor never binds.
+pub(super) const MIN_SCAN_COS: f64 = 0.3;
+
+/// Starting blur σ of the shape estimate (px across the feature): about a
+/// focused lens plus the pixel box; the estimate refines it.
+pub(super) const BLUR_GUESS_PX: f64 = 1.5;
+
+/// Reach of a shape-estimate window beyond the feature's sides (px across
+/// it): before the blur is known, room for a blurred transition and flat
+/// level on each side.
+pub(super) const SHAPE_REACH_PX: f64 = 8.0;
+
+/// The shape is estimated on about this many lines spread along the
+/// feature: enough for a stable median of the full fits, few enough to keep
+/// those five-unknown fits off the per-line budget.
+const SHAPE_LINES: usize = 8;
+
+/// A fit window reaches this many blur σ beyond the feature's sides: Φ is
+/// within 3e-5 of its limits there, so the window holds the whole
+/// transition.
+const FIT_REACH_BLURS: f64 = 4.0;
+
+/// Flat level added to the reach of a fit window (px): samples that fix
+/// the levels a and b independently of the blur.
+const FIT_REACH_PAD_PX: f64 = 3.0;
+
+/// Shortest reach of a fit window (px): a sharp feature still gets a few
+/// samples of level on each side.
+pub(super) const MIN_FIT_REACH_PX: f64 = 5.0;
+
+/// A warm start follows the previous line's shift from the coarse position
+/// by at most this (px, the fit's own step limit): one bad neighbour does
+/// not lead the next fit astray.
+const MAX_START_SHIFT_PX: f64 = 2.0;
+
+/// A line fit must find at least this fraction of the frame's contrast:
+/// dust, a scratch or a mark's end gives a weak or partial profile.
+const MIN_CONTRAST_FRACTION: f64 = 0.3;
+
+/// Reach of a fit window beyond the feature's sides for blur `s` (px).
+pub(super) fn fit_reach(s: f64) -> f64 {
+    FIT_REACH_BLURS * s + FIT_REACH_PAD_PX
+}
+
+/// Scan axis: along image columns (v varies) or rows (u varies).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum ScanAxis {
+    Columns,
+    Rows,
+}
+
+/// The frame and its pixel size (µm).
+pub(super) struct Scan<'a> {
+    pub img: &'a GrayImage,
+    pub pw: f64,
+    pub ph: f64,
+}
+
+impl Scan<'_> {
+    /// Pixel size along the scan axis (µm) and the unit vector of the axis.
+    fn axis(&self, axis: ScanAxis) -> (f64, [f64; 2]) {
+        match axis {
+            ScanAxis::Columns => (self.ph, [0.0, 1.0]),
+            ScanAxis::Rows => (self.pw, [1.0, 0.0]),
+        }
+    }
+
+    /// Number of lines across the image along `axis` (columns or rows).
+    fn lines(&self, axis: ScanAxis) -> usize {
+        match axis {
+            ScanAxis::Columns => self.img.width() as usize,
+            ScanAxis::Rows => self.img.height() as usize,
+        }
+    }
+
+    /// The samples of line `i` between scan positions [a, b] (px).
+    fn take(&self, axis: ScanAxis, i: usize, a: f64, b: f64, out: &mut ScanLine) -> bool {
+        out.x.clear();
+        out.y.clear();
+        let len = match axis {
+            ScanAxis::Columns => self.img.height(),
+            ScanAxis::Rows => self.img.width(),
+        } as f64;
+        if a < 0.0 || b > len {
+            return false;
+        }
+        let j0 = (a - 0.5).ceil().max(0.0) as usize;
+        let j1 = ((b - 0.5).floor() as usize).min(len as usize - 1);
+        let raw = self.img.as_raw();
+        let w = self.img.width() as usize;
+        for j in j0..=j1 {
+            let v = match axis {
+                ScanAxis::Columns => raw[j * w + i],
+                ScanAxis::Rows => raw[i * w + j],
+            };
+            out.x.push(j as f64 + 0.5);
+            out.y.push(v as f64);
+        }
+        out.x.len() >= MIN_SAMPLES
+    }
+
+    /// The image point (µm) of position `c` (px) on line `i`.
+    fn point_um(&self, axis: ScanAxis, i: usize, c: f64) -> [f64; 2] {
+        match axis {
+            ScanAxis::Columns => [(i as f64 + 0.5) * self.pw, c * self.ph],
+            ScanAxis::Rows => [c * self.pw, (i as f64 + 0.5) * self.ph],
+        }
+    }
+
+    /// Where line `i` crosses the line through `p` (µm) with direction `d`:
+    /// the scan position (px), if it does.
+    fn crossing(&self, axis: ScanAxis, i: usize, p: [f64; 2], d: [f64; 2]) -> Option<f64> {
+        let (k, o) = match axis {
+            ScanAxis::Columns => (0, 1),
+            ScanAxis::Rows => (1, 0),
+        };
+        let size = [self.pw, self.ph];
+        let fixed = (i as f64 + 0.5) * size[k];
+        // Along the scan lines: no single crossing.
+        if d[k].abs() < 1e-9 {
+            return None;
+        }
+        let t = (fixed - p[k]) / d[k];
+        Some((p[o] + t * d[o]) / size[o])
+    }
+}
+
+/// The axis most across a feature with unit normal `n` (µm).
+fn across(n: [f64; 2]) -> ScanAxis {
+    if n[1].abs() >= n[0].abs() {
+        ScanAxis::Columns
+    } else {
+        ScanAxis::Rows
+    }
+}
+
+/// Points fitted on the scan lines: in µm with their σ (for the line fit)
+/// and in px (for the overlay).
+#[derive(Default)]
+pub(super) struct Points {
+    pub um: Vec<LinePoint>,
+    pub px: Vec<[f64; 2]>,
+}
+
+/// Limits of one feature's per-line fits.
+pub(super) struct LineFits {
+    /// Half-width of each line's window (px along the scan).
+    pub half: f64,
+    /// Fit every `stride`-th candidate line.
+    pub stride: usize,
+    /// The frame's contrast (DN): a fit must find a fraction of it.
+    pub contrast_dn: f64,
+    /// Farthest a fit may end from its window's centre (px).
+    pub max_move_px: f64,
+}
+
+/// The scan lines across one straight feature.
+pub(super) struct Across<'a> {
+    scan: &'a Scan<'a>,
+    axis: ScanAxis,
+    /// Pixel size along the scan axis (µm).
+    pub pix: f64,
+    /// |cos| of the angle between the scan axis and the feature's normal.
+    pub cos: f64,
+    /// |sin| of that angle: the scan axis's component along the feature.
+    sin: f64,
+    /// Negate the samples: the feature's normal points towards lower scan
+    /// coordinates and the model must rise along the scan.
+    negate: bool,
+}
+
+impl<'a> Across<'a> {
+    /// The lines most across a feature with unit `normal` and direction
+    /// `along` (µm); `rising`: negate the samples where the normal points
+    /// towards lower scan coordinates (an edge model rises along the scan).
+    pub fn new(scan: &'a Scan<'a>, normal: [f64; 2], along: [f64; 2], rising: bool) -> Self {
+        let axis = across(normal);
+        let (pix, e) = scan.axis(axis);
+        let dot = normal[0] * e[0] + normal[1] * e[1];
+        Across {
+            scan,
+            axis,
+            pix,
+            cos: dot.abs(),
+            sin: (along[0] * e[0] + along[1] * e[1]).abs(),
+            negate: rising && dot < 0.0,
+        }
+    }
+
+    /// `px` across the feature, as a length along the scan axis (px).
+    pub fn stretched(&self, px: f64) -> f64 {
+        px / self.cos.max(MIN_SCAN_COS)
+    }
+
+    /// How far along the feature a window of half-width `half` (px along
+    /// the scan) reaches (µm).
+    pub fn reach_along(&self, half: f64) -> f64 {
+        half * self.pix * self.sin
+    }
+
+    /// The lines that cross the line through `p` with direction `d` (µm) at
+    /// a point `keep` accepts: index and scan position (px).
+    pub fn candidates(
+        &self,
+        p: [f64; 2],
+        d: [f64; 2],
+        keep: impl Fn([f64; 2]) -> bool,
+    ) -> Vec<(usize, f64)> {
+        let mut out = Vec::new();
+        for i in 0..self.scan.lines(self.axis) {
+            let Some(c) = self.scan.crossing(self.axis, i, p, d) else {
+                continue;
+            };
+            if keep(self.scan.point_um(self.axis, i, c)) {
+                out.push((i, c));
+            }
+        }
+        out
+    }
+
+    /// The samples of line `i` within `half` of `centre` (px), negated
+    /// where the feature falls along the scan.
+    pub fn window(&self, i: usize, centre: f64, half: f64, out: &mut ScanLine) -> bool {
+        if !self
+            .scan
+            .take(self.axis, i, centre - half, centre + half, out)
+        {
+            return false;
+        }
+        if self.negate {
+            out.y.iter_mut().for_each(|y| *y = -*y);
+        }
+        true
+    }
+
+    /// Windows of half-width `half` on about [`SHAPE_LINES`] candidates
+    /// spread along the feature, with their coarse positions, for the
+    /// shape estimate.
+    pub fn shape_lines(&self, candidates: &[(usize, f64)], half: f64) -> Vec<(ScanLine, f64)> {
+        let mut line = ScanLine::default();
+        let mut out = Vec::new();
+        let step = (candidates.len() / SHAPE_LINES).max(1);
+        for &(i, c) in candidates.iter().step_by(step) {
+            if self.window(i, c, half, &mut line) {
+                out.push((line.clone(), c));
+            }
+        }
+        out
+    }
+
+    /// Fits the candidate lines in turn with `fit_one(i, samples, centre,
+    /// start)`; each starts where the previous accepted fit ended, relative
+    /// to the coarse line: two or three Gauss–Newton steps instead of five.
+    /// Keeps the fits with enough contrast that stayed near their window's
+    /// centre.
+    pub fn fit_lines(
+        &self,
+        candidates: &[(usize, f64)],
+        limits: &LineFits,
+        mut fit_one: impl FnMut(usize, &mut ScanLine, f64, Option<(f64, f64)>) -> Option<ScanFit>,
+    ) -> Points {
+        let mut points = Points::default();
+        let mut line = ScanLine::default();
+        let mut prev: Option<(f64, ScanFit)> = None;
+        for &(i, coarse_c) in candidates.iter().step_by(limits.stride) {
+            let c = prev.map_or(coarse_c, |(pc, f)| {
+                coarse_c + (f.position_px - pc).clamp(-MAX_START_SHIFT_PX, MAX_START_SHIFT_PX)
+            });
+            if !self.window(i, c, limits.half, &mut line) {
+                continue;
+            }
+            let start = prev.map(|(_, f)| (f.level_dn, f.contrast_dn));
+            if let Some(f) = fit_one(i, &mut line, c, start)
+                && f.contrast_dn > MIN_CONTRAST_FRACTION * limits.contrast_dn
+                && (f.position_px - c).abs() < limits.max_move_px
+            {
+                prev = Some((coarse_c, f));
+                self.record(i, &f, &mut points);
+            }
+        }
+        points
+    }
+
+    /// Keeps the fitted position of line `i` as a line point (µm, with its
+    /// perpendicular σ: the scan-axis σ times the µm per px across the
+    /// feature) and as a pixel point for the overlay.
+    fn record(&self, i: usize, f: &ScanFit, points: &mut Points) {
+        let um_per_px_across = self.pix * self.cos;
+        let p = self.scan.point_um(self.axis, i, f.position_px);
+        points.um.push(LinePoint {
+            p_um: p,
+            sigma_um: f.sigma_px * um_per_px_across,
+        });
+        points.px.push([p[0] / self.scan.pw, p[1] / self.scan.ph]);
+    }
+}
