@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use super::plots::{Curve, FigureSpec, Panel, figure};
 use crate::campaign::Campaign;
+use crate::identify::relative::typical_errors_text;
 use crate::identify::{Identifiability, RankRule};
 use crate::io::{WriteError, create_dir_all, write_atomic};
 use crate::pipeline::{IdentifiedParameter, LineErrors, RunResult, RunSummary};
@@ -168,20 +169,22 @@ fn summary_section(s: &RunSummary) -> String {
 /// The singular values with the cut.
 fn spectrum_section(dir: &Path, id: &Identifiability) -> Result<String, ReportError> {
     let cut = match &id.rank_rule {
-        RankRule::Noise { sigma, max_std } => {
-            Some((sigma / max_std, "cut: fixed to 0.1 typical error"))
-        }
+        RankRule::Noise { sigma, max_std } => Some((
+            sigma / max_std,
+            format!("cut: fixed to {max_std} typical error"),
+        )),
         _ => None,
     };
-    let mut h = String::from(
-        "<h2>Singular values</h2><p>Columns scaled by typical errors (1 mrad, 0.1 mm), rows by their σ; directions above the cut are determined.</p>",
+    let mut h = format!(
+        "<h2>Singular values</h2><p>Columns scaled by typical errors ({}), rows by their σ; directions above the cut are determined.</p>",
+        typical_errors_text()
     );
     h.push_str(&figure_html(
         dir,
         "spectrum",
         &FigureSpec::Spectrum {
             singular_values: id.singular_values.clone(),
-            cut: cut.map(|(v, l)| (v, l.to_string())),
+            cut,
         },
     )?);
     Ok(h)
