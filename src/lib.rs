@@ -30,11 +30,14 @@
 //!    relative position errors in the base frame, with σ; and per line the
 //!    frames' positions up to an offset, which the identification uses
 //!    (steps share frames, so their errors are correlated).
-//! 8. [`pipeline`] — a whole run: measure, fuse, identify, write.
+//! 8. [`pipeline`] — a whole run as named stages: measure the frames, the
+//!    magnification, fuse, identify, write the outputs and the report.
 //! 9. [`synth`] — synthetic data: the paper's simulated experiment, honest
 //!    synthetic ruler frames with their truth, and whole synthetic
 //!    campaigns (nominal inverse kinematics, actual poses with DH errors).
-//! 10. [`report`] — text, JSON and the HTML report with its plots.
+//! 10. [`report`] — text, JSON and the HTML report with its plots; it
+//!     formats the run's results and computes no kinematics ([`pipeline`]
+//!     calls it through [`report::html::write_report`] as its last stage).
 //!
 //! Two small modules serve every stage: [`io`] writes files atomically,
 //! [`stats`] holds the median, the MAD and the RMS.

@@ -34,9 +34,11 @@ fn direction_errors(
 ) -> (usize, Vec<f64>) {
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let problem = straightedge::identify::relative::SeriesProblem {
-        nominal: &c.robot,
-        set: &set,
-        points_m: straightedge::pipeline::head_points(c),
+        model: straightedge::identify::relative::HeadModel {
+            nominal: &c.robot,
+            set: &set,
+            points_m: straightedge::pipeline::head_points(c),
+        },
         series: &r.series,
     };
     let estimate = &r.identified.iteration.estimate;
@@ -654,9 +656,11 @@ fn model_vs_actual_um(
         }
     }
     let problem = straightedge::identify::relative::SeriesProblem {
-        nominal: model,
-        set: &set,
-        points_m: points,
+        model: straightedge::identify::relative::HeadModel {
+            nominal: model,
+            set: &set,
+            points_m: points,
+        },
         series: &series,
     };
     let res = problem.residuals(model).unwrap();

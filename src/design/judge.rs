@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 use crate::campaign::{Axis, CampaignError, default_points, load};
 use crate::design::catalogue::{Design, default_head, design_joints};
 use crate::identify::relative::{
-    NOISE_RULE, STRUCTURAL_CUT, Series, SeriesFrame, SeriesProblem, SeriesRow, base_axes,
-    noise_rule_text, typical_errors,
+    HeadModel, NOISE_RULE, STRUCTURAL_CUT, Series, SeriesFrame, SeriesProblem, SeriesRow,
+    base_axes, noise_rule_text, typical_errors,
 };
 use crate::identify::{
     ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
@@ -192,9 +192,11 @@ fn analyse(
 ) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
     let problem = RelativeProblem {
-        nominal: robot,
-        set: &set,
-        points_m: points.to_vec(),
+        model: HeadModel {
+            nominal: robot,
+            set: &set,
+            points_m: points.to_vec(),
+        },
         steps,
     };
     judge(&problem.factor(&vec![0.0; set.len()])?, &set)
@@ -415,9 +417,11 @@ fn analyse_series(
 ) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
     let problem = SeriesProblem {
-        nominal: robot,
-        set: &set,
-        points_m: points.to_vec(),
+        model: HeadModel {
+            nominal: robot,
+            set: &set,
+            points_m: points.to_vec(),
+        },
         series,
     };
     judge(&problem.factor(&vec![0.0; set.len()])?, &set)

@@ -16,7 +16,7 @@ pub use identifiability::{
 pub use iterate::{IterateOptions, IterateReport, Iteration, Termination, iterate};
 pub use points::{PointMeasurement, PointProblem};
 pub use qr::TriangularFactor;
-pub use relative::{RelativeProblem, RelativeRow, RelativeStep};
+pub use relative::{HeadModel, RelativeProblem, RelativeRow, RelativeStep};
 pub use solve::{ColumnScaling, LinearSolution, RankRule, solve};
 
 use crate::robot::RobotError;

@@ -49,9 +49,10 @@ pub fn base_axes() -> Matrix3<f64> {
     Matrix3::identity()
 }
 
-/// A relative-move identification problem.
+/// What a relative or series problem corrects and where it measures: the
+/// nominal model, the parameters identified and the head's points.
 #[derive(Clone, Debug)]
-pub struct RelativeProblem<'a> {
+pub struct HeadModel<'a> {
     /// The model being corrected (nominal parameters).
     pub nominal: &'a Robot,
     /// The parameters identified, in column order.
@@ -59,6 +60,28 @@ pub struct RelativeProblem<'a> {
     /// The measured points in the flange frame {n} (m): e.g. where the
     /// camera's optical axis meets the ruler, and each laser's spot.
     pub points_m: Vec<Vector3<f64>>,
+}
+
+impl HeadModel<'_> {
+    /// The robot at nominal + `delta` (in the order of `set`).
+    pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
+        Ok(self.nominal.perturbed(self.set, delta)?)
+    }
+
+    /// [`Self::robot_at`] for a problem of `rows` rows: none is an error.
+    fn robot_for_rows(&self, rows: usize, delta: &[f64]) -> Result<Robot, IdentifyError> {
+        if rows == 0 {
+            return Err(IdentifyError::BadRows);
+        }
+        self.robot_at(delta)
+    }
+}
+
+/// A relative-move identification problem.
+#[derive(Clone, Debug)]
+pub struct RelativeProblem<'a> {
+    /// The model, its unknowns and the measured points.
+    pub model: HeadModel<'a>,
     /// The steps.
     pub steps: &'a [RelativeStep],
 }
@@ -160,14 +183,14 @@ impl RelativeProblem<'_> {
 
     fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.steps.iter().enumerate() {
-            check_rows(index, self.points_m.len(), &s.rows)?;
+            check_rows(index, self.model.points_m.len(), &s.rows)?;
         }
         Ok(())
     }
 
     /// The robot at nominal + `delta`.
     pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
-        Ok(self.nominal.perturbed(self.set, delta)?)
+        self.model.robot_at(delta)
     }
 
     /// The moves `robot` predicts for every row, in step order (m).
@@ -183,7 +206,7 @@ impl RelativeProblem<'_> {
             kin.frames_into(&s.q_to_rad, &mut fb)
                 .map_err(|source| IdentifyError::Measurement { index, source })?;
             for r in &s.rows {
-                let p = &self.points_m[r.point];
+                let p = &self.model.points_m[r.point];
                 let d = s
                     .axes
                     .tr_mul(&(fb.frames[n].point(p) - fa.frames[n].point(p)));
@@ -203,7 +226,7 @@ impl RelativeProblem<'_> {
         block: &mut Vec<f64>,
     ) -> Result<usize, IdentifyError> {
         let kin = robot.kinematics();
-        let n = self.set.len();
+        let n = self.model.set.len();
         let k: usize = steps.iter().map(|s| s.rows.len()).sum();
         block.clear();
         block.resize(k * (n + 1), 0.0);
@@ -216,7 +239,7 @@ impl RelativeProblem<'_> {
                 .map_err(|source| IdentifyError::Measurement { index, source })?;
             kin.frames_into(&s.q_to_rad, &mut fb)
                 .map_err(|source| IdentifyError::Measurement { index, source })?;
-            for (pi, p) in self.points_m.iter().enumerate() {
+            for (pi, p) in self.model.points_m.iter().enumerate() {
                 if !s.rows.iter().any(|r| r.point == pi) {
                     continue;
                 }
@@ -230,7 +253,7 @@ impl RelativeProblem<'_> {
                     }
                 }
                 for (frames, sign) in [(&fb, 1.0), (&fa, -1.0)] {
-                    position_columns(robot, frames, p, self.set, |col, v: Vector3<f64>| {
+                    position_columns(robot, frames, p, self.model.set, |col, v: Vector3<f64>| {
                         let v = s.axes.tr_mul(&v);
                         for (ri, r) in s.rows.iter().enumerate() {
                             if r.point == pi {
@@ -250,11 +273,8 @@ impl RelativeProblem<'_> {
     /// by `1/σ`.
     pub fn factor(&self, delta: &[f64]) -> Result<TriangularFactor, IdentifyError> {
         self.check()?;
-        if self.rows() == 0 {
-            return Err(IdentifyError::BadRows);
-        }
-        let robot = self.robot_at(delta)?;
-        let n = self.set.len();
+        let robot = self.model.robot_for_rows(self.rows(), delta)?;
+        let n = self.model.set.len();
         fold_in_parts(n, self.steps, PARTS, 64, |steps, first, block| {
             self.block(&robot, steps, first, block)
         })
@@ -310,12 +330,8 @@ fn along_x() -> Component {
 /// for, exactly.
 #[derive(Clone, Debug)]
 pub struct SeriesProblem<'a> {
-    /// The model being corrected (nominal parameters).
-    pub nominal: &'a Robot,
-    /// The parameters identified, in column order.
-    pub set: &'a ParamSet,
-    /// The measured points in the flange frame {n} (m).
-    pub points_m: Vec<Vector3<f64>>,
+    /// The model, its unknowns and the measured points.
+    pub model: HeadModel<'a>,
     /// The series.
     pub series: &'a [Series],
 }
@@ -363,7 +379,7 @@ impl SeriesProblem<'_> {
     fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.series.iter().enumerate() {
             for f in &s.frames {
-                check_rows(index, self.points_m.len(), &f.rows)?;
+                check_rows(index, self.model.points_m.len(), &f.rows)?;
             }
         }
         Ok(())
@@ -371,7 +387,7 @@ impl SeriesProblem<'_> {
 
     /// The robot at nominal + `delta`.
     pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
-        Ok(self.nominal.perturbed(self.set, delta)?)
+        self.model.robot_at(delta)
     }
 
     /// The groups of series `index` for `robot`, offsets eliminated.
@@ -379,11 +395,11 @@ impl SeriesProblem<'_> {
         let s = &self.series[index];
         let kin = robot.kinematics();
         let dof = robot.dof();
-        let n = self.set.len();
+        let n = self.model.set.len();
         let mut frames = Frames::default();
         // The drift's regressor comes from the nominal model, so that it
         // does not move with the parameters being solved for.
-        let nominal_kin = self.nominal.kinematics();
+        let nominal_kin = self.model.nominal.kinematics();
         let mut nominal = Frames::default();
         // (point, component) → raw rows (J, y − p, σ).
         let mut raw: Vec<((usize, usize), Group)> = Vec::new();
@@ -395,7 +411,7 @@ impl SeriesProblem<'_> {
                     .frames_into(&f.q_rad, &mut nominal)
                     .map_err(|source| IdentifyError::Measurement { index, source })?;
             }
-            for (pi, p) in self.points_m.iter().enumerate() {
+            for (pi, p) in self.model.points_m.iter().enumerate() {
                 if !f.rows.iter().any(|r| r.point == pi) {
                     continue;
                 }
@@ -406,7 +422,7 @@ impl SeriesProblem<'_> {
                     s.axes.tr_mul(&nominal.frames[dof].point(p))[s.along.index()]
                 };
                 let mut cols = vec![Vector3::zeros(); n];
-                position_columns(robot, &frames, p, self.set, |col, v: Vector3<f64>| {
+                position_columns(robot, &frames, p, self.model.set, |col, v: Vector3<f64>| {
                     cols[col] = s.axes.tr_mul(&v);
                 });
                 for r in f.rows.iter().filter(|r| r.point == pi) {
@@ -475,11 +491,8 @@ impl SeriesProblem<'_> {
     /// The folded factor of `[J | Δx]` at nominal + `delta`.
     pub fn factor(&self, delta: &[f64]) -> Result<TriangularFactor, IdentifyError> {
         self.check()?;
-        if self.rows() == 0 {
-            return Err(IdentifyError::BadRows);
-        }
-        let robot = self.robot_at(delta)?;
-        let n = self.set.len();
+        let robot = self.model.robot_for_rows(self.rows(), delta)?;
+        let n = self.model.set.len();
         let indices: Vec<usize> = (0..self.series.len()).collect();
         fold_in_parts(n, &indices, PARTS, 1, |idx, _, block| {
             let groups = self.groups(&robot, idx[0])?;
@@ -543,9 +556,11 @@ mod tests {
             axes: crate::robot::frame::rot_x(0.3) * crate::robot::frame::rot_y(-0.2),
         }];
         let problem = RelativeProblem {
-            nominal: &robot,
-            set: &set,
-            points_m: vec![Vector3::new(0.01, -0.02, 0.2)],
+            model: HeadModel {
+                nominal: &robot,
+                set: &set,
+                points_m: vec![Vector3::new(0.01, -0.02, 0.2)],
+            },
             steps: &steps,
         };
         let mut block = Vec::new();
@@ -638,9 +653,11 @@ mod tests {
         qs: &[Vec<f64>],
     ) {
         let problem = SeriesProblem {
-            nominal: robot,
-            set,
-            points_m: points.to_vec(),
+            model: HeadModel {
+                nominal: robot,
+                set,
+                points_m: points.to_vec(),
+            },
             series,
         };
         let axes = series[0].axes;

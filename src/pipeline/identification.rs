@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::fusion::Fused;
 use super::{RunError, RunOptions};
 use crate::campaign::Campaign;
-use crate::identify::relative::{SeriesProblem, typical_errors};
+use crate::identify::relative::{HeadModel, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
     RelativeProblem, RelativeStep, identifiability, iterate,
@@ -70,9 +70,11 @@ pub fn residuals_um(
     steps: &[RelativeStep],
 ) -> Result<Vec<[Option<f64>; 3]>, IdentifyError> {
     let problem = RelativeProblem {
-        nominal: robot,
-        set,
-        points_m: points.to_vec(),
+        model: HeadModel {
+            nominal: robot,
+            set,
+            points_m: points.to_vec(),
+        },
         steps,
     };
     let pred = problem.predicted(robot)?;
@@ -121,9 +123,11 @@ pub(super) fn identify(
     // The frames, not the steps: two steps share a frame, so their errors
     // are correlated; each frame's are its own.
     let problem = SeriesProblem {
-        nominal: &campaign.robot,
-        set: &set,
-        points_m: points.clone(),
+        model: HeadModel {
+            nominal: &campaign.robot,
+            set: &set,
+            points_m: points.clone(),
+        },
         series: &fused.series,
     };
     let iopts = iterate_options(&options.rank_rule, &set);
@@ -234,9 +238,11 @@ pub(super) fn evaluate(
     // fits.
     let rms_after_frames_um = if free_trends {
         let problem = SeriesProblem {
-            nominal: &campaign.robot,
-            set: &id.set,
-            points_m: id.points.clone(),
+            model: HeadModel {
+                nominal: &campaign.robot,
+                set: &id.set,
+                points_m: id.points.clone(),
+            },
             series: &fused.series,
         };
         let res = problem.residuals(&id.calibrated)?;

@@ -156,6 +156,28 @@ fn too_many_rejected(fit: &LineFit) -> bool {
 }
 
 /// Measures one frame.
+///
+/// # Example
+///
+/// Render a synthetic frame with its truth (edge at 30°, the intersection
+/// off the pixel grid), measure it, and compare: the regression set's
+/// worst error is 0.026 px, so 0.05 px is a safe bound.
+///
+/// ```
+/// use straightedge::optics::{Camera, RulerSpec};
+/// use straightedge::ruler::measure;
+/// use straightedge::synth::ruler::{RulerScene, render};
+///
+/// let (camera, ruler) = (Camera::default(), RulerSpec::default());
+/// let mut scene = RulerScene::centred(&camera);
+/// scene.angle_deg = 30.0;
+/// scene.intersection_px = [371.37, 296.81];
+/// let (img, truth) = render(&camera, &ruler, &scene)?;
+/// let m = measure(&img, &camera, &ruler)?;
+/// let err = [0, 1].map(|i| m.intersection_px[i] - truth.intersection_px[i]);
+/// assert!(err[0].hypot(err[1]) < 0.05, "{err:?}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn measure(
     img: &GrayImage,
     camera: &Camera,
