@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
 # Runs the criterion benchmarks and prints the median of each, for
-# docs/PERFORMANCE.md. Usage: scripts/bench.sh [criterion filter]
+# docs/PERFORMANCE.md. Usage: scripts/bench.sh [bench ...] (default: all;
+# identify, ruler, campaign). --noplot: criterion's plots need system fonts.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo bench --bench identify -- "$@"
+benches=("$@")
+[ ${#benches[@]} -eq 0 ] && benches=(identify ruler campaign)
+for b in "${benches[@]}"; do
+  cargo bench --bench "$b" -- --noplot
+done
 echo
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
 find target/criterion -path '*/new/estimates.json' | sort | while read -r f; do
