@@ -55,15 +55,18 @@ pub struct Design {
     pub lines: Vec<LineDesign>,
 }
 
-/// The built-in designs.
+/// The built-in designs: [`paper_design`], [`rich_design`],
+/// [`short_design`] (the variants' docs are the command line's help).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum DesignName {
-    /// [`paper_design`]: the paper's five lines.
+    /// The paper's five lines: 2 × 80 steps in y, 3 × 50 in x, one tool
+    /// orientation.
     Paper,
-    /// [`rich_design`]: yaws, heights and both wrists.
+    /// 12 lines at four yaws, three heights and both wrists, frames yawed
+    /// ±10°.
     Rich,
-    /// [`short_design`]: the paper's lines, shortened.
+    /// The paper's lines, shortened to 2 × 16 and 3 × 10 steps.
     Short,
 }
 
