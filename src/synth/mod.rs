@@ -3,6 +3,7 @@
 //! ruler ([`ruler`], one frame; [`frame_set`], a folder of them) and whole
 //! synthetic campaigns ([`campaign`]).
 
+mod blur;
 pub mod campaign;
 pub mod frame_set;
 pub mod paper;

@@ -23,6 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use super::blur::{Grid, disk_blur, gaussian_blur};
 use crate::optics::{Camera, RulerSpec};
 
 /// Point-spread function of the lens, in the object plane.
@@ -96,6 +97,24 @@ pub struct RulerScene {
     /// How the plate is foreshortened (square view by default).
     #[serde(default)]
     pub foreshortening: Foreshortening,
+    /// Marks drawn with only a fraction of their contrast (vignetting, a
+    /// worn ruler); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faded_marks: Vec<FadedMark>,
+    /// Marks not drawn at all, by their offset `k` from the centre mark (a
+    /// ruler defect); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_marks: Vec<i64>,
+}
+
+/// A mark drawn with a fraction of its contrast.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FadedMark {
+    /// Offset from the scene's centre mark in graduations.
+    pub k: i64,
+    /// Its contrast against the ruler as a fraction of the full contrast
+    /// (1: as drawn normally, 0: not drawn).
+    pub contrast: f64,
 }
 
 impl RulerScene {
@@ -121,7 +140,79 @@ impl RulerScene {
             seed: 0,
             supersample: 4,
             foreshortening: Foreshortening::default(),
+            faded_marks: Vec::new(),
+            missing_marks: Vec::new(),
         }
+    }
+
+    /// Fraction of the full contrast with which mark `k` is drawn.
+    fn mark_contrast(&self, k: i64) -> f64 {
+        if self.missing_marks.contains(&k) {
+            return 0.0;
+        }
+        self.faded_marks
+            .iter()
+            .find(|f| f.k == k)
+            .map_or(1.0, |f| f.contrast)
+    }
+}
+
+impl RulerScene {
+    /// The graduation whose centre line meets the edge nearest the foot of
+    /// the image centre on the edge (mark k meets it at `p0 + k·α·pitch·t`).
+    pub fn nearest(&self, camera: &Camera, ruler: &RulerSpec) -> NearestMark {
+        let theta = self.angle_deg.to_radians();
+        let t = [theta.cos(), theta.sin()];
+        let pitch_um = ruler.pitch_mm * 1000.0 * self.foreshortening.along_scale;
+        let p0 = camera.to_um(self.intersection_px[0], self.intersection_px[1]);
+        let [fw, fh] = camera.field_um();
+        let s_centre = t[0] * (fw / 2.0 - p0[0]) + t[1] * (fh / 2.0 - p0[1]);
+        let k = (s_centre / pitch_um).round();
+        let p = [p0[0] + k * pitch_um * t[0], p0[1] + k * pitch_um * t[1]];
+        NearestMark {
+            k: k as i64,
+            intersection_px: camera.to_px(p[0], p[1]),
+            intersection_um: p,
+            from_centre_um: k * pitch_um - s_centre,
+        }
+    }
+
+    /// Places the edge so that the mark nearest the foot of the image
+    /// centre on the edge (this scene's centre mark, `from_centre_um` along
+    /// the edge from that foot) runs into the image border after `stub_px`
+    /// px: the image centre lies beyond the edge, on the background, and the
+    /// mark is cut to a stub. Square views only (the mark runs along the
+    /// edge normal). Fails when the edge would have to pass beyond the
+    /// image centre.
+    pub fn cut_centre_mark(
+        &mut self,
+        camera: &Camera,
+        stub_px: f64,
+        from_centre_um: f64,
+    ) -> Result<(), SceneError> {
+        let theta = self.angle_deg.to_radians();
+        let (t, n) = ([theta.cos(), theta.sin()], [-theta.sin(), theta.cos()]);
+        let [pw, ph] = camera.pixel_um();
+        let [fw, fh] = camera.field_um();
+        let c = [fw / 2.0, fh / 2.0];
+        let q = [c[0] + from_centre_um * t[0], c[1] + from_centre_um * t[1]];
+        // Distance from q along n to the border: the nearer of the two
+        // borders the ray heads for (one per axis it moves along).
+        let room = [(q[0], n[0], fw), (q[1], n[1], fh)]
+            .into_iter()
+            .filter(|&(_, dir, _)| dir.abs() > 1e-12)
+            .map(|(at, dir, size)| (if dir > 0.0 { size - at } else { -at }) / dir)
+            .fold(f64::INFINITY, f64::min);
+        let stub_um = stub_px / (n[0] / pw).hypot(n[1] / ph);
+        let d = room - stub_um;
+        if !(d > 0.0 && stub_px >= 0.0) {
+            return Err(SceneError(format!(
+                "a stub of {stub_px} px would put the edge beyond the image centre"
+            )));
+        }
+        let p0 = [q[0] + d * n[0], q[1] + d * n[1]];
+        self.intersection_px = camera.to_px(p0[0], p0[1]);
+        Ok(())
     }
 }
 
@@ -149,6 +240,20 @@ pub struct TrueMark {
     pub length_mm: f64,
 }
 
+/// The graduation nearest the foot of the image centre on the edge.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NearestMark {
+    /// Offset from the scene's centre mark in graduations.
+    pub k: i64,
+    /// Intersection of its centre line with the edge (px); it may lie
+    /// outside the image.
+    pub intersection_px: [f64; 2],
+    /// The same in µm.
+    pub intersection_um: [f64; 2],
+    /// Its foot minus the image centre's foot, along the edge (µm).
+    pub from_centre_um: f64,
+}
+
 /// What a frame truly shows.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RulerTruth {
@@ -162,6 +267,10 @@ pub struct RulerTruth {
     pub centre_mark: TrueLine,
     /// Marks whose edge intersection lies in the image.
     pub marks: Vec<TrueMark>,
+    /// The graduation whose centre line meets the edge nearest the foot of
+    /// the image centre on the edge: the one a measurement must report.
+    #[serde(default)]
+    pub nearest: NearestMark,
     /// The scene.
     pub scene: RulerScene,
 }
@@ -222,14 +331,6 @@ fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
         area2 += a[0] * b[1] - b[0] * a[1];
     }
     (0.5 * area2.abs() / (w * h)).clamp(0.0, 1.0)
-}
-
-/// The fine grid. f32 is ample (values of a few hundred DN, sums of a few
-/// hundred taps) and halves the memory traffic of the convolutions.
-struct Grid {
-    nx: usize,
-    ny: usize,
-    data: Vec<f32>,
 }
 
 /// A scene that cannot be rendered.
@@ -371,6 +472,7 @@ pub fn render(
     let kmax = (diag / pitch).ceil() as i64 + 1;
     let mut marks = Vec::new();
     for k in -kmax..=kmax {
+        let depth_dn = (rl - mk) * scene.mark_contrast(k);
         let index = scene.centre_index + k;
         let len = ruler.mark_length_of(index) * 1000.0;
         let c = [
@@ -419,7 +521,7 @@ pub fn render(
                 let x0 = x_origin + i as f64 * cw;
                 let cov = coverage(x0, y0, cw, ch, &planes);
                 if cov > 0.0 {
-                    grid.data[j * nx + i] -= ((rl - mk) * cov) as f32;
+                    grid.data[j * nx + i] -= (depth_dn * cov) as f32;
                 }
             }
         }
@@ -483,6 +585,7 @@ pub fn render(
         edge: line(p0, t),
         centre_mark: line(p0, [b[0] / beta, b[1] / beta]),
         marks,
+        nearest: scene.nearest(camera, ruler),
         scene: scene.clone(),
     };
     Ok((img, truth))
@@ -491,139 +594,6 @@ pub fn render(
 fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     let x: f64 = StandardNormal.sample(rng);
     x
-}
-
-/// Separable Gaussian on the fine grid (σ in cells along x and y).
-fn gaussian_blur(g: &mut Grid, sx: f64, sy: f64) {
-    let kernel = |s: f64| -> Vec<f32> {
-        let r = (4.0 * s).ceil() as isize;
-        let k: Vec<f64> = (-r..=r)
-            .map(|i| (-0.5 * (i as f64 / s).powi(2)).exp())
-            .collect();
-        let total: f64 = k.iter().sum();
-        k.into_iter().map(|x| (x / total) as f32).collect()
-    };
-    let (kx, ky) = (kernel(sx), kernel(sy));
-    convolve_rows(g, &kx);
-    convolve_cols(g, &ky);
-}
-
-/// Row pass. Outputs within `r` of the ends, which only the margin uses,
-/// are left unblurred; the margin is wider than the kernel, so no output
-/// that reaches a pixel depends on them.
-fn convolve_rows(g: &mut Grid, k: &[f32]) {
-    let r = k.len() / 2;
-    if g.nx <= 2 * r {
-        return;
-    }
-    let mut out = g.data.clone();
-    let m = g.nx - 2 * r;
-    for j in 0..g.ny {
-        let row = &g.data[j * g.nx..(j + 1) * g.nx];
-        let o = &mut out[j * g.nx + r..j * g.nx + r + m];
-        o.fill(0.0);
-        // Written as one axpy per tap so that it vectorises over the row.
-        for (q, w) in k.iter().enumerate() {
-            for (a, b) in o.iter_mut().zip(&row[q..q + m]) {
-                *a += w * b;
-            }
-        }
-    }
-    g.data = out;
-}
-
-/// Column pass, clamped at the grid's top and bottom.
-fn convolve_cols(g: &mut Grid, k: &[f32]) {
-    let r = k.len() / 2;
-    let mut out = vec![0.0f32; g.data.len()];
-    for j in 0..g.ny {
-        let o = &mut out[j * g.nx..(j + 1) * g.nx];
-        for (q, w) in k.iter().enumerate() {
-            let jj = (j + q).saturating_sub(r).min(g.ny - 1);
-            let src = &g.data[jj * g.nx..(jj + 1) * g.nx];
-            for (a, b) in o.iter_mut().zip(src) {
-                *a += w * b;
-            }
-        }
-    }
-    g.data = out;
-}
-
-/// Uniform elliptic disk (radii in cells along x and y) on the fine grid.
-/// Weights are the cells' area fractions inside the disk (point-symmetric,
-/// so edges and bars keep their positions); each kernel row is a run of
-/// full cells, summed from a prefix sum, plus its partial end cells.
-fn disk_blur(g: &mut Grid, rx: f64, ry: f64) {
-    let (ix, iy) = (rx.ceil() as isize, ry.ceil() as isize);
-    let sub = 8;
-    let inside = |i: isize, j: isize| -> f64 {
-        let mut c = 0usize;
-        for a in 0..sub {
-            for b in 0..sub {
-                let x = i as f64 + (a as f64 + 0.5) / sub as f64 - 0.5;
-                let y = j as f64 + (b as f64 + 0.5) / sub as f64 - 0.5;
-                if (x / rx).powi(2) + (y / ry).powi(2) <= 1.0 {
-                    c += 1;
-                }
-            }
-        }
-        c as f64 / (sub * sub) as f64
-    };
-    // Per kernel row: full run [-full, full] and partial cells beyond.
-    let mut rows = Vec::new();
-    let mut total = 0.0;
-    for j in -iy..=iy {
-        let weights: Vec<f64> = (-ix..=ix).map(|i| inside(i, j)).collect();
-        let full = (0..=ix)
-            .take_while(|&i| weights[(i + ix) as usize] >= 1.0)
-            .last();
-        let partial: Vec<(isize, f64)> = (-ix..=ix)
-            .filter(|&i| full.is_none_or(|f| i.abs() > f))
-            .map(|i| (i, weights[(i + ix) as usize]))
-            .filter(|&(_, w)| w > 0.0)
-            .collect();
-        total += weights.iter().sum::<f64>();
-        rows.push((j, full, partial));
-    }
-    if total <= 0.0 {
-        // A disk smaller than a fine cell: no blur at this resolution.
-        return;
-    }
-    let (nx, ny) = (g.nx, g.ny);
-    // Prefix sums per row, with clamped borders.
-    let mut prefix = vec![0.0f64; (nx + 1) * ny];
-    for j in 0..ny {
-        for i in 0..nx {
-            prefix[j * (nx + 1) + i + 1] = prefix[j * (nx + 1) + i] + g.data[j * nx + i] as f64;
-        }
-    }
-    let at = |j: usize, i: isize| -> f64 {
-        g.data[j * nx + i.clamp(0, nx as isize - 1) as usize] as f64
-    };
-    let mut out = vec![0.0f32; g.data.len()];
-    for j in 0..ny {
-        for i in 0..nx {
-            let mut s = 0.0;
-            for (dj, full, partial) in &rows {
-                let jj = (j as isize + dj).clamp(0, ny as isize - 1) as usize;
-                if let Some(f) = full {
-                    let a = i as isize - f;
-                    let b = i as isize + f;
-                    if a >= 0 && b < nx as isize {
-                        s += prefix[jj * (nx + 1) + b as usize + 1]
-                            - prefix[jj * (nx + 1) + a as usize];
-                    } else {
-                        s += (a..=b).map(|q| at(jj, q)).sum::<f64>();
-                    }
-                }
-                for (di, w) in partial {
-                    s += w * at(jj, i as isize + di);
-                }
-            }
-            out[j * nx + i] = (s / total) as f32;
-        }
-    }
-    g.data = out;
 }
 
 #[cfg(test)]
@@ -763,5 +733,7 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         seed,
         supersample: 4,
         foreshortening: Foreshortening::default(),
+        faded_marks: Vec::new(),
+        missing_marks: Vec::new(),
     }
 }
