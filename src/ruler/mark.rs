@@ -5,6 +5,7 @@
 //! direction.
 
 use super::coarse::{self, CoarseEdge, CoarseMark};
+use super::identity::{self, Graduations};
 use super::line::{self, LineFit, LinePoint, fit_line, intersect};
 use super::profile::{Model, estimate_shape, fit};
 use super::scan::{
@@ -49,6 +50,16 @@ const MIN_MARK_LENGTH_UM: f64 = 120.0;
 /// clearances and the windows' reach: about 15 lines of 4.15 µm.
 const MIN_MARK_SPAN_UM: f64 = 60.0;
 
+/// A centre graduation whose target lies within this distance (µm) of the
+/// midpoint between two graduations is chosen on both marks' sub-pixel
+/// feet: the coarse feet are good to a few µm.
+const AMBIGUOUS_UM: f64 = 15.0;
+
+/// A mark dark to within this distance (µm) of the image border is cut by
+/// it: the length walk samples bilinearly and stops a pixel or two short of
+/// the border (4.3 µm per pixel, plus its fine step).
+const STUB_SLACK_UM: f64 = 15.0;
+
 /// A mark fit that ends farther than this from its window's centre (px) is
 /// fitted again in a window centred on the result: the symmetric model is
 /// unbiased only in a symmetric window.
@@ -75,6 +86,8 @@ pub(super) struct MarkScene<'a> {
     contrast: f64,
     /// Half-way between the dark and the bright level (DN).
     mid_dn: f64,
+    /// The foot of the image centre on the fitted edge (µm).
+    centre_foot: [f64; 2],
 }
 
 impl<'a> MarkScene<'a> {
@@ -88,7 +101,7 @@ impl<'a> MarkScene<'a> {
         contrast: f64,
         lv: &coarse::Levels,
     ) -> Self {
-        MarkScene {
+        let mut scene = MarkScene {
             scan,
             edge,
             n: turned_like(edge.normal(), ce.normal),
@@ -96,7 +109,58 @@ impl<'a> MarkScene<'a> {
             width_um,
             contrast,
             mid_dn: 0.5 * (lv.dark_dn + lv.bright_dn),
-        }
+            centre_foot: [0.0; 2],
+        };
+        let [fw, fh] = scene.field_um();
+        scene.centre_foot = scene.onto_edge([fw / 2.0, fh / 2.0]);
+        scene
+    }
+
+    /// The image's extent `[w, h]` (µm).
+    fn field_um(&self) -> [f64; 2] {
+        let img = self.scan.img;
+        [
+            img.width() as f64 * self.scan.pw,
+            img.height() as f64 * self.scan.ph,
+        ]
+    }
+
+    /// The foot of `p` (µm) on the fitted edge.
+    fn onto_edge(&self, p: [f64; 2]) -> [f64; 2] {
+        let d = self.edge.distance(p);
+        let ne = self.edge.normal();
+        [p[0] - d * ne[0], p[1] - d * ne[1]]
+    }
+
+    /// Along-edge coordinate of `p` (µm) from the image centre's foot.
+    fn along(&self, p: [f64; 2]) -> f64 {
+        let c = self.centre_foot;
+        self.t[0] * (p[0] - c[0]) + self.t[1] * (p[1] - c[1])
+    }
+
+    /// The point of the fitted edge `s_um` along it from the image centre's
+    /// foot.
+    fn at(&self, s_um: f64) -> [f64; 2] {
+        let c = self.centre_foot;
+        [c[0] + s_um * self.t[0], c[1] + s_um * self.t[1]]
+    }
+
+    /// Length (µm) from `foot` into the ruler, along the marks, to the
+    /// image border.
+    fn room_um(&self, foot: [f64; 2]) -> f64 {
+        let exit = |p: f64, n: f64, size: f64| {
+            if n > 0.0 {
+                (size - p) / n
+            } else if n < 0.0 {
+                -p / n
+            } else {
+                f64::INFINITY
+            }
+        };
+        let [fw, fh] = self.field_um();
+        exit(foot[0], self.n[0], fw)
+            .min(exit(foot[1], self.n[1], fh))
+            .max(0.0)
     }
 }
 
@@ -107,6 +171,23 @@ fn turned_like(v: [f64; 2], like: [f64; 2]) -> [f64; 2] {
     } else {
         [-v[0], -v[1]]
     }
+}
+
+/// Why a mark could not be measured.
+#[derive(Clone, Copy, Debug, thiserror::Error)]
+pub(super) enum MarkFault {
+    /// Dark for only this length from the edge (µm).
+    #[error("dark for only {0:.0} µm from the edge")]
+    Short(f64),
+    /// Only this span of scan lines between the clearances (µm).
+    #[error("only {0:.0} µm of it between the clearances")]
+    Span(f64),
+    /// Only this many lines fitted.
+    #[error("only {0} scan lines across it fitted")]
+    Points(usize),
+    /// No robust line through its points, or one that rejected too many.
+    #[error("its points give no line")]
+    Line,
 }
 
 /// A mark fitted alone.
@@ -121,61 +202,141 @@ pub(super) struct FittedMark {
     model: Model,
 }
 
-/// Measures the coarse marks, the centre mark first (the one whose foot is
-/// nearest the centre of a view `field_um` wide, µm) and numbered from it
-/// by the pitch (µm). If the centre mark cannot be fitted the frame fails:
-/// another mark would silently shift the measurement by a pitch.
+/// Measures the coarse marks, the centre mark first, numbered from it: the
+/// centre mark is the graduation whose centre line meets the edge nearest
+/// the foot of the image centre on the edge, predicted from the grid of
+/// the marks detected (`pitch_um` apart nominally) — measured where it was
+/// detected, else where it is predicted. If it cannot be measured the frame
+/// fails with the reason: a neighbour would silently shift the measurement
+/// by a pitch. Also returns the graduations' spacing along the edge (µm).
 pub(super) fn measure_marks(
     scene: &MarkScene<'_>,
     ce: &CoarseEdge,
     coarse_marks: &[CoarseMark],
-    field_um: [f64; 2],
     pitch_um: f64,
-) -> Result<Vec<FittedMark>, FrameError> {
+) -> Result<(Vec<FittedMark>, f64), FrameError> {
     let (base, t) = (ce.base(), ce.along());
-    let edge = scene.edge;
     // A coarse mark's foot: its point on the coarse edge, moved onto the
     // fitted edge. (Its coarse along-edge coordinate must not be reused
     // with the fitted direction: a small angle between the two, times the
     // distance from the origin, would shift it by tens of µm.)
-    let foot_of = |s_um: f64| -> [f64; 2] {
-        let q = [base[0] + s_um * t[0], base[1] + s_um * t[1]];
-        let d = edge.distance(q);
-        let ne = edge.normal();
-        [q[0] - d * ne[0], q[1] - d * ne[1]]
-    };
-    let [fw, fh] = field_um;
-    let centre_i = coarse_marks
+    let feet: Vec<[f64; 2]> = coarse_marks
         .iter()
-        .enumerate()
-        .map(|(i, m)| {
-            let f = foot_of(m.s_um);
-            (i, (f[0] - fw / 2.0).powi(2) + (f[1] - fh / 2.0).powi(2))
-        })
-        .fold((0, f64::MAX), |a, b| if b.1 < a.1 { b } else { a })
-        .0;
-    let centre_s = coarse_marks
-        .get(centre_i)
-        .ok_or_else(|| FrameError::NoMarks("no coarse marks".into()))?
-        .s_um;
-    let number = |m: &CoarseMark| ((m.s_um - centre_s) / pitch_um).round() as i64;
-    // The centre mark on every line and with its own blur and width; the
-    // others with the centre mark's shape — one ruler, one lens.
-    let mut centre = measure_mark(scene, foot_of(centre_s), CENTRE_MARK_STRIDE, None)
-        .ok_or_else(|| FrameError::NoMarks("the centre mark could not be fitted".into()))?;
-    centre.mark.k = number(&coarse_marks[centre_i]);
+        .map(|m| scene.onto_edge([base[0] + m.s_um * t[0], base[1] + m.s_um * t[1]]))
+        .collect();
+    let s: Vec<f64> = feet.iter().map(|&f| scene.along(f)).collect();
+    let grid = identity::graduations(&s, pitch_um)
+        .ok_or_else(|| FrameError::NoMarks("no coarse marks".into()))?;
+    let foot_of = |k: i64| -> [f64; 2] {
+        match grid.numbers.iter().position(|&n| n == Some(k)) {
+            Some(i) => feet[i],
+            None => scene.at(grid.target_um + k as f64 * grid.spacing_um),
+        }
+    };
+    let (centre, k0, other) = choose_centre(scene, &grid, &foot_of)?;
+    // The others with the centre mark's shape — one ruler, one lens.
     let shape = centre.model;
     let mut marks = vec![centre];
-    for (i, cm) in coarse_marks.iter().enumerate() {
-        if i == centre_i {
+    marks.extend(other);
+    for (i, number) in grid.numbers.iter().enumerate() {
+        let Some(k) = *number else { continue };
+        if marks.iter().any(|m| m.mark.k == k - k0) {
             continue;
         }
-        if let Some(mut m) = measure_mark(scene, foot_of(cm.s_um), OTHER_MARK_STRIDE, Some(shape)) {
-            m.mark.k = number(cm);
+        if let Ok(mut m) = measure_mark(scene, feet[i], OTHER_MARK_STRIDE, Some(shape)) {
+            m.mark.k = k - k0;
             marks.push(m);
         }
     }
-    Ok(marks)
+    Ok((marks, grid.spacing_um))
+}
+
+/// The centre mark (on every line, with its own blur and width), its
+/// number on the `grid` and, when the target lies within [`AMBIGUOUS_UM`] of
+/// the midpoint between two graduations, the other one fitted alike: then
+/// the one whose sub-pixel foot is nearer the image centre's is the centre
+/// mark. `foot_of(k)` is where graduation k meets the edge.
+fn choose_centre(
+    scene: &MarkScene<'_>,
+    grid: &Graduations,
+    foot_of: &dyn Fn(i64) -> [f64; 2],
+) -> Result<(FittedMark, i64, Option<FittedMark>), FrameError> {
+    let first = measure_mark(scene, foot_of(0), CENTRE_MARK_STRIDE, None);
+    if grid.target_um.abs() < 0.5 * grid.spacing_um - AMBIGUOUS_UM {
+        let m = first.map_err(|f| centre_error(scene, foot_of(0), f))?;
+        return Ok((m, 0, None));
+    }
+    let k1 = if grid.target_um > 0.0 { -1 } else { 1 };
+    let shape = first.as_ref().ok().map(|m| m.model);
+    let second = measure_mark(scene, foot_of(k1), CENTRE_MARK_STRIDE, shape);
+    let along = |m: &Result<FittedMark, MarkFault>, predicted: f64| {
+        m.as_ref()
+            .map_or(predicted, |m| scene.along(m.mark.intersection_um))
+    };
+    let s0 = along(&first, grid.target_um);
+    let s1 = along(&second, grid.target_um + k1 as f64 * grid.spacing_um);
+    let (centre, k0, other, k_other) = if s0.abs() <= s1.abs() {
+        (first, 0, second, k1)
+    } else {
+        (second, k1, first, 0)
+    };
+    let centre = centre.map_err(|f| centre_error(scene, foot_of(k0), f))?;
+    let other = other.ok().map(|mut m| {
+        m.mark.k = k_other - k0;
+        m
+    });
+    Ok((centre, k0, other))
+}
+
+/// The frame's error when the centre graduation, meeting the edge at
+/// `foot` (µm), could not be measured: outside the field, a stub cut by
+/// the border, not there (faded, missing, occluded) or not fitted.
+fn centre_error(scene: &MarkScene<'_>, foot: [f64; 2], fault: MarkFault) -> FrameError {
+    let (pw, ph) = (scene.scan.pw, scene.scan.ph);
+    let foot_px = [foot[0] / pw, foot[1] / ph];
+    let [fw, fh] = scene.field_um();
+    if !((0.0..=fw).contains(&foot[0]) && (0.0..=fh).contains(&foot[1])) {
+        return FrameError::CentreMarkOutside { foot_px };
+    }
+    let room = scene.room_um(foot);
+    let dark_um = match fault {
+        MarkFault::Short(l) => l,
+        _ => mark_length(scene, foot),
+    };
+    // The walk looks for dark from LENGTH_START_UM on: a stub shorter than
+    // that reaches the border unseen.
+    let reaches_border = dark_um.max(LENGTH_START_UM) + STUB_SLACK_UM >= room;
+    match fault {
+        MarkFault::Short(_) | MarkFault::Span(_) | MarkFault::Points(_) if reaches_border => {
+            FrameError::CentreMarkStub {
+                foot_px,
+                length_um: room,
+            }
+        }
+        MarkFault::Short(_) => FrameError::CentreMarkNotFound { foot_px, dark_um },
+        _ => FrameError::CentreMarkUnfit {
+            foot_px,
+            reason: fault.to_string(),
+        },
+    }
+}
+
+/// The sanity check along the edge: the centre mark's foot lies within half
+/// the graduations' `spacing_um` of the image centre's foot.
+pub(super) fn check_centre(
+    scene: &MarkScene<'_>,
+    centre: &MarkMeasurement,
+    spacing_um: f64,
+) -> Result<(), FrameError> {
+    let offset_um = scene.along(centre.intersection_um);
+    if offset_um.abs() <= 0.5 * spacing_um {
+        Ok(())
+    } else {
+        Err(FrameError::CentreMarkOffCentre {
+            offset_um,
+            spacing_um,
+        })
+    }
 }
 
 /// The marks are ruled parallel: refits all their lines with one common
@@ -205,10 +366,10 @@ fn measure_mark(
     foot: [f64; 2],
     stride: usize,
     shape: Option<Model>,
-) -> Option<FittedMark> {
+) -> Result<FittedMark, MarkFault> {
     let length = mark_length(scene, foot);
     if length < MIN_MARK_LENGTH_UM {
-        return None;
+        return Err(MarkFault::Short(length));
     }
     let (n, t) = (scene.n, scene.t);
     let across = Across::new(scene.scan, t, n, false);
@@ -220,7 +381,7 @@ fn measure_mark(
         length - MARK_CLEARANCE_UM - foot_d,
     );
     if d_hi - d_lo < MIN_MARK_SPAN_UM {
-        return None;
+        return Err(MarkFault::Span(d_hi - d_lo));
     }
     let candidates = across.candidates(foot, n, |p| {
         // Signed: the line also crosses the background beyond the edge.
@@ -238,7 +399,7 @@ fn measure_mark(
         }
     };
     let Model::Bar { s, h } = model else {
-        return None;
+        return Err(MarkFault::Line);
     };
     let limits = LineFits {
         half: h + fit_reach(s).max(MIN_FIT_REACH_PX),
@@ -248,7 +409,7 @@ fn measure_mark(
     };
     let points = fit_bars(&across, &candidates, &limits, model);
     let (fit, p) = mark_line(scene, &points, stride)?;
-    Some(FittedMark {
+    Ok(FittedMark {
         mark: MarkMeasurement {
             k: 0,
             intersection_um: p,
@@ -323,16 +484,20 @@ fn fit_bars(
 }
 
 /// The robust centre line through a mark's points (directed into the
-/// ruler) and its intersection with the edge (µm); `None` on too few
-/// points for the `stride`, too many rejected, or no intersection.
-fn mark_line(scene: &MarkScene<'_>, points: &Points, stride: usize) -> Option<(LineFit, [f64; 2])> {
+/// ruler) and its intersection with the edge (µm); fails on too few points
+/// for the `stride`, too many rejected, or no intersection.
+fn mark_line(
+    scene: &MarkScene<'_>,
+    points: &Points,
+    stride: usize,
+) -> Result<(LineFit, [f64; 2]), MarkFault> {
     if points.um.len() < MIN_MARK_POINTS / stride {
-        return None;
+        return Err(MarkFault::Points(points.um.len()));
     }
-    let fit = fit_line(&points.um, scene.n)?;
+    let fit = fit_line(&points.um, scene.n).ok_or(MarkFault::Line)?;
     if too_many_rejected(&fit) {
-        return None;
+        return Err(MarkFault::Line);
     }
-    let (p, _) = intersect(&fit, scene.edge)?;
-    Some((fit, p))
+    let (p, _) = intersect(&fit, scene.edge).ok_or(MarkFault::Line)?;
+    Ok((fit, p))
 }

@@ -14,6 +14,7 @@
 pub mod batch;
 pub mod coarse;
 mod edge;
+mod identity;
 pub mod line;
 mod mark;
 pub mod overlay;
@@ -62,6 +63,59 @@ pub enum FrameError {
     /// The camera or ruler description cannot be used.
     #[error("bad camera or ruler description: {0}")]
     Setup(String),
+    /// The centre graduation — the one meeting the edge nearest the foot of
+    /// the image centre on it — meets the edge outside the image.
+    #[error("the centre graduation meets the edge at ({:.0}, {:.0}) px, outside the field", foot_px[0], foot_px[1])]
+    CentreMarkOutside {
+        /// Where it meets the edge, predicted from the other marks (px).
+        foot_px: [f64; 2],
+    },
+    /// The centre graduation is cut by the image border to a stub too short
+    /// to measure.
+    #[error(
+        "the centre graduation at ({:.0}, {:.0}) px is cut by the image border to a stub of {length_um:.0} µm, \
+         too short to measure",
+        foot_px[0], foot_px[1]
+    )]
+    CentreMarkStub {
+        /// Where it meets the edge (px).
+        foot_px: [f64; 2],
+        /// Its length inside the image (µm).
+        length_um: f64,
+    },
+    /// Where the centre graduation should meet the edge there is no dark
+    /// mark of full length: it is faded, missing or occluded.
+    #[error(
+        "no mark where the centre graduation should meet the edge at ({:.0}, {:.0}) px (dark for {dark_um:.0} µm): \
+         faded, missing or occluded",
+        foot_px[0], foot_px[1]
+    )]
+    CentreMarkNotFound {
+        /// Where it should meet the edge, predicted from the other marks (px).
+        foot_px: [f64; 2],
+        /// How far it is dark from the edge (µm).
+        dark_um: f64,
+    },
+    /// The centre graduation was found but its line could not be fitted.
+    #[error("the centre graduation at ({:.0}, {:.0}) px could not be fitted: {reason}", foot_px[0], foot_px[1])]
+    CentreMarkUnfit {
+        /// Where it meets the edge (px).
+        foot_px: [f64; 2],
+        /// Why.
+        reason: String,
+    },
+    /// Sanity check along the edge: the centre mark measured does not meet
+    /// the edge within half a spacing of the image centre's foot.
+    #[error(
+        "the centre mark meets the edge {offset_um:.1} µm from the image centre's foot, more than half \
+         the graduations' spacing of {spacing_um:.1} µm"
+    )]
+    CentreMarkOffCentre {
+        /// Its foot minus the image centre's foot, along the edge (µm).
+        offset_um: f64,
+        /// The graduations' spacing along the edge (µm).
+        spacing_um: f64,
+    },
     /// A defect of this program met on this frame (reported, not hidden,
     /// and the batch goes on).
     #[error("internal error while measuring: {0}")]
@@ -93,7 +147,8 @@ pub struct FrameMeasurement {
     /// Edge points (px) used in the fit; `edge.used` says which survived.
     #[serde(skip)]
     pub edge_points_px: Vec<[f64; 2]>,
-    /// The centre mark (nearest the image centre).
+    /// The centre mark: the graduation whose centre line meets the edge
+    /// nearest the foot of the image centre on the edge.
     pub centre: MarkMeasurement,
     /// Centre-mark points (px).
     #[serde(skip)]
@@ -199,10 +254,11 @@ pub fn measure(
     let edge = edge::measure_edge(&scan, &ce, &coarse_marks, width_um, contrast)?;
     let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, contrast, &lv);
     let pitch = ruler.pitch_mm * 1000.0;
-    let mut marks = mark::measure_marks(&scene, &ce, &coarse_marks, camera.field_um(), pitch)?;
+    let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, &ce, &coarse_marks, pitch)?;
     mark::refit_parallel(&mut marks, &edge.line, &scan);
     // The centre mark was measured first.
     let centre = marks.remove(0);
+    mark::check_centre(&scene, &centre.mark, grid_spacing_um)?;
     let (p, cov) = intersect(&centre.mark.line, &edge.line)
         .ok_or_else(|| FrameError::NoMarks("centre mark parallel to the edge".into()))?;
     let mut all: Vec<MarkMeasurement> = std::iter::once(centre.mark.clone())
