@@ -268,6 +268,96 @@ fn one_short_line(steps: usize) -> tempfile::TempDir {
     dir
 }
 
+/// Renames the frames of line `y1` by `rename` and rewrites both CSV files
+/// with the new names; the laser rows are written in reverse order.
+fn rename_frames(dir: &std::path::Path, rename: impl Fn(&str) -> String) {
+    let line = dir.join("y1");
+    for entry in std::fs::read_dir(line.join("frames")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        std::fs::rename(&path, line.join("frames").join(rename(&name))).unwrap();
+    }
+    for (file, reverse) in [("controller.csv", false), ("lasers.csv", true)] {
+        let text = std::fs::read_to_string(line.join(file)).unwrap();
+        let mut rows = text.lines();
+        let header = rows.next().unwrap().to_string();
+        let mut body: Vec<String> = rows
+            .map(|r| {
+                let (frame, rest) = r.split_once(',').unwrap();
+                format!("{},{rest}", rename(frame))
+            })
+            .collect();
+        if reverse {
+            body.reverse();
+        }
+        std::fs::write(line.join(file), format!("{header}\n{}\n", body.join("\n"))).unwrap();
+    }
+}
+
+#[test]
+fn rows_are_matched_to_frames_by_name_in_the_logs_order() {
+    // The same line twice: as synthesised, and with its frames renamed so
+    // that the folder's natural order runs backwards against the log
+    // (frame_0000 → f_13, …, frame_0003 → f_10) and the laser rows reversed.
+    let plain = one_short_line(3);
+    let renamed = one_short_line(3);
+    let new_name = |name: &str| {
+        let k: usize = name[6..10].parse().unwrap();
+        format!("f_{}.png", 13 - k)
+    };
+    rename_frames(renamed.path(), new_name);
+    let a = campaign::load(&plain.path().join("manifest.toml")).unwrap();
+    let b = campaign::load(&renamed.path().join("manifest.toml")).unwrap();
+    let names = |c: &campaign::Campaign| -> Vec<String> {
+        c.lines[0]
+            .frames
+            .iter()
+            .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
+    };
+    assert_eq!(names(&b), ["f_13.png", "f_12.png", "f_11.png", "f_10.png"]);
+    for (k, (la, lb)) in a.lines[0].lasers.iter().zip(&b.lines[0].lasers).enumerate() {
+        assert_eq!(lb.frame, names(&b)[k]);
+        assert_eq!(la.volts, lb.volts, "laser row of frame {k}");
+    }
+    // And the run measures the same steps.
+    let ra = run(&a, &plain.path().join("out"), &RunOptions::default()).unwrap();
+    let rb = run(&b, &renamed.path().join("out"), &RunOptions::default()).unwrap();
+    let y1 = |r: &straightedge::pipeline::RunResult| -> Vec<[Option<f64>; 3]> {
+        r.steps
+            .iter()
+            .filter(|s| s.line == "y1")
+            .map(|s| s.error_um)
+            .collect()
+    };
+    assert_eq!(y1(&ra).len(), 3);
+    for (ea, eb) in y1(&ra).iter().zip(y1(&rb)) {
+        for c in 0..3 {
+            let (x, y) = (ea[c].unwrap(), eb[c].unwrap());
+            assert!((x - y).abs() < 1e-9, "{x} vs {y} µm");
+        }
+    }
+    // A log row naming a frame the folder lacks, and a frame logged twice.
+    let log = renamed.path().join("y1/controller.csv");
+    let text = std::fs::read_to_string(&log).unwrap();
+    std::fs::write(&log, text.replace("f_12.png", "f_99.png")).unwrap();
+    let e = campaign::load(&renamed.path().join("manifest.toml")).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, CampaignError::Inconsistent { .. }), "{msg}");
+    assert!(
+        msg.contains("controller.csv line 3") && msg.contains("`f_99.png` is not in"),
+        "{msg}"
+    );
+    std::fs::write(&log, text.replace("f_12.png", "f_13.png")).unwrap();
+    let msg = campaign::load(&renamed.path().join("manifest.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("line 3") && msg.contains("`f_13.png` is logged twice"),
+        "{msg}"
+    );
+}
+
 #[test]
 fn counts_that_disagree_name_the_files() {
     let dir = one_short_line(3);

@@ -247,7 +247,8 @@ pub enum CampaignError {
 pub struct LineData {
     /// The line as the manifest gives it (paths resolved).
     pub spec: LineSpec,
-    /// The frames, in file-name order.
+    /// The frames, in the controller log's order (the robot's sequence),
+    /// matched by name.
     pub frames: Vec<PathBuf>,
     /// Laser rows, in frame order.
     pub lasers: Vec<LaserRow>,
@@ -354,25 +355,9 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
                 spec.controller.display()
             )));
         }
-        // Rows name their frame: the same frames, in the same order.
-        for (k, f) in frames.iter().enumerate() {
-            let name = f
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            for (file, line, got) in [
-                (&spec.lasers, lasers[k].line, &lasers[k].frame),
-                (&spec.controller, controller[k].line, &controller[k].frame),
-            ] {
-                if *got != name {
-                    return Err(inconsistent(format!(
-                        "{} line {line}: frame `{got}` where the folder's frame {} is `{name}`",
-                        file.display(),
-                        k + 1
-                    )));
-                }
-            }
-        }
+        // Rows name their frame: the log's order is the robot's sequence.
+        let (frames, lasers) =
+            order_by_log(&spec, frames, lasers, &controller).map_err(inconsistent)?;
         if frames.len() < 2 {
             return Err(inconsistent(
                 "fewer than two frames: no step to measure".into(),
@@ -393,6 +378,70 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
         ruler,
         lines,
     })
+}
+
+/// The file name of `path` (empty when it has none).
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// Frames and laser rows in the order of the controller log, matched by the
+/// frame name every row carries (the folder's and the laser file's own
+/// order do not matter). Counts are equal when this is called. A name the
+/// log repeats, or that the folder or the laser file lacks, is an error
+/// naming the file and line.
+fn order_by_log(
+    spec: &LineSpec,
+    frames: Vec<PathBuf>,
+    lasers: Vec<LaserRow>,
+    controller: &[ControllerRow],
+) -> Result<(Vec<PathBuf>, Vec<LaserRow>), String> {
+    use std::collections::HashMap;
+    let mut by_name: HashMap<String, PathBuf> =
+        frames.into_iter().map(|f| (file_name(&f), f)).collect();
+    let mut laser_rows: HashMap<String, LaserRow> = HashMap::new();
+    for r in lasers {
+        if let Some(first) = laser_rows.get(&r.frame) {
+            return Err(format!(
+                "{} line {}: frame `{}` already read on line {}",
+                spec.lasers.display(),
+                r.line,
+                r.frame,
+                first.line
+            ));
+        }
+        laser_rows.insert(r.frame.clone(), r);
+    }
+    let mut ordered = (Vec::new(), Vec::new());
+    for row in controller {
+        let at = |what: &str| {
+            format!(
+                "{} line {}: frame `{}` {what}",
+                spec.controller.display(),
+                row.line,
+                row.frame
+            )
+        };
+        let frame = by_name.remove(&row.frame).ok_or_else(|| {
+            if ordered
+                .0
+                .iter()
+                .any(|f: &PathBuf| file_name(f) == row.frame)
+            {
+                at("is logged twice")
+            } else {
+                at(&format!("is not in {}", spec.frames.display()))
+            }
+        })?;
+        let laser = laser_rows
+            .remove(&row.frame)
+            .ok_or_else(|| at(&format!("has no row in {}", spec.lasers.display())))?;
+        ordered.0.push(frame);
+        ordered.1.push(laser);
+    }
+    Ok(ordered)
 }
 
 /// The head's two measured points, flange frame (m): the camera point

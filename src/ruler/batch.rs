@@ -1,5 +1,6 @@
-//! Measuring a folder of frames: every PNG/TIFF/PGM/BMP in file-name
-//! order, in parallel; one bad frame is reported and the batch goes on.
+//! Measuring a folder of frames: every PNG/TIFF/PGM/BMP in natural
+//! file-name order (`img_2` before `img_10`), in parallel; one bad frame is
+//! reported and the batch goes on.
 
 use std::path::{Path, PathBuf};
 
@@ -24,7 +25,44 @@ pub struct FolderError {
     pub source: std::io::Error,
 }
 
-/// The frames of a folder, sorted by file name.
+/// Natural order of names: runs of digits compare by their value
+/// (`img_2` before `img_10`, as frame grabbers number without padding),
+/// everything else character by character; names equal that way (`a01`,
+/// `a1`) fall back to plain order, so the order is total.
+pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    use std::cmp::Ordering;
+    let (mut x, mut y) = (a.as_bytes(), b.as_bytes());
+    loop {
+        match (x.first(), y.first()) {
+            (None, None) => return a.cmp(b),
+            (None, Some(_)) => return Ordering::Less,
+            (Some(_), None) => return Ordering::Greater,
+            (Some(c), Some(d)) if c.is_ascii_digit() && d.is_ascii_digit() => {
+                let run = |s: &[u8]| s.iter().take_while(|c| c.is_ascii_digit()).count();
+                let (nx, ny) = (run(x), run(y));
+                let digits = |s: &[u8], n: usize| {
+                    let z = s[..n].iter().take_while(|&&c| c == b'0').count();
+                    s[z..n].to_vec()
+                };
+                let (vx, vy) = (digits(x, nx), digits(y, ny));
+                let by_value = vx.len().cmp(&vy.len()).then_with(|| vx.cmp(&vy));
+                if by_value != Ordering::Equal {
+                    return by_value;
+                }
+                (x, y) = (&x[nx..], &y[ny..]);
+            }
+            (Some(c), Some(d)) => {
+                if c != d {
+                    return c.cmp(d);
+                }
+                (x, y) = (&x[1..], &y[1..]);
+            }
+        }
+    }
+}
+
+/// The frames of a folder, in natural order of their file names
+/// ([`natural_cmp`]).
 pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, FolderError> {
     let err = |source| FolderError {
         path: dir.to_path_buf(),
@@ -41,7 +79,12 @@ pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, FolderError> {
             out.push(path);
         }
     }
-    out.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
+    let name = |p: &PathBuf| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    out.sort_by(|a, b| natural_cmp(&name(a), &name(b)));
     Ok(out)
 }
 
@@ -246,4 +289,42 @@ pub fn results_csv(results: &[FrameResult]) -> String {
     w.into_inner()
         .map(|b| String::from_utf8_lossy(&b).into_owned())
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::natural_cmp;
+    use std::cmp::Ordering;
+
+    #[test]
+    fn numbers_in_names_compare_by_value() {
+        let mut names = vec![
+            "img_10.png",
+            "img_2.png",
+            "img_1.png",
+            "b.png",
+            "a.png",
+            "img_02.png",
+        ];
+        names.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(
+            names,
+            [
+                "a.png",
+                "b.png",
+                "img_1.png",
+                "img_02.png",
+                "img_2.png",
+                "img_10.png"
+            ]
+        );
+        // Zero-padded names keep their plain order.
+        assert_eq!(
+            natural_cmp("frame_0009.png", "frame_0010.png"),
+            Ordering::Less
+        );
+        assert_eq!(natural_cmp("x", "x"), Ordering::Equal);
+        assert_eq!(natural_cmp("x1", "x"), Ordering::Greater);
+        assert_eq!(natural_cmp("9", "10"), Ordering::Less);
+    }
 }
