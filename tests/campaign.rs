@@ -359,6 +359,45 @@ fn rows_are_matched_to_frames_by_name_in_the_logs_order() {
 }
 
 #[test]
+fn extra_laser_columns_are_read_past_and_named_once() {
+    let plain = one_short_line(3);
+    let stamped = one_short_line(3);
+    // A timestamp column first, as a data logger writes it.
+    let lasers = stamped.path().join("y1/lasers.csv");
+    let text = std::fs::read_to_string(&lasers).unwrap();
+    let with_time: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                format!("timestamp,{l}")
+            } else {
+                format!("2026-12-15T10:00:{i:02},{l}")
+            }
+        })
+        .collect();
+    std::fs::write(&lasers, with_time.join("\n") + "\n").unwrap();
+    let a = campaign::load(&plain.path().join("manifest.toml")).unwrap();
+    let b = campaign::load(&stamped.path().join("manifest.toml")).unwrap();
+    assert_eq!(b.lines[0].ignored_laser_columns, ["timestamp"]);
+    assert!(a.lines[0].ignored_laser_columns.is_empty());
+    for (la, lb) in a.lines[0].lasers.iter().zip(&b.lines[0].lasers) {
+        assert_eq!(la.volts, lb.volts);
+    }
+    let r = run(&b, &stamped.path().join("out"), &RunOptions::default()).unwrap();
+    assert_eq!(r.summary.ignored_laser_columns.len(), 1);
+    assert_eq!(r.summary.ignored_laser_columns[0].column, "timestamp");
+    assert_eq!(r.summary.ignored_laser_columns[0].lines, ["y1"]);
+    let text = summary_text(&r.summary);
+    assert_eq!(
+        text.matches("column `timestamp` ignored (lines y1)")
+            .count(),
+        1,
+        "{text}"
+    );
+}
+
+#[test]
 fn counts_that_disagree_name_the_files() {
     let dir = one_short_line(3);
     // One laser row too few.

@@ -83,17 +83,18 @@ pub fn read_controller_csv(path: &Path) -> Result<Vec<ControllerRow>, Controller
     let unknown = |c: &str| {
         let axis =
             c.len() > 1 && c.starts_with(['A', 'a']) && c[1..].bytes().all(|b| b.is_ascii_digit());
-        if axis {
+        Some(if axis {
             format!("unknown axis column `{c}` (the log has axes A1–A6)")
         } else {
             format!("unknown column `{c}` (expected frame, A1–A6, X, Y, Z, A, B, C)")
-        }
+        })
     };
     let rows = table::read(path, &COLUMNS, &unknown).map_err(|problem| table::CsvError {
         path: path.to_path_buf(),
         problem,
     })?;
     Ok(rows
+        .rows
         .into_iter()
         .map(|r| {
             let v = &r.values;

@@ -174,6 +174,23 @@ pub struct LaserRow {
 /// Reads a laser CSV file with header `frame,v1,…,vN` (exactly `sensors`
 /// voltage columns, in any order; V).
 pub fn read_laser_csv(path: &Path, sensors: usize) -> Result<Vec<LaserRow>, LaserError> {
+    Ok(read_laser_table(path, sensors)?.rows)
+}
+
+/// A laser file read: its rows and the columns it carried besides `frame`
+/// and the voltages (a timestamp, say), which are ignored.
+#[derive(Clone, Debug)]
+pub struct LaserTable {
+    /// The rows, in file order.
+    pub rows: Vec<LaserRow>,
+    /// Columns ignored, in header order.
+    pub ignored_columns: Vec<String>,
+}
+
+/// [`read_laser_csv`], also naming the columns it ignored. A column `vN`
+/// beyond the head's sensors is an error, not an extra: it is a laser the
+/// manifest does not describe.
+pub fn read_laser_table(path: &Path, sensors: usize) -> Result<LaserTable, LaserError> {
     let names: Vec<String> = (1..=sensors).map(|i| format!("v{i}")).collect();
     let columns: Vec<&str> = names.iter().map(String::as_str).collect();
     let expected = if sensors == 0 {
@@ -181,19 +198,27 @@ pub fn read_laser_csv(path: &Path, sensors: usize) -> Result<Vec<LaserRow>, Lase
     } else {
         format!("frame, v1..v{sensors}")
     };
-    let unknown = |c: &str| format!("unexpected column `{c}` (expected {expected})");
-    let rows = table::read(path, &columns, &unknown).map_err(|problem| table::CsvError {
+    let unknown = |c: &str| {
+        let voltage =
+            c.len() > 1 && c.starts_with(['v', 'V']) && c[1..].bytes().all(|b| b.is_ascii_digit());
+        voltage.then(|| format!("unexpected column `{c}` (expected {expected})"))
+    };
+    let table = table::read(path, &columns, &unknown).map_err(|problem| table::CsvError {
         path: path.to_path_buf(),
         problem,
     })?;
-    Ok(rows
-        .into_iter()
-        .map(|r| LaserRow {
-            line: r.line,
-            frame: r.frame,
-            volts: r.values,
-        })
-        .collect())
+    Ok(LaserTable {
+        rows: table
+            .rows
+            .into_iter()
+            .map(|r| LaserRow {
+                line: r.line,
+                frame: r.frame,
+                volts: r.values,
+            })
+            .collect(),
+        ignored_columns: table.ignored,
+    })
 }
 
 /// Heights of one reading of the head.

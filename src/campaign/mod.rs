@@ -17,7 +17,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::controller::{ControllerError, ControllerRow, read_controller_csv};
-use crate::campaign::laser::{LaserError, LaserRow, LaserSpec, read_laser_csv};
+use crate::campaign::laser::{LaserError, LaserRow, LaserSpec, read_laser_table};
 use crate::optics::{Camera, OpticsError, RulerSpec};
 use crate::robot::file::load_robot;
 use crate::robot::frame::{rot_x, rot_y};
@@ -252,6 +252,9 @@ pub struct LineData {
     pub frames: Vec<PathBuf>,
     /// Laser rows, in frame order.
     pub lasers: Vec<LaserRow>,
+    /// Columns of the laser file besides `frame` and the voltages (a
+    /// timestamp, say): read past, named in the run's summary.
+    pub ignored_laser_columns: Vec<String>,
     /// Controller rows, in frame order.
     pub controller: Vec<ControllerRow>,
 }
@@ -342,7 +345,8 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
         };
         let frames = list_frames(&spec.frames)
             .map_err(|e| inconsistent(format!("frames folder {}: {e}", spec.frames.display())))?;
-        let lasers = read_laser_csv(&spec.lasers, manifest.head.lasers.len())?;
+        let laser_table = read_laser_table(&spec.lasers, manifest.head.lasers.len())?;
+        let (lasers, ignored_laser_columns) = (laser_table.rows, laser_table.ignored_columns);
         let controller = read_controller_csv(&spec.controller)?;
         if frames.len() != lasers.len() || frames.len() != controller.len() {
             return Err(inconsistent(format!(
@@ -367,6 +371,7 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
             spec,
             frames,
             lasers,
+            ignored_laser_columns,
             controller,
         });
     }

@@ -73,14 +73,22 @@ pub(crate) struct Row {
 
 const FRAME: &str = "frame";
 
+/// A table read: its rows and the header's columns that were ignored.
+pub(crate) struct Table {
+    pub rows: Vec<Row>,
+    /// Columns `unknown` let pass (e.g. a timestamp), in header order.
+    pub ignored: Vec<String>,
+}
+
 /// Reads `path`: a header naming `frame` and every one of `columns`
-/// (any order, names matched without regard to case); `unknown` words
-/// the problem of a column that is not expected.
+/// (any order, names matched without regard to case). A column that is
+/// not expected is passed to `unknown`: `Some(problem)` makes it an error,
+/// `None` ignores it (listed in [`Table::ignored`]).
 pub(crate) fn read(
     path: &Path,
     columns: &[&str],
-    unknown: &dyn Fn(&str) -> String,
-) -> Result<Vec<Row>, Problem> {
+    unknown: &dyn Fn(&str) -> Option<String>,
+) -> Result<Table, Problem> {
     // Read whole (logs are small) to count lines ourselves: csv's
     // record positions point before any blank lines it skipped.
     let bytes = std::fs::read(path).map_err(Problem::Io)?;
@@ -96,7 +104,7 @@ pub(crate) fn read(
     if header.iter().all(str::is_empty) {
         return Err(Problem::Empty { line: header_line });
     }
-    let index = column_index(&header, header_line, columns, unknown)?;
+    let (index, ignored) = column_index(&header, header_line, columns, unknown)?;
     let width = header.len();
     let mut rows = Vec::new();
     for record in rdr.records() {
@@ -153,20 +161,22 @@ pub(crate) fn read(
             line: header_line + 1,
         });
     }
-    Ok(rows)
+    Ok(Table { rows, ignored })
 }
 
-/// Header position of `frame` then of each of `columns`.
+/// Header position of `frame` then of each of `columns`, and the names of
+/// the columns ignored.
 fn column_index(
     header: &csv::StringRecord,
     line: usize,
     columns: &[&str],
-    unknown: &dyn Fn(&str) -> String,
-) -> Result<Vec<usize>, Problem> {
+    unknown: &dyn Fn(&str) -> Option<String>,
+) -> Result<(Vec<usize>, Vec<String>), Problem> {
     let wanted: Vec<&str> = std::iter::once(FRAME)
         .chain(columns.iter().copied())
         .collect();
     let mut index: Vec<Option<usize>> = vec![None; wanted.len()];
+    let mut ignored = Vec::new();
     for (i, raw) in header.iter().enumerate() {
         // Spreadsheets on Windows start the file with a byte-order mark.
         let name = raw.trim_start_matches('\u{feff}').trim();
@@ -174,7 +184,13 @@ fn column_index(
             let problem = if name.is_empty() {
                 format!("column {} of the header has no name", i + 1)
             } else {
-                unknown(name)
+                match unknown(name) {
+                    Some(problem) => problem,
+                    None => {
+                        ignored.push(name.to_string());
+                        continue;
+                    }
+                }
             };
             return Err(Problem::Header { line, problem });
         };
@@ -186,7 +202,7 @@ fn column_index(
         }
         index[k] = Some(i);
     }
-    index
+    let index = index
         .iter()
         .zip(&wanted)
         .map(|(i, w)| {
@@ -195,7 +211,8 @@ fn column_index(
                 problem: format!("missing column `{w}`"),
             })
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    Ok((index, ignored))
 }
 
 /// 1-based line numbers of byte offsets.

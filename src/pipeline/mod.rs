@@ -34,7 +34,7 @@ pub use identification::{
 };
 pub use outputs::steps_csv;
 pub use summary::{
-    ExcludedStep, FailedFrame, LineLogCheck, LogVerdict, RunSummary, StageTimes,
+    ExcludedStep, FailedFrame, IgnoredColumn, LineLogCheck, LogVerdict, RunSummary, StageTimes,
     magnification_sigma_text, summary_text,
 };
 

@@ -135,6 +135,9 @@ pub struct RunSummary {
     /// Per line: does the controller log agree with nominal forward
     /// kinematics of its axis angles?
     pub log_checks: Vec<LineLogCheck>,
+    /// Columns of the laser files that were read past (a timestamp, say),
+    /// each named once with the lines whose files carry it.
+    pub ignored_laser_columns: Vec<IgnoredColumn>,
     /// Wall time of the stages.
     pub times: StageTimes,
 }
@@ -209,8 +212,36 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
             .map(|c| c.text.clone())
             .collect(),
         log_checks: check_logs(o.campaign),
+        ignored_laser_columns: ignored_laser_columns(o.campaign),
         times: StageTimes::default(),
     }
+}
+
+/// A column of the laser files that was ignored, and the lines whose files
+/// carry it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IgnoredColumn {
+    /// The column's name as the header gives it.
+    pub column: String,
+    /// The lines.
+    pub lines: Vec<String>,
+}
+
+/// Every ignored laser column once, in order of first appearance.
+fn ignored_laser_columns(campaign: &Campaign) -> Vec<IgnoredColumn> {
+    let mut out: Vec<IgnoredColumn> = Vec::new();
+    for l in &campaign.lines {
+        for c in &l.ignored_laser_columns {
+            match out.iter_mut().find(|i| &i.column == c) {
+                Some(i) => i.lines.push(l.spec.name.clone()),
+                None => out.push(IgnoredColumn {
+                    column: c.clone(),
+                    lines: vec![l.spec.name.clone()],
+                }),
+            }
+        }
+    }
+    out
 }
 
 /// Every line's controller log against nominal forward kinematics.
@@ -270,6 +301,13 @@ fn inputs_text(s: &RunSummary) -> String {
     }
     for c in &s.log_checks {
         t.push_str(&format!("controller log {}: {}\n", c.line, c.verdict));
+    }
+    for c in &s.ignored_laser_columns {
+        t.push_str(&format!(
+            "laser files: column `{}` ignored (lines {})\n",
+            c.column,
+            c.lines.join(", ")
+        ));
     }
     if s.magnification_measured {
         t.push_str(&format!(
