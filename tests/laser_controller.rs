@@ -221,6 +221,7 @@ fn laser(name: &str, model: LaserModel, x_mm: f64) -> LaserSpec {
     LaserSpec {
         name: name.to_string(),
         model,
+        mm_per_v: None,
         offset_mm: 1.0,
         range_mm: [0.0, 4.0],
         position_mm: [x_mm, 0.0, 50.0],

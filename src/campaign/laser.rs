@@ -1,4 +1,5 @@
-//! Laser displacement sensors (MEL M5L/10, M52L/2): voltages to heights.
+//! Laser displacement sensors (MEL M5L/10, M52L/2, or any sensor with a
+//! linear output described by its sensitivity): voltages to heights.
 //!
 //! A sensor's height is `height_mm = offset_mm + mm_per_v · volts`: the
 //! distance from the sensor to the flat surface below it, so it increases
@@ -40,31 +41,39 @@ pub enum LaserModel {
     /// MEL M52L/2: 1 V per 0.5 mm.
     #[serde(rename = "M52L/2", alias = "M52L2")]
     M52L2,
+    /// Any other sensor with a linear output: its sensitivity
+    /// ([`LaserSpec::mm_per_v`]) and reading noise
+    /// ([`LaserSpec::noise_mm`]) come from its description.
+    #[serde(rename = "custom")]
+    Custom,
 }
 
 impl LaserModel {
-    /// Sensitivity (mm per V).
-    pub fn mm_per_v(self) -> f64 {
+    /// Sensitivity (mm per V) of a preset; `None` for a custom sensor.
+    pub fn mm_per_v(self) -> Option<f64> {
         match self {
-            LaserModel::M5L10 => 0.2,
-            LaserModel::M52L2 => 0.5,
+            LaserModel::M5L10 => Some(0.2),
+            LaserModel::M52L2 => Some(0.5),
+            LaserModel::Custom => None,
         }
     }
 
-    /// The maker's name, as written in files: `M5L/10`, `M52L/2`.
+    /// The maker's name, as written in files: `M5L/10`, `M52L/2`, `custom`.
     pub fn name(self) -> &'static str {
         match self {
             LaserModel::M5L10 => "M5L/10",
             LaserModel::M52L2 => "M52L/2",
+            LaserModel::Custom => "custom",
         }
     }
 
     /// 1σ of one reading (mm) when the description gives none: 0.5 µm for
-    /// the M5L/10, 1.0 µm for the M52L/2.
-    pub fn default_noise_mm(self) -> f64 {
+    /// the M5L/10, 1.0 µm for the M52L/2; `None` for a custom sensor.
+    pub fn default_noise_mm(self) -> Option<f64> {
         match self {
-            LaserModel::M5L10 => 0.0005,
-            LaserModel::M52L2 => 0.001,
+            LaserModel::M5L10 => Some(0.0005),
+            LaserModel::M52L2 => Some(0.001),
+            LaserModel::Custom => None,
         }
     }
 }
@@ -82,8 +91,12 @@ impl std::fmt::Display for LaserModel {
 pub struct LaserSpec {
     /// Name used in messages, e.g. `L1`.
     pub name: String,
-    /// Sensor type, which fixes the sensitivity.
+    /// Sensor type: a preset fixes the sensitivity; `custom` takes it from
+    /// `mm_per_v`.
     pub model: LaserModel,
+    /// Sensitivity (mm per V) of a `custom` sensor; not given for a preset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mm_per_v: Option<f64>,
     /// Height at 0 V (mm).
     pub offset_mm: f64,
     /// Valid measuring range `[lo, hi]` of the height (mm); readings outside
@@ -127,12 +140,36 @@ impl LaserSpec {
         {
             return Err(format!("laser {name}: noise_mm {s} must be positive"));
         }
-        Ok(())
+        match (self.model, self.mm_per_v) {
+            (LaserModel::Custom, None) => Err(format!(
+                "laser {name}: a custom sensor needs mm_per_v (its sensitivity)"
+            )),
+            (LaserModel::Custom, Some(k)) if !(k.is_finite() && k != 0.0) => Err(format!(
+                "laser {name}: mm_per_v {k} must be a non-zero number"
+            )),
+            (LaserModel::Custom, Some(_)) if self.noise_mm.is_none() => Err(format!(
+                "laser {name}: a custom sensor needs noise_mm (1σ of one reading)"
+            )),
+            (LaserModel::Custom, Some(_)) => Ok(()),
+            (model, Some(k)) => Err(format!(
+                "laser {name}: mm_per_v {k} given for the {model}, whose sensitivity is fixed \
+                 ({} mm/V); use model = \"custom\" for another sensor",
+                model.mm_per_v().unwrap_or(f64::NAN)
+            )),
+            (_, None) => Ok(()),
+        }
+    }
+
+    /// Sensitivity (mm per V): the preset's, or `mm_per_v` of a custom
+    /// sensor (NaN for an unchecked description that lacks it, so that no
+    /// reading of it is ever in range).
+    pub fn sensitivity_mm_per_v(&self) -> f64 {
+        self.model.mm_per_v().or(self.mm_per_v).unwrap_or(f64::NAN)
     }
 
     /// Height (mm) for a reading of `volts` (V), in range or not.
     pub fn height_mm(&self, volts: f64) -> f64 {
-        self.offset_mm + self.model.mm_per_v() * volts
+        self.offset_mm + self.sensitivity_mm_per_v() * volts
     }
 
     /// Whether a height (mm) lies in the measuring range (ends included).
@@ -141,10 +178,12 @@ impl LaserSpec {
         height_mm >= lo && height_mm <= hi
     }
 
-    /// 1σ of one reading (mm): `noise_mm`, else the model's default.
+    /// 1σ of one reading (mm): `noise_mm`, else the model's default (NaN
+    /// for an unchecked custom description without one).
     pub fn sigma_mm(&self) -> f64 {
         self.noise_mm
-            .unwrap_or_else(|| self.model.default_noise_mm())
+            .or(self.model.default_noise_mm())
+            .unwrap_or(f64::NAN)
     }
 
     /// The spot's point on the head in the flange frame (m), for use as a
@@ -157,7 +196,7 @@ impl LaserSpec {
 /// The voltage (V) at which `spec` reads `height_mm` (mm); the inverse of
 /// [`LaserSpec::height_mm`], for simulators.
 pub fn volts_for_height(spec: &LaserSpec, height_mm: f64) -> f64 {
-    (height_mm - spec.offset_mm) / spec.model.mm_per_v()
+    (height_mm - spec.offset_mm) / spec.sensitivity_mm_per_v()
 }
 
 /// One row of a laser CSV file.
@@ -320,10 +359,37 @@ fn short(v: f64) -> String {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_custom_sensor_reads_with_its_own_sensitivity_and_noise() {
+        let toml = |extra: &str| {
+            format!(
+                "name = \"K1\"\nmodel = \"custom\"\noffset_mm = 4.0\nrange_mm = [2.0, 6.0]\n\
+                 position_mm = [0.0, 25.0, 200.0]\n{extra}"
+            )
+        };
+        let k: LaserSpec = toml::from_str(&toml("mm_per_v = 0.25\nnoise_mm = 0.0003\n")).unwrap();
+        k.check().unwrap();
+        // 4 mm + 0.25 mm/V · 3 V, and back.
+        assert!((k.height_mm(3.0) - 4.75).abs() < 1e-12);
+        assert!((volts_for_height(&k, 4.75) - 3.0).abs() < 1e-12);
+        assert!((k.sigma_mm() - 0.0003).abs() < 1e-15);
+        // Without its sensitivity, or its noise: errors naming the field.
+        let no_k: LaserSpec = toml::from_str(&toml("noise_mm = 0.0003\n")).unwrap();
+        assert!(no_k.check().unwrap_err().contains("needs mm_per_v"));
+        let no_noise: LaserSpec = toml::from_str(&toml("mm_per_v = 0.25\n")).unwrap();
+        assert!(no_noise.check().unwrap_err().contains("needs noise_mm"));
+        // A preset's sensitivity is fixed.
+        let mut preset = spec("L1", LaserModel::M5L10, 1.0, 0.0);
+        preset.mm_per_v = Some(0.3);
+        let e = preset.check().unwrap_err();
+        assert!(e.contains("M5L/10") && e.contains("0.2 mm/V"), "{e}");
+    }
+
     fn spec(name: &str, model: LaserModel, offset_mm: f64, x_mm: f64) -> LaserSpec {
         LaserSpec {
             name: name.to_string(),
             model,
+            mm_per_v: None,
             offset_mm,
             range_mm: [0.0, 10.0],
             position_mm: [x_mm, 0.0, 0.0],

@@ -175,6 +175,7 @@ pub fn default_head() -> Head {
     let laser = |name: &str, model: LaserModel, x: f64, offset: f64, range: [f64; 2]| LaserSpec {
         name: name.into(),
         model,
+        mm_per_v: None,
         offset_mm: offset,
         range_mm: range,
         position_mm: [x, 25.0, 200.0],
