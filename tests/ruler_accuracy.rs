@@ -7,27 +7,11 @@ use rayon::prelude::*;
 use straightedge::optics::{Camera, RulerSpec};
 use straightedge::ruler::{FrameMeasurement, measure};
 use straightedge::synth::ruler::{
-    Psf, PsfKind, RulerScene, RulerTruth, SceneRanges, random_scene, render,
+    PsfKind, RulerScene, RulerTruth, SceneRanges, random_scene, render,
 };
 
-struct Stats {
-    bias: f64,
-    spread: f64,
-    rms: f64,
-    max: f64,
-}
-
-fn stats(e: &[f64]) -> Stats {
-    let n = e.len() as f64;
-    let bias = e.iter().sum::<f64>() / n;
-    let spread = (e.iter().map(|x| (x - bias).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
-    Stats {
-        bias,
-        spread,
-        rms: (e.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
-        max: e.iter().fold(0.0f64, |m, x| m.max(x.abs())),
-    }
-}
+mod common;
+use common::{BoundRatio, centre_mark_offset, edge_offset, errors, stats};
 
 fn run(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
     let camera = Camera::default();
@@ -43,29 +27,9 @@ fn run(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
         .collect()
 }
 
-fn errors(results: &[(RulerTruth, FrameMeasurement)]) -> (Vec<f64>, Vec<f64>) {
-    results
-        .iter()
-        .map(|(t, m)| {
-            (
-                m.intersection_px[0] - t.intersection_px[0],
-                m.intersection_px[1] - t.intersection_px[1],
-            )
-        })
-        .unzip()
-}
-
-/// Per-row localisation bound of a blurred step (px): (σn/A)·√(2√π·σe),
-/// σe = √(σb² + 1/12), times √cos for a scan line at angle to the normal.
-fn row_bound(sigma_n: f64, contrast: f64, blur_px: f64, cos: f64) -> f64 {
-    let se = (blur_px * blur_px + 1.0 / 12.0).sqrt();
-    sigma_n / contrast * (2.0 * std::f64::consts::PI.sqrt() * se).sqrt() * cos.sqrt()
-}
-
 #[test]
 fn regression_set_of_240_frames() {
     let camera = Camera::default();
-    let [pw, ph] = camera.pixel_um();
     let scenes: Vec<RulerScene> = (0..240)
         .map(|s| random_scene(&camera, &SceneRanges::default(), s))
         .collect();
@@ -97,48 +61,21 @@ fn regression_set_of_240_frames() {
     assert!(su.max <= 0.04 && sv.max <= 0.04, "max ≤ 0.04 px");
 
     // Line offsets against the bound, computed per frame from the scene.
-    let (mut edge_err2, mut edge_bound2, mut mark_err2, mut mark_bound2) = (0.0, 0.0, 0.0, 0.0);
+    let (mut edge, mut mark) = (BoundRatio::default(), BoundRatio::default());
     let mut mags = Vec::new();
     for (t, m) in &results {
-        let s = &t.scene;
-        let blur_px = match s.psf {
-            Psf::Gaussian { sigma_um } => sigma_um / pw,
-            Psf::Disk { .. } => unreachable!(),
-        };
-        let contrast = s.ruler_dn - s.background_dn;
-        let mid = s.background_dn + 0.5 * contrast;
-        let sigma_n = (s.read_noise_dn.powi(2) + mid / s.electrons_per_dn).sqrt();
-        let px = 0.5 * (pw + ph);
-        // Edge: perpendicular offset of the fitted line at its centroid.
-        let d = t.edge.direction_um;
-        let n = [-d[1], d[0]];
-        let q = m.edge.point_um;
-        let off = (n[0] * (q[0] - t.edge.point_um[0]) + n[1] * (q[1] - t.edge.point_um[1])) / px;
-        let cos = n[0].abs().max(n[1].abs());
-        let l = m.edge.points_used as f64;
-        edge_err2 += off * off;
-        edge_bound2 += row_bound(sigma_n, contrast, blur_px, cos).powi(2) / l;
-        // The centre mark: two edges per row.
-        let d = t.centre_mark.direction_um;
-        let n = [-d[1], d[0]];
-        let q = m.centre.line.point_um;
-        let off = (n[0] * (q[0] - t.centre_mark.point_um[0])
-            + n[1] * (q[1] - t.centre_mark.point_um[1]))
-            / px;
-        let cos = n[0].abs().max(n[1].abs());
-        let l = m.centre.line.points_used as f64;
-        mark_err2 += off * off;
-        mark_bound2 += row_bound(sigma_n, contrast, blur_px, cos).powi(2) / (2.0 * l);
+        edge.add(edge_offset(t, m, &camera));
+        mark.add(centre_mark_offset(t, m, &camera));
         // The bound is per line used: a fit that used few lines would get a
         // loose bound, so check that the lines that are there are used.
+        let s = &t.scene;
         assert!(m.centre.line.points_used >= 40, "seed {}", s.seed);
         assert!(m.edge.points_used >= 150, "seed {}", s.seed);
         if let Some(mag) = m.magnification {
             mags.push(mag);
         }
     }
-    let edge_ratio = (edge_err2 / edge_bound2).sqrt();
-    let mark_ratio = (mark_err2 / mark_bound2).sqrt();
+    let (edge_ratio, mark_ratio) = (edge.ratio(), mark.ratio());
     eprintln!(
         "line offset RMS / Cramér–Rao bound: edge {edge_ratio:.2}, centre mark {mark_ratio:.2}"
     );

@@ -462,44 +462,152 @@ const MIN_PROFILE_DEPTHS: usize = 2;
 /// several marks wide.
 const MARK_WIDTH_RANGE: [f64; 2] = [0.4, 2.5];
 
-/// Finds the marks on a profile along the edge, averaged over depths
-/// 0.15–0.40 mm into the ruler (`PROFILE_DEPTHS_UM`).
-pub fn marks(
+/// Depths beyond the edge (µm, on the background) between which the
+/// background's profile is averaged: the mirror of [`PROFILE_DEPTHS_UM`],
+/// clear of the edge's blur.
+const BACKGROUND_DEPTHS_UM: [f64; 2] = [-150.0, -400.0];
+
+/// The mark level is this quantile of the profile inside the ruler: the
+/// marks cover about a tenth of it (0.1 mm in every 1 mm), their flat dark
+/// cores more than 2 % even when only two are in view.
+const MARK_LEVEL_QUANTILE: f64 = 0.02;
+
+/// Least steel-minus-mark contrast (DN) for dark runs to be looked for:
+/// half the least contrast the measurement is made for (40 DN), ten times
+/// the read noise; below it the "marks" are the profile's noise and the
+/// illumination's trend.
+const MIN_MARK_CONTRAST_DN: f64 = 20.0;
+
+/// A profile along the coarse edge at a few depths: sample `i` lies
+/// `s0_um + i·step_um` along the edge; `None` where too few of its depths
+/// are inside the image.
+pub struct EdgeProfile {
+    /// Along-edge coordinate `t·p` of the first sample (µm).
+    pub s0_um: f64,
+    /// Spacing of the samples (µm).
+    pub step_um: f64,
+    /// Mean over the depths (DN).
+    pub values: Vec<Option<f64>>,
+}
+
+impl EdgeProfile {
+    /// The profile along the edge `e`, each sample the mean of the image at
+    /// [`PROFILE_DEPTH_COUNT`] depths evenly spread over `depths_um`
+    /// (µm along the normal into the ruler; negative: beyond the edge).
+    pub fn along(img: &GrayImage, camera: &Camera, e: &CoarseEdge, depths_um: [f64; 2]) -> Self {
+        let (n, t) = (e.normal, e.along());
+        let [pw, ph] = camera.pixel_um();
+        let [fw, fh] = camera.field_um();
+        let step = pw.min(ph);
+        let diag = (fw * fw + fh * fh).sqrt();
+        let base = e.base();
+        let s_centre = t[0] * fw / 2.0 + t[1] * fh / 2.0;
+        let count = (2.0 * diag / step) as usize;
+        let [near, far] = depths_um;
+        let depths: Vec<f64> = (0..PROFILE_DEPTH_COUNT)
+            .map(|k| near + (far - near) / (PROFILE_DEPTH_COUNT - 1) as f64 * k as f64)
+            .collect();
+        let s0 = s_centre - diag;
+        let values = (0..count)
+            .map(|i| {
+                let s = s0 + i as f64 * step;
+                let (mut sum, mut k) = (0.0, 0);
+                for d in &depths {
+                    let x = base[0] + s * t[0] + d * n[0];
+                    let y = base[1] + s * t[1] + d * n[1];
+                    if let Some(val) = sample(img, x / pw, y / ph) {
+                        sum += val;
+                        k += 1;
+                    }
+                }
+                (k >= MIN_PROFILE_DEPTHS).then(|| sum / k as f64)
+            })
+            .collect();
+        EdgeProfile {
+            s0_um: s0,
+            step_um: step,
+            values,
+        }
+    }
+
+    /// The profile inside the ruler, at depths 0.15–0.40 mm
+    /// ([`PROFILE_DEPTHS_UM`]): across every mark, clear of the edge.
+    pub fn inside(img: &GrayImage, camera: &Camera, e: &CoarseEdge) -> Self {
+        Self::along(img, camera, e, PROFILE_DEPTHS_UM)
+    }
+
+    /// The `q`-quantile of the known samples, `None` without any.
+    fn quantile(&self, q: f64) -> Option<f64> {
+        let mut v: Vec<f64> = self.values.iter().flatten().copied().collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let i = ((q * v.len() as f64) as usize).min(v.len() - 1);
+        Some(v[i])
+    }
+}
+
+/// Grey levels measured along the ruler itself, not over the frame: the
+/// marks may be darker than the background beside the ruler, as dark, or
+/// brighter.
+#[derive(Clone, Copy, Debug)]
+pub struct RulerLevels {
+    /// The steel: the median of the profile inside the ruler (DN).
+    pub steel_dn: f64,
+    /// The marks' dark cores: a low quantile of that profile (DN).
+    pub mark_dn: f64,
+    /// The background beside the ruler: the median of the profile beyond
+    /// the edge, or the frame's dark level when none of it is in view (DN).
+    pub background_dn: f64,
+}
+
+impl RulerLevels {
+    /// Steel minus mark (DN): the marks' contrast.
+    pub fn mark_contrast(&self) -> f64 {
+        self.steel_dn - self.mark_dn
+    }
+
+    /// Steel minus background (DN): the edge's contrast.
+    pub fn edge_contrast(&self) -> f64 {
+        self.steel_dn - self.background_dn
+    }
+
+    /// Half-way between the marks and the steel (DN): where a mark's dark
+    /// run begins and ends.
+    pub fn mark_mid(&self) -> f64 {
+        0.5 * (self.steel_dn + self.mark_dn)
+    }
+}
+
+/// The levels along the ruler from the profile `inside` it (the steel and
+/// the marks) and the profile beyond the edge (the background); the frame's
+/// levels `lv` where a profile has no sample.
+pub fn ruler_levels(
     img: &GrayImage,
     camera: &Camera,
-    ruler: &RulerSpec,
     e: &CoarseEdge,
+    inside: &EdgeProfile,
     lv: &Levels,
-) -> Vec<CoarseMark> {
-    let n = e.normal;
-    let t = e.along();
-    let [pw, ph] = camera.pixel_um();
-    let [fw, fh] = camera.field_um();
-    let step = pw.min(ph);
-    let diag = (fw * fw + fh * fh).sqrt();
-    let mid = 0.5 * (lv.dark_dn + lv.bright_dn);
-    let base = e.base();
-    let s_centre = t[0] * fw / 2.0 + t[1] * fh / 2.0;
-    let count = (2.0 * diag / step) as usize;
-    let [near, far] = PROFILE_DEPTHS_UM;
-    let depths: Vec<f64> = (0..PROFILE_DEPTH_COUNT)
-        .map(|k| near + (far - near) / (PROFILE_DEPTH_COUNT - 1) as f64 * k as f64)
-        .collect();
-    let mut prof: Vec<Option<f64>> = Vec::with_capacity(count);
-    let s0 = s_centre - diag;
-    for i in 0..count {
-        let s = s0 + i as f64 * step;
-        let (mut sum, mut k) = (0.0, 0);
-        for d in &depths {
-            let x = base[0] + s * t[0] + d * n[0];
-            let y = base[1] + s * t[1] + d * n[1];
-            if let Some(val) = sample(img, x / pw, y / ph) {
-                sum += val;
-                k += 1;
-            }
-        }
-        prof.push((k >= MIN_PROFILE_DEPTHS).then(|| sum / k as f64));
+) -> RulerLevels {
+    let beyond = EdgeProfile::along(img, camera, e, BACKGROUND_DEPTHS_UM);
+    RulerLevels {
+        steel_dn: inside.quantile(0.5).unwrap_or(lv.bright_dn),
+        mark_dn: inside.quantile(MARK_LEVEL_QUANTILE).unwrap_or(lv.dark_dn),
+        background_dn: beyond.quantile(0.5).unwrap_or(lv.dark_dn),
     }
+}
+
+/// Finds the marks on the profile along the edge inside the ruler (at depths
+/// 0.15–0.40 mm, `PROFILE_DEPTHS_UM`): dark runs of about the mark width
+/// below the mid-level between the steel and the marks; none when the
+/// marks' contrast is below [`MIN_MARK_CONTRAST_DN`].
+pub fn marks(ruler: &RulerSpec, profile: &EdgeProfile, rl: &RulerLevels) -> Vec<CoarseMark> {
+    if rl.mark_contrast() < MIN_MARK_CONTRAST_DN {
+        return Vec::new();
+    }
+    let mid = rl.mark_mid();
+    let (s0, step, prof) = (profile.s0_um, profile.step_um, &profile.values);
     let width = ruler.mark_width_mm * 1000.0;
     let mut out = Vec::new();
     let mut i = 0;

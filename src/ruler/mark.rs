@@ -82,9 +82,9 @@ pub(super) struct MarkScene<'a> {
     pub t: [f64; 2],
     /// Nominal mark width (µm).
     width_um: f64,
-    /// The frame's contrast (DN).
+    /// The marks' contrast against the steel (DN).
     contrast: f64,
-    /// Half-way between the dark and the bright level (DN).
+    /// Half-way between the marks and the steel (DN).
     mid_dn: f64,
     /// The foot of the image centre on the fitted edge (µm).
     centre_foot: [f64; 2],
@@ -98,8 +98,7 @@ impl<'a> MarkScene<'a> {
         edge: &'a LineFit,
         ce: &CoarseEdge,
         width_um: f64,
-        contrast: f64,
-        lv: &coarse::Levels,
+        rl: &coarse::RulerLevels,
     ) -> Self {
         let mut scene = MarkScene {
             scan,
@@ -107,8 +106,8 @@ impl<'a> MarkScene<'a> {
             n: turned_like(edge.normal(), ce.normal),
             t: turned_like(edge.direction, ce.along()),
             width_um,
-            contrast,
-            mid_dn: 0.5 * (lv.dark_dn + lv.bright_dn),
+            contrast: rl.mark_contrast(),
+            mid_dn: rl.mark_mid(),
             centre_foot: [0.0; 2],
         };
         let [fw, fh] = scene.field_um();

@@ -168,7 +168,7 @@ pub struct FrameMeasurement {
     pub magnification: Option<f64>,
     /// Mean mark spacing seen (µm, nominal scale).
     pub spacing_um: Option<f64>,
-    /// Ruler minus background (DN).
+    /// Ruler minus background (DN), measured beside the edge.
     pub contrast_dn: f64,
     /// Edge blur (σ of the fitted edge model, µm).
     pub blur_um: f64,
@@ -240,9 +240,13 @@ pub fn measure(
 ) -> Result<FrameMeasurement, FrameError> {
     check_frame(img, camera, ruler)?;
     let lv = frame_levels(img)?;
-    let contrast = lv.bright_dn - lv.dark_dn;
     let ce = coarse_edge(img, camera, &lv)?;
-    let coarse_marks = coarse::marks(img, camera, ruler, &ce, &lv);
+    // Levels along the ruler: the marks may be darker than the background
+    // beside it, as dark, or brighter.
+    let inside = coarse::EdgeProfile::inside(img, camera, &ce);
+    let rl = coarse::ruler_levels(img, camera, &ce, &inside, &lv);
+    let contrast = rl.edge_contrast();
+    let coarse_marks = coarse::marks(ruler, &inside, &rl);
     if coarse_marks.is_empty() {
         return Err(FrameError::NoMarks(
             "no dark bars of the mark width along the edge".into(),
@@ -252,7 +256,7 @@ pub fn measure(
     let scan = Scan { img, pw, ph };
     let width_um = ruler.mark_width_mm * 1000.0;
     let edge = edge::measure_edge(&scan, &ce, &coarse_marks, width_um, contrast)?;
-    let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, contrast, &lv);
+    let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, &rl);
     let pitch = ruler.pitch_mm * 1000.0;
     let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, &ce, &coarse_marks, pitch)?;
     mark::refit_parallel(&mut marks, &edge.line, &scan);

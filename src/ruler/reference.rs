@@ -50,7 +50,12 @@ pub fn measure_reference(
     let contrast = lv.bright_dn - lv.dark_dn;
     let ce = coarse::edge(img, camera, &lv)
         .ok_or_else(|| FrameError::NoEdge("no strong gradients".into()))?;
-    let marks = coarse::marks(img, camera, ruler, &ce, &lv);
+    let inside = coarse::EdgeProfile::inside(img, camera, &ce);
+    let marks = coarse::marks(
+        ruler,
+        &inside,
+        &coarse::ruler_levels(img, camera, &ce, &inside, &lv),
+    );
     let [pw, ph] = camera.pixel_um();
     let [fw, fh] = camera.field_um();
     let n = ce.normal;
