@@ -22,7 +22,7 @@ use crate::optics::{Camera, OpticsError, RulerSpec};
 use crate::robot::file::load_robot;
 use crate::robot::frame::{rot_x, rot_y};
 use crate::robot::{Component, Robot, RobotError, preset};
-use crate::ruler::batch::list_frames;
+use crate::ruler::batch::{frame_name, list_frames};
 
 /// The measurement head on the flange: where each sensor measures.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -385,13 +385,6 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
     })
 }
 
-/// The file name of `path` (empty when it has none).
-fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default()
-}
-
 /// Frames and laser rows in the order of the controller log, matched by the
 /// frame name every row carries (the folder's and the laser file's own
 /// order do not matter). Counts are equal when this is called. A name the
@@ -405,7 +398,7 @@ fn order_by_log(
 ) -> Result<(Vec<PathBuf>, Vec<LaserRow>), String> {
     use std::collections::HashMap;
     let mut by_name: HashMap<String, PathBuf> =
-        frames.into_iter().map(|f| (file_name(&f), f)).collect();
+        frames.into_iter().map(|f| (frame_name(&f), f)).collect();
     let mut laser_rows: HashMap<String, LaserRow> = HashMap::new();
     for r in lasers {
         if let Some(first) = laser_rows.get(&r.frame) {
@@ -433,7 +426,7 @@ fn order_by_log(
             if ordered
                 .0
                 .iter()
-                .any(|f: &PathBuf| file_name(f) == row.frame)
+                .any(|f: &PathBuf| frame_name(f) == row.frame)
             {
                 at("is logged twice")
             } else {

@@ -265,12 +265,7 @@ fn fuse_steps(
     let las_pt = setup.head.laser_point_m();
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
     let laser_sigma_um = 1e3 * laser_mean_sigma_mm(setup.head);
-    let name_of = |k: usize| {
-        line.frames[k]
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    };
+    let name_of = |k: usize| crate::ruler::batch::frame_name(&line.frames[k]);
     let mut out = Vec::new();
     for k in 0..q.len().saturating_sub(1) {
         let (qa, qb) = (&q[k], &q[k + 1]);

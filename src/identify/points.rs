@@ -33,14 +33,15 @@ pub struct PointMeasurement {
 ///
 /// ```
 /// use straightedge::identify::{IterateOptions, PointMeasurement, PointProblem, iterate};
-/// use straightedge::robot::{ParamSet, preset};
+/// use straightedge::robot::{ParamId, ParamSet, preset};
 ///
 /// let nominal = preset::kr15_2();
 /// let set = ParamSet::geometric(&nominal);
 /// let mut errors = vec![0.0; set.len()];
-/// let names = set.names();
-/// errors[names.iter().position(|n| n == "a2").unwrap()] = 0.5e-3;
-/// errors[names.iter().position(|n| n == "alpha3").unwrap()] = 1e-3;
+/// for (name, error) in [("a2", 0.5e-3), ("alpha3", 1e-3)] {
+///     let id = ParamId::parse(name)?;
+///     errors[set.index_of(id).ok_or(name)?] = error;
+/// }
 /// let actual = nominal.perturbed(&set, &errors)?;
 /// let pose = |k: usize| -> Vec<f64> {
 ///     (0..6).map(|j| (0.37 * (k * (j + 1)) as f64).sin()).collect()

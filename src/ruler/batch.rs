@@ -79,13 +79,17 @@ pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, FolderError> {
             out.push(path);
         }
     }
-    let name = |p: &PathBuf| {
-        p.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    };
-    out.sort_by(|a, b| natural_cmp(&name(a), &name(b)));
-    Ok(out)
+    let mut named: Vec<(String, PathBuf)> = out.into_iter().map(|p| (frame_name(&p), p)).collect();
+    named.sort_by(|a, b| natural_cmp(&a.0, &b.0));
+    Ok(named.into_iter().map(|(_, p)| p).collect())
+}
+
+/// A frame's name: the file name of `path` (empty when it has none), as
+/// controller logs and laser files name their frames.
+pub fn frame_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// Reads a frame: 8-bit grey only (the frame grabber's format).
@@ -163,10 +167,7 @@ pub fn measure_frames(
     let results: Vec<Result<FrameResult, WriteError>> = frames
         .par_iter()
         .map(|path| {
-            let name = path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
+            let name = frame_name(path);
             let img = load_frame(path);
             let outcome = match img.as_ref() {
                 // The measurement returns errors rather than panicking; should
