@@ -89,10 +89,7 @@ pub fn read_controller_csv(path: &Path) -> Result<Vec<ControllerRow>, Controller
             format!("unknown column `{c}` (expected frame, A1–A6, X, Y, Z, A, B, C)")
         })
     };
-    let rows = table::read(path, &COLUMNS, &unknown).map_err(|problem| table::CsvError {
-        path: path.to_path_buf(),
-        problem,
-    })?;
+    let rows = table::read(path, &COLUMNS, &unknown)?;
     Ok(rows
         .rows
         .into_iter()

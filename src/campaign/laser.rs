@@ -242,10 +242,7 @@ pub fn read_laser_table(path: &Path, sensors: usize) -> Result<LaserTable, Laser
             c.len() > 1 && c.starts_with(['v', 'V']) && c[1..].bytes().all(|b| b.is_ascii_digit());
         voltage.then(|| format!("unexpected column `{c}` (expected {expected})"))
     };
-    let table = table::read(path, &columns, &unknown).map_err(|problem| table::CsvError {
-        path: path.to_path_buf(),
-        problem,
-    })?;
+    let table = table::read(path, &columns, &unknown)?;
     Ok(LaserTable {
         rows: table
             .rows

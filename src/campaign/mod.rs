@@ -397,8 +397,11 @@ fn order_by_log(
     controller: &[ControllerRow],
 ) -> Result<(Vec<PathBuf>, Vec<LaserRow>), String> {
     use std::collections::HashMap;
-    let mut by_name: HashMap<String, PathBuf> =
-        frames.into_iter().map(|f| (frame_name(&f), f)).collect();
+    // A taken entry (None) is a frame the log already named.
+    let mut by_name: HashMap<String, Option<PathBuf>> = frames
+        .into_iter()
+        .map(|f| (frame_name(&f), Some(f)))
+        .collect();
     let mut laser_rows: HashMap<String, LaserRow> = HashMap::new();
     for r in lasers {
         if let Some(first) = laser_rows.get(&r.frame) {
@@ -422,17 +425,10 @@ fn order_by_log(
                 row.frame
             )
         };
-        let frame = by_name.remove(&row.frame).ok_or_else(|| {
-            if ordered
-                .0
-                .iter()
-                .any(|f: &PathBuf| frame_name(f) == row.frame)
-            {
-                at("is logged twice")
-            } else {
-                at(&format!("is not in {}", spec.frames.display()))
-            }
-        })?;
+        let frame = match by_name.get_mut(&row.frame) {
+            Some(slot) => slot.take().ok_or_else(|| at("is logged twice"))?,
+            None => return Err(at(&format!("is not in {}", spec.frames.display()))),
+        };
         let laser = laser_rows
             .remove(&row.frame)
             .ok_or_else(|| at(&format!("has no row in {}", spec.lasers.display())))?;

@@ -83,8 +83,20 @@ pub(crate) struct Table {
 /// Reads `path`: a header naming `frame` and every one of `columns`
 /// (any order, names matched without regard to case). A column that is
 /// not expected is passed to `unknown`: `Some(problem)` makes it an error,
-/// `None` ignores it (listed in [`Table::ignored`]).
+/// `None` ignores it (listed in [`Table::ignored`]). Errors name the file.
 pub(crate) fn read(
+    path: &Path,
+    columns: &[&str],
+    unknown: &dyn Fn(&str) -> Option<String>,
+) -> Result<Table, CsvError> {
+    read_rows(path, columns, unknown).map_err(|problem| CsvError {
+        path: path.to_path_buf(),
+        problem,
+    })
+}
+
+/// [`read`], the problem located by line and column only.
+fn read_rows(
     path: &Path,
     columns: &[&str],
     unknown: &dyn Fn(&str) -> Option<String>,

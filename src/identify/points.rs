@@ -28,8 +28,8 @@ pub struct PointMeasurement {
 /// # Example
 ///
 /// The tool point of a KR-15/2 whose a₂ is 0.5 mm long and α₃ 1 mrad off,
-/// measured exactly at 40 poses; the identified model must then predict
-/// the actual robot at a pose it never saw:
+/// measured exactly at 99 of the paper's 100 poses; the identified model must
+/// then predict the actual robot at a pose it never saw:
 ///
 /// ```
 /// use straightedge::identify::{IterateOptions, PointMeasurement, PointProblem, iterate};
@@ -43,14 +43,13 @@ pub struct PointMeasurement {
 ///     errors[set.index_of(id).ok_or(name)?] = error;
 /// }
 /// let actual = nominal.perturbed(&set, &errors)?;
-/// let pose = |k: usize| -> Vec<f64> {
-///     (0..6).map(|j| (0.37 * (k * (j + 1)) as f64).sin()).collect()
-/// };
-/// let measurements = (0..40)
-///     .map(|k| {
-///         let q = pose(k);
-///         let p = actual.tool_point(&q)?;
-///         Ok(PointMeasurement { q_rad: q, measured_m: [p.x, p.y, p.z], sigma_m: None })
+/// // The paper's poses (Table 2): all but the last measured, that one held out.
+/// let poses = straightedge::synth::paper::poses();
+/// let measurements = poses[..poses.len() - 1]
+///     .iter()
+///     .map(|q| {
+///         let p = actual.tool_point(q)?;
+///         Ok(PointMeasurement { q_rad: q.clone(), measured_m: [p.x, p.y, p.z], sigma_m: None })
 ///     })
 ///     .collect::<Result<Vec<_>, straightedge::robot::RobotError>>()?;
 /// let problem = PointProblem::tool_point(&nominal, &set, &measurements, 1.0);
@@ -58,8 +57,8 @@ pub struct PointMeasurement {
 ///     |d| problem.factor(d), &IterateOptions::default())?;
 /// assert!(report.termination.converged());
 /// let calibrated = problem.robot_at(&report.estimate)?;
-/// let held_out = pose(1000);
-/// let miss = calibrated.tool_point(&held_out)? - actual.tool_point(&held_out)?;
+/// let held_out = poses.last().ok_or("no poses")?;
+/// let miss = calibrated.tool_point(held_out)? - actual.tool_point(held_out)?;
 /// assert!(miss.norm() < 1e-9, "{miss}");
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```

@@ -40,12 +40,13 @@ pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
             (Some(c), Some(d)) if c.is_ascii_digit() && d.is_ascii_digit() => {
                 let run = |s: &[u8]| s.iter().take_while(|c| c.is_ascii_digit()).count();
                 let (nx, ny) = (run(x), run(y));
-                let digits = |s: &[u8], n: usize| {
+                // The run's digits without leading zeros.
+                fn digits(s: &[u8], n: usize) -> &[u8] {
                     let z = s[..n].iter().take_while(|&&c| c == b'0').count();
-                    s[z..n].to_vec()
-                };
+                    &s[z..n]
+                }
                 let (vx, vy) = (digits(x, nx), digits(y, ny));
-                let by_value = vx.len().cmp(&vy.len()).then_with(|| vx.cmp(&vy));
+                let by_value = vx.len().cmp(&vy.len()).then_with(|| vx.cmp(vy));
                 if by_value != Ordering::Equal {
                     return by_value;
                 }

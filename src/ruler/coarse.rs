@@ -536,15 +536,19 @@ impl EdgeProfile {
         Self::along(img, camera, e, PROFILE_DEPTHS_UM)
     }
 
-    /// The `q`-quantile of the known samples, `None` without any.
-    fn quantile(&self, q: f64) -> Option<f64> {
+    /// The `q`-quantiles of the known samples (the sample of rank
+    /// ⌊q·n⌋), collected once and selected, not sorted; `None` without
+    /// any sample.
+    fn quantiles<const N: usize>(&self, qs: [f64; N]) -> Option<[f64; N]> {
         let mut v: Vec<f64> = self.values.iter().flatten().copied().collect();
         if v.is_empty() {
             return None;
         }
-        v.sort_by(f64::total_cmp);
-        let i = ((q * v.len() as f64) as usize).min(v.len() - 1);
-        Some(v[i])
+        let n = v.len();
+        Some(qs.map(|q| {
+            let i = ((q * n as f64) as usize).min(n - 1);
+            *v.select_nth_unstable_by(i, f64::total_cmp).1
+        }))
     }
 }
 
@@ -591,10 +595,13 @@ pub fn ruler_levels(
     lv: &Levels,
 ) -> RulerLevels {
     let beyond = EdgeProfile::along(img, camera, e, BACKGROUND_DEPTHS_UM);
+    let [steel_dn, mark_dn] = inside
+        .quantiles([0.5, MARK_LEVEL_QUANTILE])
+        .unwrap_or([lv.bright_dn, lv.dark_dn]);
     RulerLevels {
-        steel_dn: inside.quantile(0.5).unwrap_or(lv.bright_dn),
-        mark_dn: inside.quantile(MARK_LEVEL_QUANTILE).unwrap_or(lv.dark_dn),
-        background_dn: beyond.quantile(0.5).unwrap_or(lv.dark_dn),
+        steel_dn,
+        mark_dn,
+        background_dn: beyond.quantiles([0.5]).map_or(lv.dark_dn, |[b]| b),
     }
 }
 
