@@ -42,6 +42,11 @@ pub struct Camera {
     pub cell_um: [f64; 2],
     /// Nominal lens magnification (image size / object size).
     pub magnification: f64,
+    /// Significant bits per sample in 16-bit frames (8–16): their full
+    /// scale is `2^bit_depth − 1`, the saturation level. `None`: the file's
+    /// own depth. 8-bit frames' full scale is 255 whatever this says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bit_depth: Option<u8>,
 }
 
 impl Default for Camera {
@@ -51,6 +56,7 @@ impl Default for Camera {
             size_px: [752, 582],
             cell_um: [8.6, 8.3],
             magnification: 2.0,
+            bit_depth: None,
         }
     }
 }
@@ -108,10 +114,16 @@ impl Camera {
                 self.magnification
             )));
         }
+        if let Some(b) = self.bit_depth
+            && !(8..=16).contains(&b)
+        {
+            return Err(bad(format!("bit_depth: {b} must be 8 to 16")));
+        }
         Ok(())
     }
 
-    /// Reads a camera file (TOML: `size_px`, `cell_um`, `magnification`).
+    /// Reads a camera file (TOML: `size_px`, `cell_um`, `magnification`,
+    /// optional `bit_depth`).
     pub fn load(path: &Path) -> Result<Camera, OpticsError> {
         let cam: Camera = load_toml(path)?;
         cam.validate(path)?;

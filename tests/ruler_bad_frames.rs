@@ -1,6 +1,6 @@
 //! Bad frames give typed errors, never a panic.
 
-use image::{GrayImage, ImageBuffer, Luma, Rgb, RgbImage};
+use image::{GrayImage, ImageBuffer, Luma};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -99,7 +99,7 @@ fn structured_garbage_never_panics() {
 }
 
 #[test]
-fn wrong_size_bit_depth_and_damaged_files() {
+fn wrong_size_samples_beyond_the_bit_depth_and_damaged_files() {
     let small = GrayImage::from_pixel(640, 480, Luma([100]));
     assert!(matches!(
         measure_img(&small),
@@ -109,18 +109,18 @@ fn wrong_size_bit_depth_and_damaged_files() {
         })
     ));
     let dir = tempfile::tempdir().unwrap();
+    // A 16-bit frame whose samples exceed the camera's declared depth.
+    let camera12 = Camera {
+        bit_depth: Some(12),
+        ..Camera::default()
+    };
     let p16 = dir.path().join("deep.png");
-    ImageBuffer::<Luma<u16>, Vec<u16>>::from_pixel(752, 582, Luma([1000]))
+    ImageBuffer::<Luma<u16>, Vec<u16>>::from_pixel(752, 582, Luma([5000]))
         .save(&p16)
         .unwrap();
-    assert!(matches!(load_frame(&p16), Err(FrameError::PixelFormat(_))));
-    let rgb = dir.path().join("colour.png");
-    RgbImage::from_pixel(752, 582, Rgb([1, 2, 3]))
-        .save(&rgb)
-        .unwrap();
-    let e = load_frame(&rgb).unwrap_err();
+    let e = load_frame(&p16, &camera12).unwrap_err();
     assert!(matches!(e, FrameError::PixelFormat(_)));
-    assert!(e.to_string().contains("8-bit greyscale"), "{e}");
+    assert!(e.to_string().contains("4095"), "{e}");
     // A PNG cut short, and a text file named .png.
     let good = dir.path().join("good.png");
     GrayImage::from_pixel(752, 582, Luma([7]))
@@ -129,12 +129,18 @@ fn wrong_size_bit_depth_and_damaged_files() {
     let bytes = std::fs::read(&good).unwrap();
     let cut = dir.path().join("cut.png");
     std::fs::write(&cut, &bytes[..bytes.len() / 3]).unwrap();
-    assert!(matches!(load_frame(&cut), Err(FrameError::Decode(_))));
+    assert!(matches!(
+        load_frame(&cut, &camera()),
+        Err(FrameError::Decode(_))
+    ));
     let text = dir.path().join("notes.png");
     std::fs::write(&text, "not an image").unwrap();
-    assert!(matches!(load_frame(&text), Err(FrameError::Decode(_))));
     assert!(matches!(
-        load_frame(&dir.path().join("missing.png")),
+        load_frame(&text, &camera()),
+        Err(FrameError::Decode(_))
+    ));
+    assert!(matches!(
+        load_frame(&dir.path().join("missing.png"), &camera()),
         Err(FrameError::Decode(_))
     ));
     // PGM and BMP are read too.
@@ -142,7 +148,7 @@ fn wrong_size_bit_depth_and_damaged_files() {
     GrayImage::from_pixel(752, 582, Luma([9]))
         .save(&pgm)
         .unwrap();
-    assert!(load_frame(&pgm).is_ok());
+    assert!(load_frame(&pgm, &camera()).is_ok());
 }
 
 #[test]

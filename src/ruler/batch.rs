@@ -4,11 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
-use image::{DynamicImage, GrayImage};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{FrameError, FrameMeasurement, measure, overlay};
+use super::{Frame, FrameError, FrameMeasurement, measure_frame, overlay};
 use crate::io::{WriteError, write_atomic};
 use crate::optics::{Camera, RulerSpec};
 
@@ -93,8 +92,10 @@ pub fn frame_name(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// Reads a frame: 8-bit grey only (the frame grabber's format).
-pub fn load_frame(path: &Path) -> Result<GrayImage, FrameError> {
+/// Reads a frame: 8- or 16-bit grey, RGB or RGBA, in PNG, TIFF, BMP or
+/// PGM/PPM; the camera's `bit_depth` sets a 16-bit frame's full scale
+/// (see [`Frame`]).
+pub fn load_frame(path: &Path, camera: &Camera) -> Result<Frame, FrameError> {
     let reader = image::ImageReader::open(path)
         .map_err(|e| FrameError::Decode(e.to_string()))?
         .with_guessed_format()
@@ -102,13 +103,10 @@ pub fn load_frame(path: &Path) -> Result<GrayImage, FrameError> {
     if reader.format().is_none() {
         return Err(FrameError::Decode("not an image file".into()));
     }
-    match reader
+    let img = reader
         .decode()
-        .map_err(|e| FrameError::Decode(e.to_string()))?
-    {
-        DynamicImage::ImageLuma8(g) => Ok(g),
-        other => Err(FrameError::PixelFormat(format!("{:?}", other.color()))),
-    }
+        .map_err(|e| FrameError::Decode(e.to_string()))?;
+    Frame::from_image(img, camera.bit_depth)
 }
 
 /// One frame's outcome.
@@ -169,12 +167,12 @@ pub fn measure_frames(
         .par_iter()
         .map(|path| {
             let name = frame_name(path);
-            let img = load_frame(path);
+            let img = load_frame(path, camera);
             let outcome = match img.as_ref() {
                 // The measurement returns errors rather than panicking; should
                 // a defect panic anyway, this frame fails and the batch goes on.
                 Ok(g) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    measure(g, camera, ruler)
+                    measure_frame(g, camera, ruler)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -188,8 +186,11 @@ pub fn measure_frames(
             };
             if let Some(dir) = &options.overlays {
                 let picture = match (&outcome, img.as_ref()) {
-                    (Ok(m), Ok(g)) => overlay::overlay(g, m, camera),
-                    (Err(e), g) => overlay::failure_overlay(g.ok(), e, camera),
+                    (Ok(m), Ok(g)) => overlay::overlay(&g.to_gray8(), m, camera),
+                    (Err(e), g) => {
+                        let grey = g.ok().map(Frame::to_gray8);
+                        overlay::failure_overlay(grey.as_ref(), e, camera)
+                    }
                     (Ok(_), Err(e)) => overlay::failure_overlay(None, e, camera),
                 };
                 let out = dir.join(format!("{}.overlay.png", stem(&name)));
@@ -229,32 +230,36 @@ fn stem(name: &str) -> &str {
     name.rsplit_once('.').map_or(name, |(s, _)| s)
 }
 
+/// The columns of the per-frame CSV (docs/FORMATS.md).
+pub const CSV_COLUMNS: &[&str] = &[
+    "frame",
+    "status",
+    "error",
+    "u_px",
+    "v_px",
+    "x_um",
+    "y_um",
+    "sigma_u_px",
+    "sigma_v_px",
+    "mark_angle_deg",
+    "edge_angle_deg",
+    "magnification",
+    "marks",
+    "contrast_dn",
+    "blur_um",
+    "edge_points",
+    "edge_rejected",
+    "edge_rms_um",
+    "mark_points",
+    "mark_rejected",
+    "mark_rms_um",
+    "clipped_fraction",
+];
+
 /// The CSV table of a batch: one row per frame, in order.
 pub fn results_csv(results: &[FrameResult]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record([
-        "frame",
-        "status",
-        "error",
-        "u_px",
-        "v_px",
-        "x_um",
-        "y_um",
-        "sigma_u_px",
-        "sigma_v_px",
-        "mark_angle_deg",
-        "edge_angle_deg",
-        "magnification",
-        "marks",
-        "contrast_dn",
-        "blur_um",
-        "edge_points",
-        "edge_rejected",
-        "edge_rms_um",
-        "mark_points",
-        "mark_rejected",
-        "mark_rms_um",
-    ]);
+    let _ = w.write_record(CSV_COLUMNS);
     for r in results {
         let row: Vec<String> = match &r.outcome {
             Outcome::Ok { measurement: m } => vec![
@@ -279,10 +284,11 @@ pub fn results_csv(results: &[FrameResult]) -> String {
                 m.centre.line.points_used.to_string(),
                 m.centre.line.points_rejected.to_string(),
                 format!("{:.4}", m.centre.line.residual_rms_um),
+                format!("{:.4}", m.clipped_fraction),
             ],
             Outcome::Failed { error } => {
                 let mut v = vec![r.frame.clone(), "failed".into(), error.to_string()];
-                v.resize(21, String::new());
+                v.resize(CSV_COLUMNS.len(), String::new());
                 v
             }
         };

@@ -3,8 +3,7 @@
 //! asymmetry of the gradient-orientation histogram, the edge offset from a
 //! projection histogram, the marks from a profile along the edge.
 
-use image::GrayImage;
-
+use super::frame::Frame;
 use crate::optics::{Camera, RulerSpec};
 
 /// Grey levels of a frame.
@@ -31,21 +30,23 @@ const RANGE_PERCENTILES: [f64; 2] = [0.01, 0.99];
 
 /// Otsu's two-class split of the histogram and the class medians, from
 /// every fourth row (`LEVEL_ROW_STEP`).
-pub fn levels(img: &GrayImage) -> Levels {
+pub fn levels(img: &Frame) -> Levels {
     // Four partial histograms: neighbouring pixels mostly share a bin, and
     // one histogram would make every increment wait for the previous one.
     let mut parts = [[0u64; 256]; 4];
     let w = img.width() as usize;
-    for row in img.as_raw().chunks(w.max(1)).step_by(LEVEL_ROW_STEP) {
+    // Bin b holds [b, b + 1) DN; full scale (255) has its own bin.
+    let bin = |v: f32| (v.max(0.0) as usize).min(255);
+    for row in img.dn().chunks(w.max(1)).step_by(LEVEL_ROW_STEP) {
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
-            parts[0][q[0] as usize] += 1;
-            parts[1][q[1] as usize] += 1;
-            parts[2][q[2] as usize] += 1;
-            parts[3][q[3] as usize] += 1;
+            parts[0][bin(q[0])] += 1;
+            parts[1][bin(q[1])] += 1;
+            parts[2][bin(q[2])] += 1;
+            parts[3][bin(q[3])] += 1;
         }
         for p in quads.remainder() {
-            parts[0][*p as usize] += 1;
+            parts[0][bin(*p)] += 1;
         }
     }
     let mut hist = [0u64; 256];
@@ -99,7 +100,7 @@ pub fn levels(img: &GrayImage) -> Levels {
 
 /// Bilinear sample at image point (u, v) in px (pixel centres at +0.5);
 /// `None` outside the image.
-pub fn sample(img: &GrayImage, u: f64, v: f64) -> Option<f64> {
+pub fn sample(img: &Frame, u: f64, v: f64) -> Option<f64> {
     let (x, y) = (u - 0.5, v - 0.5);
     if !(x >= 0.0 && y >= 0.0) {
         return None;
@@ -109,7 +110,8 @@ pub fn sample(img: &GrayImage, u: f64, v: f64) -> Option<f64> {
         return None;
     }
     let (fx, fy) = (x - i as f64, y - j as f64);
-    let p = |a: u32, b: u32| img.get_pixel(a, b).0[0] as f64;
+    let (w, raw) = (img.width(), img.dn());
+    let p = |a: u32, b: u32| f64::from(raw[(b * w + a) as usize]);
     Some(
         (1.0 - fy) * ((1.0 - fx) * p(i, j) + fx * p(i + 1, j))
             + fy * ((1.0 - fx) * p(i, j + 1) + fx * p(i + 1, j + 1)),
@@ -213,7 +215,7 @@ type Offset = (f64, f64, [f64; 2]);
 /// Finds the edge: the dominant gradient direction whose opposite is weak
 /// (mark sides come in opposite pairs, the edge does not), then the offset
 /// with the most gradient along it.
-pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge> {
+pub fn edge(img: &Frame, camera: &Camera, lv: &Levels) -> Option<CoarseEdge> {
     let contrast = lv.bright_dn - lv.dark_dn;
     let [pw, ph] = camera.pixel_um();
     let grads = lattice_gradients(img, camera, contrast);
@@ -244,19 +246,19 @@ pub fn edge(img: &GrayImage, camera: &Camera, lv: &Levels) -> Option<CoarseEdge>
     })
 }
 
-/// 3×3 Sobel gradients on a sparse lattice, in integers, those above the
+/// 3×3 Sobel gradients on a sparse lattice, those above the
 /// threshold. One sample per GRID × GRID cell at a hashed offset within the
 /// cell (a jittered grid): a plain grid misses an edge parallel to the
 /// pixel rows or columns that falls between its lines, and any regular
 /// pattern misses lines along one of its own directions.
-fn lattice_gradients(img: &GrayImage, camera: &Camera, contrast: f64) -> Vec<Gradient> {
+fn lattice_gradients(img: &Frame, camera: &Camera, contrast: f64) -> Vec<Gradient> {
     let [pw, ph] = camera.pixel_um();
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let raw = img.as_raw();
+    let raw = img.dn();
     let mut grads = Vec::new();
     let thr = GRADIENT_FRACTION * contrast;
     let (sx, sy) = (1.0 / (8.0 * pw), 1.0 / (8.0 * ph));
-    // The test |g|·pw > thr on squared integers, so that the flat ruler and
+    // The test |g|·pw > thr on squares, so that the flat ruler and
     // background (almost every sample) cost one branch and no root; thr2 is
     // positive so that a zero gradient never passes.
     let (kx, ky) = ((sx * pw).powi(2), (sy * pw).powi(2));
@@ -278,15 +280,16 @@ fn lattice_gradients(img: &GrayImage, camera: &Camera, contrast: f64) -> Vec<Gra
             let Some(win) = raw.get(k..k + 2 * w + 3) else {
                 continue;
             };
-            let p = |o: usize| win[o] as i32;
+            let p = |o: usize| win[o];
             let (a0, a1, a2) = (p(0), p(1), p(2));
             let (b0, b2) = (p(w), p(w + 2));
             let (c0, c1, c2) = (p(2 * w), p(2 * w + 1), p(2 * w + 2));
-            let ix = a2 + 2 * b2 + c2 - a0 - 2 * b0 - c0;
-            let iy = c0 + 2 * c1 + c2 - a0 - 2 * a1 - a2;
-            let m2 = (ix * ix) as f64 * kx + (iy * iy) as f64 * ky;
+            let ix = a2 + 2.0 * b2 + c2 - a0 - 2.0 * b0 - c0;
+            let iy = c0 + 2.0 * c1 + c2 - a0 - 2.0 * a1 - a2;
+            let (ix, iy) = (f64::from(ix), f64::from(iy));
+            let m2 = ix * ix * kx + iy * iy * ky;
             if m2 > thr2 {
-                let (gx, gy) = (ix as f64 * sx, iy as f64 * sy);
+                let (gx, gy) = (ix * sx, iy * sy);
                 let m2 = gx * gx + gy * gy;
                 let m = m2.sqrt();
                 grads.push(Gradient {
@@ -494,7 +497,7 @@ impl EdgeProfile {
     /// The profile along the edge `e`, each sample the mean of the image at
     /// [`PROFILE_DEPTH_COUNT`] depths evenly spread over `depths_um`
     /// (µm along the normal into the ruler; negative: beyond the edge).
-    pub fn along(img: &GrayImage, camera: &Camera, e: &CoarseEdge, depths_um: [f64; 2]) -> Self {
+    pub fn along(img: &Frame, camera: &Camera, e: &CoarseEdge, depths_um: [f64; 2]) -> Self {
         let (n, t) = (e.normal, e.along());
         let [pw, ph] = camera.pixel_um();
         let [fw, fh] = camera.field_um();
@@ -532,7 +535,7 @@ impl EdgeProfile {
 
     /// The profile inside the ruler, at depths 0.15–0.40 mm
     /// ([`PROFILE_DEPTHS_UM`]): across every mark, clear of the edge.
-    pub fn inside(img: &GrayImage, camera: &Camera, e: &CoarseEdge) -> Self {
+    pub fn inside(img: &Frame, camera: &Camera, e: &CoarseEdge) -> Self {
         Self::along(img, camera, e, PROFILE_DEPTHS_UM)
     }
 
@@ -588,7 +591,7 @@ impl RulerLevels {
 /// the marks) and the profile beyond the edge (the background); the frame's
 /// levels `lv` where a profile has no sample.
 pub fn ruler_levels(
-    img: &GrayImage,
+    img: &Frame,
     camera: &Camera,
     e: &CoarseEdge,
     inside: &EdgeProfile,

@@ -8,7 +8,9 @@ use super::profile::{Model, estimate_shape, fit};
 use super::scan::{
     Across, BLUR_GUESS_PX, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan, fit_reach,
 };
-use super::{FrameError, MARK_CLEARANCE_UM, too_many_rejected};
+use super::{
+    ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION, too_many_rejected,
+};
 
 /// Widest reach of an edge fit window across the edge (px): it bounds the
 /// window of a badly defocused edge, whose flat levels would otherwise take
@@ -31,6 +33,8 @@ pub(super) struct MeasuredEdge {
     pub points_px: Vec<[f64; 2]>,
     /// The blur σ of the fitted edge model (µm).
     pub blur_um: f64,
+    /// Fraction of its scan lines lost to clipped pixels.
+    pub clipped_fraction: f64,
 }
 
 /// Measures the edge near the coarse edge `ce`, skipping the scan lines
@@ -62,11 +66,19 @@ pub(super) fn measure_edge(
     let points = across.fit_lines(&candidates, &limits, |_, line, c, start| {
         fit(line, model, c, start, false)
     });
+    let clipped_fraction = points.clipped_fraction();
+    if clipped_fraction > MAX_CLIPPED_FRACTION {
+        return Err(FrameError::Clipped {
+            feature: ClippedFeature::Edge,
+            fraction: clipped_fraction,
+        });
+    }
     let line = edge_line(&points, t)?;
     Ok(MeasuredEdge {
         line,
         points_px: points.px,
         blur_um: s_edge * across.pix * across.cos,
+        clipped_fraction,
     })
 }
 

@@ -9,9 +9,13 @@ use super::identity::{self, Graduations};
 use super::line::{self, LineFit, LinePoint, fit_line, intersect};
 use super::profile::{Model, estimate_shape, fit};
 use super::scan::{
-    Across, BLUR_GUESS_PX, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan, fit_reach,
+    Across, BLUR_GUESS_PX, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan, Window,
+    fit_reach,
 };
-use super::{FrameError, MARK_CLEARANCE_UM, MarkMeasurement, too_many_rejected};
+use super::{
+    ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION, MarkMeasurement,
+    too_many_rejected,
+};
 
 /// The centre mark, which gives the frame's result, is fitted on every
 /// scan line.
@@ -187,6 +191,9 @@ pub(super) enum MarkFault {
     /// No robust line through its points, or one that rejected too many.
     #[error("its points give no line")]
     Line,
+    /// This fraction of its scan lines held clipped pixels.
+    #[error("{:.0} % of its scan lines clipped", 100.0 * .0)]
+    Clipped(f64),
 }
 
 /// A mark fitted alone.
@@ -199,6 +206,8 @@ pub(super) struct FittedMark {
     points: Vec<LinePoint>,
     /// The bar model used.
     model: Model,
+    /// Fraction of its scan lines lost to clipped pixels.
+    pub clipped_fraction: f64,
 }
 
 /// Measures the coarse marks, the centre mark first, numbered from it: the
@@ -313,6 +322,10 @@ fn centre_error(scene: &MarkScene<'_>, foot: [f64; 2], fault: MarkFault) -> Fram
             }
         }
         MarkFault::Short(_) => FrameError::CentreMarkNotFound { foot_px, dark_um },
+        MarkFault::Clipped(fraction) => FrameError::Clipped {
+            feature: ClippedFeature::CentreMark,
+            fraction,
+        },
         _ => FrameError::CentreMarkUnfit {
             foot_px,
             reason: fault.to_string(),
@@ -417,6 +430,7 @@ fn measure_mark(
             length_um: length,
             width_um: 2.0 * h * across.pix * across.cos,
         },
+        clipped_fraction: points.clipped_fraction(),
         points_px: points.px,
         points: points.um,
         model,
@@ -468,7 +482,7 @@ fn fit_bars(
         if let Some(f) = result
             && (f.position_px - c).abs() > RECENTRE_PX
             && (f.position_px - c).abs() < limits.max_move_px
-            && across.window(i, f.position_px, limits.half, line)
+            && across.window(i, f.position_px, limits.half, line) == Window::Taken
         {
             result = fit(
                 line,
@@ -490,6 +504,9 @@ fn mark_line(
     points: &Points,
     stride: usize,
 ) -> Result<(LineFit, [f64; 2]), MarkFault> {
+    if points.clipped_fraction() > MAX_CLIPPED_FRACTION {
+        return Err(MarkFault::Clipped(points.clipped_fraction()));
+    }
     if points.um.len() < MIN_MARK_POINTS / stride {
         return Err(MarkFault::Points(points.um.len()));
     }

@@ -14,6 +14,7 @@
 pub mod batch;
 pub mod coarse;
 mod edge;
+pub mod frame;
 mod identity;
 pub mod line;
 mod mark;
@@ -26,6 +27,8 @@ mod scan;
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
+pub use frame::Frame;
+
 use crate::optics::{Camera, RulerSpec};
 use line::{LineFit, intersect};
 use mark::MarkScene;
@@ -37,8 +40,8 @@ pub enum FrameError {
     /// Not an image, or a damaged one.
     #[error("cannot decode image: {0}")]
     Decode(String),
-    /// Not 8-bit grey.
-    #[error("unsupported pixel format {0} (expected 8-bit greyscale)")]
+    /// A pixel format or sample values that cannot be read as grey levels.
+    #[error("unsupported pixel format: {0}")]
     PixelFormat(String),
     /// Not the camera's size.
     #[error("image is {got:?} px, the camera gives {expected:?}")]
@@ -116,10 +119,41 @@ pub enum FrameError {
         /// The graduations' spacing along the edge (µm).
         spacing_um: f64,
     },
+    /// Most of the edge's or the centre mark's scan lines hold clipped
+    /// pixels (over-exposure, glints): too little of it is left to measure.
+    #[error(
+        "the {feature} is clipped: {:.0} % of its scan lines hold pixels at full scale (or within {} px of one)",
+        100.0 * fraction, frame::CLIP_GUARD_PX
+    )]
+    Clipped {
+        /// Which feature.
+        feature: ClippedFeature,
+        /// Fraction of its scan lines lost.
+        fraction: f64,
+    },
     /// A defect of this program met on this frame (reported, not hidden,
     /// and the batch goes on).
     #[error("internal error while measuring: {0}")]
     Internal(String),
+}
+
+/// A feature a frame's result needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClippedFeature {
+    /// The ruler edge.
+    Edge,
+    /// The centre graduation mark.
+    CentreMark,
+}
+
+impl std::fmt::Display for ClippedFeature {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ClippedFeature::Edge => "ruler edge",
+            ClippedFeature::CentreMark => "centre mark",
+        })
+    }
 }
 
 /// One graduation mark measured.
@@ -175,11 +209,20 @@ pub struct FrameMeasurement {
     /// Unit direction of the edge (µm coordinates) along which the marks'
     /// numbers `k` grow; the ruler lies on its +90° side.
     pub along_um: [f64; 2],
+    /// Fraction of the edge's and the centre mark's scan lines left out
+    /// because they hold clipped pixels (at full scale, or within
+    /// [`frame::CLIP_GUARD_PX`] of one).
+    #[serde(default)]
+    pub clipped_fraction: f64,
 }
 
 /// Below this spread of grey levels (DN, 1st to 99th percentile) a frame is
 /// blank: even a faint ruler gives several times more.
 const BLANK_RANGE_DN: f64 = 16.0;
+
+/// A feature with more than this fraction of its scan lines clipped fails:
+/// the rest no longer spans it evenly.
+const MAX_CLIPPED_FRACTION: f64 = 0.5;
 
 /// Above this fraction of pixels at 255 a frame is saturated: the ruler's
 /// level is clipped, and with it the models' contrast.
@@ -238,6 +281,15 @@ pub fn measure(
     camera: &Camera,
     ruler: &RulerSpec,
 ) -> Result<FrameMeasurement, FrameError> {
+    measure_frame(&Frame::from_gray8(img), camera, ruler)
+}
+
+/// Measures one frame of any format (see [`frame`]).
+pub fn measure_frame(
+    img: &Frame,
+    camera: &Camera,
+    ruler: &RulerSpec,
+) -> Result<FrameMeasurement, FrameError> {
     check_frame(img, camera, ruler)?;
     let lv = frame_levels(img)?;
     let ce = coarse_edge(img, camera, &lv)?;
@@ -271,6 +323,7 @@ pub fn measure(
     all.sort_by_key(|m| m.k);
     let along_um = scene.t;
     let (magnification, spacing_um) = magnification(&all, along_um, camera, pitch);
+    let clipped_fraction = 0.5 * (edge.clipped_fraction + centre.clipped_fraction);
     Ok(FrameMeasurement {
         edge: edge.line,
         edge_points_px: edge.points_px,
@@ -286,11 +339,12 @@ pub fn measure(
         contrast_dn: contrast,
         blur_um: edge.blur_um,
         along_um,
+        clipped_fraction,
     })
 }
 
 /// Checks the descriptions and the frame's size.
-fn check_frame(img: &GrayImage, camera: &Camera, ruler: &RulerSpec) -> Result<(), FrameError> {
+fn check_frame(img: &Frame, camera: &Camera, ruler: &RulerSpec) -> Result<(), FrameError> {
     camera.check().map_err(FrameError::Setup)?;
     ruler.check().map_err(FrameError::Setup)?;
     let got = [img.width(), img.height()];
@@ -304,7 +358,7 @@ fn check_frame(img: &GrayImage, camera: &Camera, ruler: &RulerSpec) -> Result<()
 }
 
 /// The grey levels, refusing saturated and blank frames.
-fn frame_levels(img: &GrayImage) -> Result<coarse::Levels, FrameError> {
+fn frame_levels(img: &Frame) -> Result<coarse::Levels, FrameError> {
     let lv = coarse::levels(img);
     let range = lv.p1_p99[1] - lv.p1_p99[0];
     if lv.saturated > SATURATED_FRACTION {
@@ -318,7 +372,7 @@ fn frame_levels(img: &GrayImage) -> Result<coarse::Levels, FrameError> {
 
 /// The coarse edge, refusing a frame whose best line is no edge.
 fn coarse_edge(
-    img: &GrayImage,
+    img: &Frame,
     camera: &Camera,
     lv: &coarse::Levels,
 ) -> Result<coarse::CoarseEdge, FrameError> {

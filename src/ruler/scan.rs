@@ -3,8 +3,7 @@
 //! warm-started per-line fits whose positions become the feature's line
 //! points.
 
-use image::GrayImage;
-
+use super::frame::Frame;
 use super::line::LinePoint;
 use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
 
@@ -63,7 +62,7 @@ pub(super) enum ScanAxis {
 
 /// The frame and its pixel size (µm).
 pub(super) struct Scan<'a> {
-    pub img: &'a GrayImage,
+    pub img: &'a Frame,
     pub pw: f64,
     pub ph: f64,
 }
@@ -86,7 +85,7 @@ impl Scan<'_> {
     }
 
     /// The samples of line `i` between scan positions [a, b] (px).
-    fn take(&self, axis: ScanAxis, i: usize, a: f64, b: f64, out: &mut ScanLine) -> bool {
+    fn take(&self, axis: ScanAxis, i: usize, a: f64, b: f64, out: &mut ScanLine) -> Window {
         out.x.clear();
         out.y.clear();
         let len = match axis {
@@ -94,21 +93,30 @@ impl Scan<'_> {
             ScanAxis::Rows => self.img.width(),
         } as f64;
         if a < 0.0 || b > len {
-            return false;
+            return Window::Outside;
         }
         let j0 = (a - 0.5).ceil().max(0.0) as usize;
         let j1 = ((b - 0.5).floor() as usize).min(len as usize - 1);
-        let raw = self.img.as_raw();
+        let raw = self.img.dn();
         let w = self.img.width() as usize;
         for j in j0..=j1 {
-            let v = match axis {
-                ScanAxis::Columns => raw[j * w + i],
-                ScanAxis::Rows => raw[i * w + j],
+            let k = match axis {
+                ScanAxis::Columns => j * w + i,
+                ScanAxis::Rows => i * w + j,
             };
+            // A clipped sample's level is unknown, and a model fitted
+            // without it would have a flat side it cannot explain.
+            if self.img.guarded(k) {
+                return Window::Clipped;
+            }
             out.x.push(j as f64 + 0.5);
-            out.y.push(v as f64);
+            out.y.push(f64::from(raw[k]));
         }
-        out.x.len() >= MIN_SAMPLES
+        if out.x.len() >= MIN_SAMPLES {
+            Window::Taken
+        } else {
+            Window::Outside
+        }
     }
 
     /// The image point (µm) of position `c` (px) on line `i`.
@@ -137,6 +145,17 @@ impl Scan<'_> {
     }
 }
 
+/// Whether a scan line's window could be taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Window {
+    /// Samples taken.
+    Taken,
+    /// Not enough of it inside the image.
+    Outside,
+    /// It holds clipped pixels (or pixels near one).
+    Clipped,
+}
+
 /// The axis most across a feature with unit normal `n` (µm).
 fn across(n: [f64; 2]) -> ScanAxis {
     if n[1].abs() >= n[0].abs() {
@@ -152,6 +171,16 @@ fn across(n: [f64; 2]) -> ScanAxis {
 pub(super) struct Points {
     pub um: Vec<LinePoint>,
     pub px: Vec<[f64; 2]>,
+    /// Lines tried, and of those lost to clipped pixels.
+    pub tried: usize,
+    pub clipped: usize,
+}
+
+impl Points {
+    /// Fraction of the lines tried that were lost to clipping.
+    pub fn clipped_fraction(&self) -> f64 {
+        self.clipped as f64 / self.tried.max(1) as f64
+    }
 }
 
 /// Limits of one feature's per-line fits.
@@ -232,17 +261,14 @@ impl<'a> Across<'a> {
 
     /// The samples of line `i` within `half` of `centre` (px), negated
     /// where the feature falls along the scan.
-    pub fn window(&self, i: usize, centre: f64, half: f64, out: &mut ScanLine) -> bool {
-        if !self
+    pub fn window(&self, i: usize, centre: f64, half: f64, out: &mut ScanLine) -> Window {
+        let got = self
             .scan
-            .take(self.axis, i, centre - half, centre + half, out)
-        {
-            return false;
-        }
-        if self.negate {
+            .take(self.axis, i, centre - half, centre + half, out);
+        if got == Window::Taken && self.negate {
             out.y.iter_mut().for_each(|y| *y = -*y);
         }
-        true
+        got
     }
 
     /// Windows of half-width `half` on about [`SHAPE_LINES`] candidates
@@ -253,7 +279,7 @@ impl<'a> Across<'a> {
         let mut out = Vec::new();
         let step = (candidates.len() / SHAPE_LINES).max(1);
         for &(i, c) in candidates.iter().step_by(step) {
-            if self.window(i, c, half, &mut line) {
+            if self.window(i, c, half, &mut line) == Window::Taken {
                 out.push((line.clone(), c));
             }
         }
@@ -278,8 +304,14 @@ impl<'a> Across<'a> {
             let c = prev.map_or(coarse_c, |(pc, f)| {
                 coarse_c + (f.position_px - pc).clamp(-MAX_START_SHIFT_PX, MAX_START_SHIFT_PX)
             });
-            if !self.window(i, c, limits.half, &mut line) {
-                continue;
+            match self.window(i, c, limits.half, &mut line) {
+                Window::Taken => points.tried += 1,
+                Window::Outside => continue,
+                Window::Clipped => {
+                    points.tried += 1;
+                    points.clipped += 1;
+                    continue;
+                }
             }
             let start = prev.map(|(_, f)| (f.level_dn, f.contrast_dn));
             if let Some(f) = fit_one(i, &mut line, c, start)
