@@ -38,6 +38,12 @@ const LENGTH_START_UM: f64 = 30.0;
 /// 500 µm, and refined below.
 const LENGTH_STRIDE_UM: f64 = 8.0;
 
+/// The length walk steps over bright gaps up to this long (µm): a glint
+/// or a speck of dust on a mark (a saturating glint of σ 2.5 px is bright
+/// for about 56 µm across); the steel past a mark's end is bright for
+/// hundreds of µm.
+const LENGTH_GAP_UM: f64 = 64.0;
+
 /// Fine step past the last dark sample of the walk (µm): about half a
 /// pixel.
 const LENGTH_STEP_UM: f64 = 2.0;
@@ -439,17 +445,21 @@ fn measure_mark(
 
 /// Visible length of the mark from `foot` (µm): a walk along its centre
 /// line in strides until it brightens or leaves the image, then in fine
-/// steps past the last dark sample; 0 when it is not dark at the start.
+/// steps past the last dark sample, stepping over bright gaps of up to
+/// [`LENGTH_GAP_UM`]; 0 when it is not dark within that gap of the start.
 fn mark_length(scene: &MarkScene<'_>, foot: [f64; 2]) -> f64 {
     let (n, scan) = (scene.n, scene.scan);
     let dark_at = |d: f64| {
         let p = [foot[0] + d * n[0], foot[1] + d * n[1]];
         matches!(coarse::sample(scan.img, p[0] / scan.pw, p[1] / scan.ph), Some(v) if v < scene.mid_dn)
     };
-    let mut length = 0.0;
+    let mut length: f64 = 0.0;
     let mut d = LENGTH_START_UM;
-    while d <= LENGTH_MAX_UM && dark_at(d) {
-        length = d;
+    // Bright for more than a glint's width: past the mark's end.
+    while d <= LENGTH_MAX_UM && d - length.max(LENGTH_START_UM) <= LENGTH_GAP_UM {
+        if dark_at(d) {
+            length = d;
+        }
         d += LENGTH_STRIDE_UM;
     }
     if length > 0.0 {

@@ -105,6 +105,32 @@ pub struct RulerScene {
     /// ruler defect); none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing_marks: Vec<i64>,
+    /// Specular glints (light reflected by the polished steel into the
+    /// lens); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub glints: Vec<Glint>,
+}
+
+/// A specular glint: a bright spot imaged through the lens, added to the
+/// scene's light after the illumination gradient (a reflection of the lamp
+/// is not lit by it) and before the noise; the 8-bit rounding clips it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Glint {
+    /// Its centre (px).
+    pub at_px: [f64; 2],
+    /// Its Gaussian σ in the image, the PSF included (px).
+    pub sigma_px: f64,
+    /// Its peak above the scene (DN; far above full scale for a glint
+    /// that saturates).
+    pub peak_dn: f64,
+}
+
+impl Glint {
+    /// Its light at pixel centre (u, v) (DN).
+    fn at(&self, u: f64, v: f64) -> f64 {
+        let r2 = (u - self.at_px[0]).powi(2) + (v - self.at_px[1]).powi(2);
+        self.peak_dn * (-0.5 * r2 / (self.sigma_px * self.sigma_px)).exp()
+    }
 }
 
 /// A mark drawn with a fraction of its contrast.
@@ -142,6 +168,7 @@ impl RulerScene {
             foreshortening: Foreshortening::default(),
             faded_marks: Vec::new(),
             missing_marks: Vec::new(),
+            glints: Vec::new(),
         }
     }
 
@@ -373,6 +400,15 @@ impl RulerScene {
                 f.along_scale, f.into_scale, f.skew_deg
             )));
         }
+        if self
+            .glints
+            .iter()
+            .any(|g| !(g.sigma_px > 0.0 && g.sigma_px.is_finite() && g.peak_dn.is_finite()))
+        {
+            return Err(SceneError(
+                "a glint's σ must be positive and its peak finite".into(),
+            ));
+        }
         if !(1..=16).contains(&self.supersample) {
             return Err(SceneError(format!(
                 "supersample {} must be 1..=16",
@@ -561,6 +597,9 @@ pub fn render(
                 + scene.gradient_per_mm[0] * (x - centre[0]) / 1000.0
                 + scene.gradient_per_mm[1] * (y - centre[1]) / 1000.0;
             let mut dn: f64 = sum * inv * light;
+            for g in &scene.glints {
+                dn += g.at(u as f64 + 0.5, v as f64 + 0.5);
+            }
             if scene.electrons_per_dn > 0.0 {
                 let e = dn.max(0.0) * scene.electrons_per_dn;
                 dn += e.sqrt() * gauss(&mut rng) / scene.electrons_per_dn;
@@ -735,5 +774,6 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         foreshortening: Foreshortening::default(),
         faded_marks: Vec::new(),
         missing_marks: Vec::new(),
+        glints: Vec::new(),
     }
 }
