@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{Frame, FrameError, FrameMeasurement, measure_frame, overlay};
+use super::{Findings, Frame, FrameError, FrameMeasurement, measure_traced, overlay};
 use crate::io::{WriteError, write_atomic};
 use crate::optics::{Camera, RulerSpec};
 
@@ -168,11 +168,12 @@ pub fn measure_frames(
         .map(|path| {
             let name = frame_name(path);
             let img = load_frame(path, camera);
+            let mut found = Findings::default();
             let outcome = match img.as_ref() {
                 // The measurement returns errors rather than panicking; should
                 // a defect panic anyway, this frame fails and the batch goes on.
                 Ok(g) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    measure_frame(g, camera, ruler)
+                    measure_traced(g, camera, ruler, &mut found)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -189,9 +190,9 @@ pub fn measure_frames(
                     (Ok(m), Ok(g)) => overlay::overlay(&g.to_gray8(), m, camera),
                     (Err(e), g) => {
                         let grey = g.ok().map(Frame::to_gray8);
-                        overlay::failure_overlay(grey.as_ref(), e, camera)
+                        overlay::failure_overlay(grey.as_ref(), e, camera, &found)
                     }
-                    (Ok(_), Err(e)) => overlay::failure_overlay(None, e, camera),
+                    (Ok(_), Err(e)) => overlay::failure_overlay(None, e, camera, &found),
                 };
                 let out = dir.join(format!("{}.overlay.png", stem(&name)));
                 let mut bytes = Vec::new();

@@ -14,6 +14,7 @@
 pub mod batch;
 pub mod coarse;
 mod edge;
+pub mod findings;
 pub mod frame;
 mod identity;
 pub mod line;
@@ -27,6 +28,7 @@ mod scan;
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
+pub use findings::Findings;
 pub use frame::Frame;
 
 use crate::optics::{Camera, RulerSpec};
@@ -135,6 +137,20 @@ pub enum FrameError {
     /// and the batch goes on).
     #[error("internal error while measuring: {0}")]
     Internal(String),
+}
+
+impl FrameError {
+    /// Where the centre graduation meets the edge (px), when the error is
+    /// about it.
+    pub fn centre_foot_px(&self) -> Option<[f64; 2]> {
+        match self {
+            FrameError::CentreMarkOutside { foot_px }
+            | FrameError::CentreMarkStub { foot_px, .. }
+            | FrameError::CentreMarkNotFound { foot_px, .. }
+            | FrameError::CentreMarkUnfit { foot_px, .. } => Some(*foot_px),
+            _ => None,
+        }
+    }
 }
 
 /// A feature a frame's result needs.
@@ -290,15 +306,29 @@ pub fn measure_frame(
     camera: &Camera,
     ruler: &RulerSpec,
 ) -> Result<FrameMeasurement, FrameError> {
+    measure_traced(img, camera, ruler, &mut Findings::default())
+}
+
+/// Measures one frame, recording in `found` what each stage found: on a
+/// failure, what was found before it (for the failure overlay).
+pub fn measure_traced(
+    img: &Frame,
+    camera: &Camera,
+    ruler: &RulerSpec,
+    found: &mut Findings,
+) -> Result<FrameMeasurement, FrameError> {
     check_frame(img, camera, ruler)?;
     let lv = frame_levels(img)?;
     let ce = coarse_edge(img, camera, &lv)?;
+    found.coarse_edge(&ce);
+    let pitch = ruler.pitch_mm * 1000.0;
     // Levels along the ruler: the marks may be darker than the background
     // beside it, as dark, or brighter.
     let inside = coarse::EdgeProfile::inside(img, camera, &ce);
     let rl = coarse::ruler_levels(img, camera, &ce, &inside, &lv);
     let contrast = rl.edge_contrast();
     let coarse_marks = coarse::marks(ruler, &inside, &rl);
+    found.coarse_marks(&ce, &coarse_marks, camera, pitch);
     if coarse_marks.is_empty() {
         return Err(FrameError::NoMarks(
             "no dark bars of the mark width along the edge".into(),
@@ -308,8 +338,8 @@ pub fn measure_frame(
     let scan = Scan { img, pw, ph };
     let width_um = ruler.mark_width_mm * 1000.0;
     let edge = edge::measure_edge(&scan, &ce, &coarse_marks, width_um, contrast)?;
+    found.edge = Some(edge.line.clone());
     let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, &rl);
-    let pitch = ruler.pitch_mm * 1000.0;
     let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, &ce, &coarse_marks, pitch)?;
     mark::refit_parallel(&mut marks, &edge.line, &scan);
     // The centre mark was measured first.

@@ -4,10 +4,17 @@
 //! the edge line; yellow: the centre mark's line and points; orange: the
 //! other marks; magenta: the intersection. The residual RMS and the result
 //! are written in the corner.
+//!
+//! A failed frame's overlay draws what was found before the failure: the
+//! edge (cyan when fitted, dashed blue when only coarse), the marks detected
+//! with their graduation numbers from the centre graduation (orange; `?` off
+//! the grid), and the centre graduation that could not be measured (a red
+//! circle where it meets the edge) — then the error in red and white.
 
 use image::{GrayImage, Rgb, RgbImage};
 use imageproc::drawing::{draw_cross_mut, draw_hollow_circle_mut, draw_line_segment_mut};
 
+use super::findings::Findings;
 use super::line::LineFit;
 use super::{FrameError, FrameMeasurement};
 use crate::optics::Camera;
@@ -19,6 +26,10 @@ const YELLOW: Rgb<u8> = Rgb([255, 230, 0]);
 const ORANGE: Rgb<u8> = Rgb([255, 140, 0]);
 const MAGENTA: Rgb<u8> = Rgb([255, 0, 255]);
 const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
+const BLUE: Rgb<u8> = Rgb([60, 120, 255]);
+
+/// Dashes of a coarse line (px): drawn, then skipped.
+const DASH_PX: f32 = 12.0;
 
 /// Draws `text` with the 8×8 bitmap font at (x, y), scaled by `scale`, on a
 /// dark box so it reads on any background.
@@ -33,8 +44,10 @@ pub fn draw_text(img: &mut RgbImage, x: i32, y: i32, scale: i32, color: Rgb<u8>,
         }
     }
     for (k, ch) in text.chars().enumerate() {
+        // µ, °, ² and the like are in the Latin-1 supplement.
         let glyph = font8x8::BASIC_FONTS
             .get(ch)
+            .or_else(|| font8x8::LATIN_FONTS.get(ch))
             .or_else(|| font8x8::BASIC_FONTS.get('?'));
         let Some(rows) = glyph else { continue };
         for (r, bits) in rows.iter().enumerate() {
@@ -58,16 +71,16 @@ pub fn draw_text(img: &mut RgbImage, x: i32, y: i32, scale: i32, color: Rgb<u8>,
 
 /// The line across the whole image (px end points).
 fn line_ends(l: &LineFit, camera: &Camera) -> ((f32, f32), (f32, f32)) {
+    segment(l.point_um, l.direction, camera)
+}
+
+/// The ends (px) of the line through `p` with direction `d` (µm) across
+/// the whole view.
+fn segment(p: [f64; 2], d: [f64; 2], camera: &Camera) -> ((f32, f32), (f32, f32)) {
     let [fw, fh] = camera.field_um();
     let reach = (fw * fw + fh * fh).sqrt();
-    let a = [
-        l.point_um[0] - reach * l.direction[0],
-        l.point_um[1] - reach * l.direction[1],
-    ];
-    let b = [
-        l.point_um[0] + reach * l.direction[0],
-        l.point_um[1] + reach * l.direction[1],
-    ];
+    let a = [p[0] - reach * d[0], p[1] - reach * d[1]];
+    let b = [p[0] + reach * d[0], p[1] + reach * d[1]];
     let (pa, pb) = (camera.to_px(a[0], a[1]), camera.to_px(b[0], b[1]));
     ((pa[0] as f32, pa[1] as f32), (pb[0] as f32, pb[1] as f32))
 }
@@ -137,12 +150,25 @@ pub fn overlay(frame: &GrayImage, m: &FrameMeasurement, camera: &Camera) -> RgbI
     img
 }
 
-/// The overlay of a frame that could not be measured: the frame and why.
-pub fn failure_overlay(frame: Option<&GrayImage>, error: &FrameError, camera: &Camera) -> RgbImage {
+/// The overlay of a frame that could not be measured: the frame, what the
+/// measurement found before it failed (`found`), and why.
+pub fn failure_overlay(
+    frame: Option<&GrayImage>,
+    error: &FrameError,
+    camera: &Camera,
+    found: &Findings,
+) -> RgbImage {
     let mut img = match frame {
         Some(f) => grey_to_rgb(f),
         None => RgbImage::new(camera.size_px[0], camera.size_px[1]),
     };
+    draw_findings(&mut img, found, camera);
+    if let Some(foot) = error.centre_foot_px() {
+        let (x, y) = (foot[0].round() as i32, foot[1].round() as i32);
+        draw_hollow_circle_mut(&mut img, (x, y), 12, RED);
+        draw_hollow_circle_mut(&mut img, (x, y), 13, RED);
+        draw_text(&mut img, x + 16, y - 4, 1, RED, "centre?");
+    }
     draw_text(&mut img, 6, 6, 1, RED, "FAILED");
     let msg = error.to_string();
     // Wrap at 80 columns.
@@ -152,4 +178,29 @@ pub fn failure_overlay(frame: Option<&GrayImage>, error: &FrameError, camera: &C
         draw_text(&mut img, 6, 20 + 12 * i as i32, 1, WHITE, &s);
     }
     img
+}
+
+/// The edge and the detected marks, numbered.
+fn draw_findings(img: &mut RgbImage, found: &Findings, camera: &Camera) {
+    if let Some(edge) = &found.edge {
+        let (a, b) = line_ends(edge, camera);
+        draw_line_segment_mut(img, a, b, CYAN);
+    } else if let Some((p, d)) = found.coarse_edge_um {
+        let ((ax, ay), (bx, by)) = segment(p, d, camera);
+        let len = (bx - ax).hypot(by - ay);
+        let dashes = (len / (2.0 * DASH_PX)) as usize;
+        for k in 0..dashes {
+            let f0 = 2.0 * DASH_PX * k as f32 / len;
+            let f1 = f0 + DASH_PX / len;
+            let at = |f: f32| (ax + f * (bx - ax), ay + f * (by - ay));
+            draw_line_segment_mut(img, at(f0), at(f1), BLUE);
+        }
+    }
+    for m in &found.marks {
+        let [u, v] = camera.to_px(m.foot_um[0], m.foot_um[1]);
+        let (x, y) = (u.round() as i32, v.round() as i32);
+        draw_hollow_circle_mut(img, (x, y), 6, ORANGE);
+        let label = m.k.map_or("?".to_string(), |k| format!("{k:+}"));
+        draw_text(img, x - 8, y + 10, 1, ORANGE, &label);
+    }
 }
