@@ -6,15 +6,15 @@
 
 use std::collections::BTreeMap;
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use straightedge::optics::{Camera, RulerSpec};
 use straightedge::ruler::{FrameError, FrameMeasurement, measure};
-use straightedge::synth::ruler::{
-    FadedMark, RulerScene, RulerTruth, SceneRanges, random_scene, render,
-};
+use straightedge::synth::artifacts::{Artifact as Case, scene};
+use straightedge::synth::ruler::{RulerTruth, render};
+
+mod common;
+use common::variant;
 
 /// A reported intersection within this distance of the truth's nearest
 /// graduation (px) is that graduation, measured as well as the regression
@@ -24,84 +24,11 @@ const SAME_MARK_PX: f64 = 0.05;
 /// Frames per case.
 const FRAMES: u64 = 50;
 
-/// What is done to the nearest graduation.
-#[derive(Clone, Copy, Debug)]
-enum Case {
-    /// Cut by the image border to a stub of 0–100 px, any angle.
-    Stub,
-    /// Drawn with a third of its contrast, anywhere in the view.
-    Faded,
-    /// Not drawn (a ruler defect), anywhere in the view.
-    Missing,
-    /// Faded, with both neighbours in the view.
-    FadedBetweenNeighbours,
-    /// Missing, with both neighbours in the view.
-    MissingBetweenNeighbours,
-    /// Untouched, anywhere in the view at any phase: must be measured.
-    Measurable,
-}
-
 /// How one frame came out.
 enum Outcome {
     Passed,
     Failed(String),
     Wrong(String),
-}
-
-fn scene(camera: &Camera, ruler: &RulerSpec, case: Case, seed: u64) -> RulerScene {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x1de7_1f1e);
-    let mut s = random_scene(camera, &SceneRanges::default(), seed);
-    let pitch = ruler.pitch_mm * 1000.0;
-    let between = matches!(
-        case,
-        Case::FadedBetweenNeighbours | Case::MissingBetweenNeighbours
-    );
-    if between {
-        // Within 30° of the rows, either way round: both neighbours' feet
-        // in the view.
-        s.angle_deg =
-            rng.random_range(-30.0..30.0) + if rng.random_bool(0.5) { 180.0 } else { 0.0 };
-    }
-    let from_centre = if between { 200.0 } else { 0.5 * pitch };
-    let from_centre_um = rng.random_range(-from_centre..from_centre);
-    if let Case::Stub = case {
-        let stub_px = rng.random_range(0.0..100.0);
-        s.cut_centre_mark(camera, stub_px, 0.9 * from_centre_um)
-            .expect("a stub of at most 100 px leaves the edge short of the centre");
-        return s;
-    }
-    // The image centre's foot `from_centre_um` before the scene's mark 0,
-    // the edge within 150 µm of the centre.
-    let theta = s.angle_deg.to_radians();
-    let (t, n) = ([theta.cos(), theta.sin()], [-theta.sin(), theta.cos()]);
-    let d = rng.random_range(-150.0..150.0);
-    let [fw, fh] = camera.field_um();
-    let p0 = [
-        fw / 2.0 + from_centre_um * t[0] + d * n[0],
-        fh / 2.0 + from_centre_um * t[1] + d * n[1],
-    ];
-    s.intersection_px = camera.to_px(p0[0], p0[1]);
-    let k = s.nearest(camera, ruler).k;
-    match case {
-        Case::Faded | Case::FadedBetweenNeighbours => {
-            s.faded_marks = vec![FadedMark {
-                k,
-                contrast: 1.0 / 3.0,
-            }]
-        }
-        Case::Missing | Case::MissingBetweenNeighbours => s.missing_marks = vec![k],
-        _ => {}
-    }
-    s
-}
-
-/// Name of an error's variant.
-fn variant(e: &FrameError) -> String {
-    format!("{e:?}")
-        .split([' ', '(', '{'])
-        .next()
-        .unwrap_or("")
-        .to_string()
 }
 
 fn outcome(
@@ -167,12 +94,12 @@ fn run(case: Case, first_seed: u64) -> (usize, BTreeMap<String, usize>, Vec<Stri
 #[test]
 fn centre_mark_is_the_nearest_graduation_or_the_frame_fails() {
     let cases = [
-        (Case::Stub, 10_000),
-        (Case::Faded, 20_000),
-        (Case::Missing, 30_000),
+        (Case::CentreStub, 10_000),
+        (Case::CentreFaded, 20_000),
+        (Case::CentreMissing, 30_000),
         (Case::FadedBetweenNeighbours, 40_000),
         (Case::MissingBetweenNeighbours, 50_000),
-        (Case::Measurable, 60_000),
+        (Case::AnyPhase, 60_000),
     ];
     for (case, seed) in cases {
         let (passed, failed, wrong) = run(case, seed);
@@ -185,8 +112,8 @@ fn centre_mark_is_the_nearest_graduation_or_the_frame_fails() {
             "CentreMarkOffCentre",
         ];
         match case {
-            Case::Measurable => assert_eq!(passed as u64, FRAMES, "{failed:?}"),
-            Case::Stub => {}
+            Case::AnyPhase => assert_eq!(passed as u64, FRAMES, "{failed:?}"),
+            Case::CentreStub => {}
             _ => assert!(
                 failed
                     .keys()

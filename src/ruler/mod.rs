@@ -236,6 +236,14 @@ pub struct FrameMeasurement {
 /// blank: even a faint ruler gives several times more.
 const BLANK_RANGE_DN: f64 = 16.0;
 
+/// The intersection's σ per axis never falls below this (px, added in
+/// quadrature): the sampling phase common to the lines of one short mark,
+/// and the 8-bit rounding along lines near the pixel grid, leave errors the
+/// per-line residuals do not see. Measured: on high-contrast frames (200
+/// DN) RMS(error/σ) is 1.5 without it, 1.05–1.13 with it; on the
+/// regression set 1.1–1.2 without, 0.9–1.04 with (docs/MEASUREMENT.md).
+pub const SIGMA_FLOOR_PX: f64 = 0.003;
+
 /// A feature with more than this fraction of its scan lines clipped fails:
 /// the rest no longer spans it evenly.
 const MAX_CLIPPED_FRACTION: f64 = 0.5;
@@ -345,8 +353,10 @@ pub fn measure_traced(
     // The centre mark was measured first.
     let centre = marks.remove(0);
     mark::check_centre(&scene, &centre.mark, grid_spacing_um)?;
-    let (p, cov) = intersect(&centre.mark.line, &edge.line)
+    let (p, mut cov) = intersect(&centre.mark.line, &edge.line)
         .ok_or_else(|| FrameError::NoMarks("centre mark parallel to the edge".into()))?;
+    cov[0][0] += (SIGMA_FLOOR_PX * pw).powi(2);
+    cov[1][1] += (SIGMA_FLOOR_PX * ph).powi(2);
     let mut all: Vec<MarkMeasurement> = std::iter::once(centre.mark.clone())
         .chain(marks.into_iter().map(|m| m.mark))
         .collect();

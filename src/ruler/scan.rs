@@ -3,7 +3,7 @@
 //! warm-started per-line fits whose positions become the feature's line
 //! points.
 
-use super::frame::Frame;
+use super::frame::{FULL_SCALE_DN, Frame};
 use super::line::LinePoint;
 use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
 
@@ -53,6 +53,10 @@ pub(super) fn fit_reach(s: f64) -> f64 {
     FIT_REACH_BLURS * s + FIT_REACH_PAD_PX
 }
 
+/// A window with this many clipped samples is dropped: one is noise
+/// reaching full scale, more say the level is close to it.
+const MAX_CLIPPED_SAMPLES: usize = 2;
+
 /// Scan axis: along image columns (v varies) or rows (u varies).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum ScanAxis {
@@ -99,14 +103,19 @@ impl Scan<'_> {
         let j1 = ((b - 0.5).floor() as usize).min(len as usize - 1);
         let raw = self.img.dn();
         let w = self.img.width() as usize;
+        let mut clipped = 0;
         for j in j0..=j1 {
             let k = match axis {
                 ScanAxis::Columns => j * w + i,
                 ScanAxis::Rows => i * w + j,
             };
-            // A clipped sample's level is unknown, and a model fitted
-            // without it would have a flat side it cannot explain.
-            if self.img.guarded(k) {
+            // Near an over-exposed block the levels are unknown. Two
+            // clipped samples in one window: the level itself is near full
+            // scale, where the clipped noise biases it (noise alone, steel
+            // 1.5 σ below full scale, does that to a fifth of the lines; 2.5 σ
+            // below, to one in 200).
+            clipped += usize::from(raw[k] >= FULL_SCALE_DN);
+            if self.img.guarded(k) || clipped >= MAX_CLIPPED_SAMPLES {
                 return Window::Clipped;
             }
             out.x.push(j as f64 + 0.5);

@@ -3,8 +3,10 @@
 //! ruler ([`ruler`], one frame; [`frame_set`], a folder of them) and whole
 //! synthetic campaigns ([`campaign`]).
 
+pub mod artifacts;
 mod blur;
 pub mod campaign;
 pub mod frame_set;
 pub mod paper;
 pub mod ruler;
+pub mod stains;

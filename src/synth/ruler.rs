@@ -24,6 +24,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::blur::{Grid, disk_blur, gaussian_blur};
+use super::stains::{self, GridFrame, Scratch, Speck};
 use crate::optics::{Camera, RulerSpec};
 
 /// Point-spread function of the lens, in the object plane.
@@ -105,6 +106,12 @@ pub struct RulerScene {
     /// ruler defect); none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing_marks: Vec<i64>,
+    /// Specks of dust on the ruler and the plate; none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub specks: Vec<Speck>,
+    /// Scratches on the ruler and the plate; none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scratches: Vec<Scratch>,
     /// Specular glints (light reflected by the polished steel into the
     /// lens); none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -168,6 +175,8 @@ impl RulerScene {
             foreshortening: Foreshortening::default(),
             faded_marks: Vec::new(),
             missing_marks: Vec::new(),
+            specks: Vec::new(),
+            scratches: Vec::new(),
             glints: Vec::new(),
         }
     }
@@ -304,15 +313,15 @@ pub struct RulerTruth {
 
 /// A half-plane `a·x + b·y ≥ c` in µm.
 #[derive(Clone, Copy, Debug)]
-struct HalfPlane {
-    a: f64,
-    b: f64,
-    c: f64,
+pub(super) struct HalfPlane {
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
 }
 
 /// Area of the axis-aligned cell `[x0, x0+w] × [y0, y0+h]` inside the convex
 /// intersection of `planes`, by clipping the cell polygon.
-fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
+pub(super) fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
     let (cx, cy) = (x0 + 0.5 * w, y0 + 0.5 * h);
     let mut partial: [Option<HalfPlane>; 4] = [None; 4];
     let mut np = 0;
@@ -572,6 +581,12 @@ pub fn render(
         }
     }
 
+    let at = GridFrame {
+        origin_um: [x_origin, y_origin],
+        cell_um: [cw, ch],
+    };
+    stains::draw(&mut grid, &at, camera, &scene.specks, &scene.scratches);
+
     match scene.psf {
         Psf::Gaussian { sigma_um } => gaussian_blur(&mut grid, sigma_um / cw, sigma_um / ch),
         Psf::Disk { radius_um } => disk_blur(&mut grid, radius_um / cw, radius_um / ch),
@@ -774,6 +789,8 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         foreshortening: Foreshortening::default(),
         faded_marks: Vec::new(),
         missing_marks: Vec::new(),
+        specks: Vec::new(),
+        scratches: Vec::new(),
         glints: Vec::new(),
     }
 }

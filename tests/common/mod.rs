@@ -4,8 +4,8 @@
 #![allow(dead_code)]
 
 use straightedge::optics::Camera;
-use straightedge::ruler::FrameMeasurement;
 use straightedge::ruler::line::LineFit;
+use straightedge::ruler::{FrameError, FrameMeasurement};
 use straightedge::synth::ruler::{Psf, RulerScene, RulerTruth, TrueLine};
 
 /// Bias, spread, RMS and largest magnitude of a set of errors.
@@ -116,4 +116,13 @@ pub fn centre_mark_offset(t: &RulerTruth, m: &FrameMeasurement, camera: &Camera)
     let lines = m.centre.line.points_used as f64;
     let bound = row_bound(sn, contrast, blur_px(s, camera), cos) / (2.0 * lines).sqrt();
     (off, bound)
+}
+
+/// Name of an error's variant.
+pub fn variant(e: &FrameError) -> String {
+    format!("{e:?}")
+        .split([' ', '(', '{'])
+        .next()
+        .unwrap_or("")
+        .to_string()
 }
