@@ -49,6 +49,7 @@ fn row(artifact: Artifact) -> Row {
         .map(|seed| {
             let s = artifacts::scene(&camera, &ruler, artifact, seed);
             let (img, truth) = render(&camera, &ruler, &s).unwrap();
+            let img = artifacts::recorded(artifact, img, seed).unwrap();
             (seed, truth, measure(&img, &camera, &ruler))
         })
         .collect();

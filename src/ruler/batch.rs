@@ -1,4 +1,4 @@
-//! Measuring a folder of frames: every PNG/TIFF/PGM/BMP in natural
+//! Measuring a folder of frames: every PNG/TIFF/PGM/BMP/JPEG in natural
 //! file-name order (`img_2` before `img_10`), in parallel; one bad frame is
 //! reported and the batch goes on.
 
@@ -12,7 +12,7 @@ use crate::io::{WriteError, write_atomic};
 use crate::optics::{Camera, RulerSpec};
 
 /// Extensions read as frames (case-insensitive).
-pub const FRAME_EXTENSIONS: &[&str] = &["png", "tif", "tiff", "pgm", "bmp"];
+pub const FRAME_EXTENSIONS: &[&str] = &["png", "tif", "tiff", "pgm", "bmp", "jpg", "jpeg"];
 
 /// A folder that cannot be listed.
 #[derive(Debug, thiserror::Error)]

@@ -4,6 +4,7 @@
 //! over-exposure. Each scene keeps its truth; `tests/ruler_artifacts.rs`
 //! measures a set per artifact and docs/MEASUREMENT.md tables the results.
 
+use image::GrayImage;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -44,11 +45,14 @@ pub enum Artifact {
     /// Steel 230–300 DN under a 10 %/mm illumination gradient: part of the
     /// steel clipped in most frames, most of it in some.
     OverExposed,
+    /// The regression frame saved as a JPEG of quality 75–95 (8 × 8 block
+    /// artifacts, ringing at the edges) and read back.
+    Jpeg,
 }
 
 impl Artifact {
     /// Every artifact, in table order.
-    pub const ALL: [Artifact; 11] = [
+    pub const ALL: [Artifact; 12] = [
         Artifact::Clean,
         Artifact::AnyPhase,
         Artifact::CentreStub,
@@ -60,6 +64,7 @@ impl Artifact {
         Artifact::Scratches,
         Artifact::Glints,
         Artifact::OverExposed,
+        Artifact::Jpeg,
     ];
 
     /// Whether the nearest graduation is made unmeasurable or doubtful on
@@ -81,7 +86,7 @@ impl Artifact {
 pub fn scene(camera: &Camera, ruler: &RulerSpec, artifact: Artifact, seed: u64) -> RulerScene {
     let mut s = random_scene(camera, &SceneRanges::default(), seed);
     match artifact {
-        Artifact::Clean => {}
+        Artifact::Clean | Artifact::Jpeg => {}
         Artifact::Dust => dust(camera, &mut s),
         Artifact::Scratches => scratches(camera, &mut s),
         Artifact::Glints => glints(camera, &mut s),
@@ -208,4 +213,20 @@ fn glints(camera: &Camera, s: &mut RulerScene) {
             peak_dn: rng.random_range(80.0..1500.0),
         });
     }
+}
+
+/// The rendered frame as the camera's file gives it: for [`Artifact::Jpeg`]
+/// encoded and decoded at a seeded quality, otherwise as it is.
+pub fn recorded(artifact: Artifact, img: GrayImage, seed: u64) -> Result<GrayImage, String> {
+    if artifact != Artifact::Jpeg {
+        return Ok(img);
+    }
+    let quality = ChaCha8Rng::seed_from_u64(seed ^ 0x0000_1be9).random_range(75..=95);
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality)
+        .encode_image(&img)
+        .map_err(|e| e.to_string())?;
+    image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
+        .map(|d| d.to_luma8())
+        .map_err(|e| e.to_string())
 }
