@@ -129,7 +129,7 @@ pub struct ObserveArgs {
 /// `measure`.
 #[derive(Args)]
 pub struct MeasureArgs {
-    /// Folder of PNG/TIFF/PGM/BMP frames (8-bit grey).
+    /// Folder of frames: PNG, TIFF, BMP, PGM or JPEG; 8- or 16-bit grey, RGB or RGBA.
     pub dir: PathBuf,
     /// CSV of the results, one row per frame.
     #[arg(long, value_name = "FILE")]

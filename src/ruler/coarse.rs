@@ -35,8 +35,10 @@ pub fn levels(img: &Frame) -> Levels {
     // one histogram would make every increment wait for the previous one.
     let mut parts = [[0u64; 256]; 4];
     let w = img.width() as usize;
-    // Bin b holds [b, b + 1) DN; full scale (255) has its own bin.
-    let bin = |v: f32| (v.max(0.0) as usize).min(255);
+    // Bin b holds [b, b + 1) DN; full scale (255) has its own bin. The
+    // cast saturates to 0..=255 (NaN to 0) and truncates: one instruction
+    // pair instead of a clamp in floats.
+    let bin = |v: f32| usize::from(v as u8);
     for row in img.dn().chunks(w.max(1)).step_by(LEVEL_ROW_STEP) {
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {

@@ -55,8 +55,15 @@ pub struct Frame {
 impl Frame {
     /// An 8-bit grey frame (the frame grabber's format).
     pub fn from_gray8(img: &GrayImage) -> Frame {
-        let dn = img.as_raw().iter().map(|&v| f32::from(v)).collect();
-        Frame::new(img.width(), img.height(), dn)
+        let raw = img.as_raw();
+        let dn = raw.iter().map(|&v| f32::from(v)).collect();
+        // Counted on the bytes, in byte sums over 255-byte chunks (which
+        // cannot overflow): vector code, a quarter of the memory traffic.
+        let clipped: usize = raw
+            .chunks(255)
+            .map(|c| usize::from(c.iter().map(|&v| u8::from(v == u8::MAX)).sum::<u8>()))
+            .sum();
+        Frame::with_clipped(img.width(), img.height(), dn, clipped)
     }
 
     /// A decoded image of any supported format. `bit_depth` is the
@@ -126,6 +133,10 @@ impl Frame {
 
     fn new(width: u32, height: u32, dn: Vec<f32>) -> Frame {
         let clipped = dn.iter().filter(|&&v| v >= FULL_SCALE_DN).count();
+        Frame::with_clipped(width, height, dn, clipped)
+    }
+
+    fn with_clipped(width: u32, height: u32, dn: Vec<f32>, clipped: usize) -> Frame {
         let guard = if clipped > 0 {
             guard_mask(width as usize, height as usize, &dn)
         } else {
