@@ -6,10 +6,17 @@
 //! `x_um = u_px · pixel_w_um`, `y_um = v_px · pixel_h_um` with the same
 //! origin (the image's top-left corner) and axes. Pixels are not square
 //! (8.6 × 8.3 µm cells), so every line fit is done in µm.
+//!
+//! A camera may carry lens distortion ([`Distortion`], OpenCV's model): then
+//! the pixels converted to µm are *ideal* (undistorted) pixels; only the
+//! image itself is distorted.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+
+mod distortion;
+pub use distortion::{Distortion, Mat2, NotConverged, UNDISTORT_TOL_PX, inverse};
 
 /// Errors of camera and ruler files.
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +49,10 @@ pub struct Camera {
     pub cell_um: [f64; 2],
     /// Nominal lens magnification (image size / object size).
     pub magnification: f64,
+    /// Lens distortion (the `[distortion]` table); none by default, and
+    /// then the image's pixels are the ideal ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distortion: Option<Distortion>,
 }
 
 impl Default for Camera {
@@ -51,6 +62,7 @@ impl Default for Camera {
             size_px: [752, 582],
             cell_um: [8.6, 8.3],
             magnification: 2.0,
+            distortion: None,
         }
     }
 }
@@ -65,13 +77,13 @@ impl Camera {
         ]
     }
 
-    /// Image point (px) to object point (µm).
+    /// Ideal (undistorted) image point (px) to object point (µm).
     pub fn to_um(&self, u_px: f64, v_px: f64) -> [f64; 2] {
         let [w, h] = self.pixel_um();
         [u_px * w, v_px * h]
     }
 
-    /// Object point (µm) to image point (px).
+    /// Object point (µm) to ideal (undistorted) image point (px).
     pub fn to_px(&self, x_um: f64, y_um: f64) -> [f64; 2] {
         let [w, h] = self.pixel_um();
         [x_um / w, y_um / h]
@@ -108,10 +120,24 @@ impl Camera {
                 self.magnification
             )));
         }
+        if let Some(d) = &self.distortion {
+            d.check(self.size_px)
+                .map_err(|p| bad(format!("distortion.{p}")))?;
+        }
         Ok(())
     }
 
-    /// Reads a camera file (TOML: `size_px`, `cell_um`, `magnification`).
+    /// Where the image shows the ideal point `ideal_px` (px): itself
+    /// without distortion.
+    pub fn distort_px(&self, ideal_px: [f64; 2]) -> [f64; 2] {
+        match &self.distortion {
+            Some(d) => d.distort_px(ideal_px),
+            None => ideal_px,
+        }
+    }
+
+    /// Reads a camera file (TOML: `size_px`, `cell_um`, `magnification`,
+    /// optionally a `[distortion]` table).
     pub fn load(path: &Path) -> Result<Camera, OpticsError> {
         let cam: Camera = load_toml(path)?;
         cam.validate(path)?;

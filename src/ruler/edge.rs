@@ -6,7 +6,8 @@ use super::coarse::{CoarseEdge, CoarseMark};
 use super::line::{LineFit, fit_line};
 use super::profile::{Model, estimate_shape, fit};
 use super::scan::{
-    Across, BLUR_GUESS_PX, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan, fit_reach,
+    Across, BLUR_GUESS_PX, ImagePoint, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan,
+    fit_reach,
 };
 use super::{FrameError, MARK_CLEARANCE_UM, too_many_rejected};
 
@@ -27,8 +28,10 @@ const MIN_EDGE_POINTS: usize = 20;
 pub(super) struct MeasuredEdge {
     /// Its line (µm).
     pub line: LineFit,
-    /// The points (px) the line was fitted to.
+    /// The points (image px) the line was fitted to.
     pub points_px: Vec<[f64; 2]>,
+    /// The same as the image shows them, with their σ along the scan.
+    pub samples: Vec<ImagePoint>,
     /// The blur σ of the fitted edge model (µm).
     pub blur_um: f64,
 }
@@ -62,10 +65,12 @@ pub(super) fn measure_edge(
     let points = across.fit_lines(&candidates, &limits, |_, line, c, start| {
         fit(line, model, c, start, false)
     });
+    points.check()?;
     let line = edge_line(&points, t)?;
     Ok(MeasuredEdge {
         line,
         points_px: points.px,
+        samples: points.image,
         blur_um: s_edge * across.pix * across.cos,
     })
 }

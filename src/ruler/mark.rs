@@ -12,6 +12,7 @@ use super::scan::{
     Across, BLUR_GUESS_PX, LineFits, MIN_FIT_REACH_PX, Points, SHAPE_REACH_PX, Scan, fit_reach,
 };
 use super::{FrameError, MARK_CLEARANCE_UM, MarkMeasurement, too_many_rejected};
+use crate::optics::NotConverged;
 
 /// The centre mark, which gives the frame's result, is fitted on every
 /// scan line.
@@ -187,6 +188,10 @@ pub(super) enum MarkFault {
     /// No robust line through its points, or one that rejected too many.
     #[error("its points give no line")]
     Line,
+    /// A point's undistortion did not converge (a defect, never expected
+    /// in a field the camera check accepted).
+    #[error("{0}")]
+    Undistort(NotConverged),
 }
 
 /// A mark fitted alone.
@@ -242,9 +247,13 @@ pub(super) fn measure_marks(
         if marks.iter().any(|m| m.mark.k == k - k0) {
             continue;
         }
-        if let Ok(mut m) = measure_mark(scene, feet[i], OTHER_MARK_STRIDE, Some(shape)) {
-            m.mark.k = k - k0;
-            marks.push(m);
+        match measure_mark(scene, feet[i], OTHER_MARK_STRIDE, Some(shape)) {
+            Ok(mut m) => {
+                m.mark.k = k - k0;
+                marks.push(m);
+            }
+            Err(MarkFault::Undistort(e)) => return Err(FrameError::Internal(e.to_string())),
+            Err(_) => {}
         }
     }
     Ok((marks, grid.spacing_um))
@@ -291,6 +300,9 @@ fn choose_centre(
 /// `foot` (µm), could not be measured: outside the field, a stub cut by
 /// the border, not there (faded, missing, occluded) or not fitted.
 fn centre_error(scene: &MarkScene<'_>, foot: [f64; 2], fault: MarkFault) -> FrameError {
+    if let MarkFault::Undistort(e) = fault {
+        return FrameError::Internal(e.to_string());
+    }
     let (pw, ph) = (scene.scan.pw, scene.scan.ph);
     let foot_px = [foot[0] / pw, foot[1] / ph];
     let [fw, fh] = scene.field_um();
@@ -416,6 +428,7 @@ fn measure_mark(
             line: fit,
             length_um: length,
             width_um: 2.0 * h * across.pix * across.cos,
+            samples: points.image,
         },
         points_px: points.px,
         points: points.um,
@@ -490,6 +503,9 @@ fn mark_line(
     points: &Points,
     stride: usize,
 ) -> Result<(LineFit, [f64; 2]), MarkFault> {
+    if let Some(e) = points.fault {
+        return Err(MarkFault::Undistort(e));
+    }
     if points.um.len() < MIN_MARK_POINTS / stride {
         return Err(MarkFault::Points(points.um.len()));
     }

@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use crate::optics::{Camera, RulerSpec};
 use line::{LineFit, intersect};
 use mark::MarkScene;
+pub use scan::ImagePoint;
 use scan::Scan;
 
 /// Why a frame could not be measured.
@@ -129,7 +130,7 @@ pub struct MarkMeasurement {
     pub k: i64,
     /// Intersection of its centre line with the edge (µm).
     pub intersection_um: [f64; 2],
-    /// The same in px.
+    /// The same in ideal (undistorted) px.
     pub intersection_px: [f64; 2],
     /// Its centre line.
     pub line: LineFit,
@@ -137,6 +138,10 @@ pub struct MarkMeasurement {
     pub length_um: f64,
     /// Fitted width (µm).
     pub width_um: f64,
+    /// Its scan-line fits as the image shows them (`line.used` says which
+    /// the line kept).
+    #[serde(skip)]
+    pub samples: Vec<ImagePoint>,
 }
 
 /// Everything measured in one frame.
@@ -144,24 +149,30 @@ pub struct MarkMeasurement {
 pub struct FrameMeasurement {
     /// The edge line.
     pub edge: LineFit,
-    /// Edge points (px) used in the fit; `edge.used` says which survived.
+    /// Edge points (image px, as seen) used in the fit; `edge.used` says
+    /// which survived.
     #[serde(skip)]
     pub edge_points_px: Vec<[f64; 2]>,
+    /// The edge's scan-line fits as the image shows them, with their σ.
+    #[serde(skip)]
+    pub edge_samples: Vec<ImagePoint>,
     /// The centre mark: the graduation whose centre line meets the edge
     /// nearest the foot of the image centre on the edge.
     pub centre: MarkMeasurement,
-    /// Centre-mark points (px).
+    /// Centre-mark points (image px, as seen).
     #[serde(skip)]
     pub centre_points_px: Vec<[f64; 2]>,
     /// All marks measured, ordered by k (includes the centre mark, k = 0).
     pub marks: Vec<MarkMeasurement>,
     /// Intersection of the centre mark with the edge (µm).
     pub intersection_um: [f64; 2],
-    /// The same in px.
+    /// The same in ideal px: undistorted when the camera has a distortion
+    /// (µm = ideal px × pixel size); the image shows it at
+    /// [`Camera::distort_px`] of it.
     pub intersection_px: [f64; 2],
     /// Covariance of the intersection (µm²).
     pub covariance_um2: [[f64; 2]; 2],
-    /// 1σ of the intersection along u and v (px).
+    /// 1σ of the intersection along u and v (ideal px).
     pub sigma_px: [f64; 2],
     /// Magnification from the mark spacing and the known pitch (None with
     /// fewer than two marks).
@@ -253,7 +264,12 @@ pub fn measure(
         ));
     }
     let [pw, ph] = camera.pixel_um();
-    let scan = Scan { img, pw, ph };
+    let scan = Scan {
+        img,
+        pw,
+        ph,
+        distortion: camera.distortion.as_ref(),
+    };
     let width_um = ruler.mark_width_mm * 1000.0;
     let edge = edge::measure_edge(&scan, &ce, &coarse_marks, width_um, contrast)?;
     let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, &rl);
@@ -274,6 +290,7 @@ pub fn measure(
     Ok(FrameMeasurement {
         edge: edge.line,
         edge_points_px: edge.points_px,
+        edge_samples: edge.samples,
         centre: centre.mark,
         centre_points_px: centre.points_px,
         marks: all,

@@ -4,9 +4,11 @@
 //! points.
 
 use image::GrayImage;
+use serde::{Deserialize, Serialize};
 
 use super::line::LinePoint;
 use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
+use crate::optics::{Distortion, NotConverged};
 
 /// Floor of |cos| (scan axis against the feature's normal) when a window is
 /// stretched along the scan: a guard only, since the scan runs along the
@@ -61,11 +63,13 @@ pub(super) enum ScanAxis {
     Rows,
 }
 
-/// The frame and its pixel size (µm).
+/// The frame, its pixel size (µm) and the lens distortion, if any: the
+/// fitted positions are undistorted before they become line points.
 pub(super) struct Scan<'a> {
     pub img: &'a GrayImage,
     pub pw: f64,
     pub ph: f64,
+    pub distortion: Option<&'a Distortion>,
 }
 
 impl Scan<'_> {
@@ -146,12 +150,40 @@ fn across(n: [f64; 2]) -> ScanAxis {
     }
 }
 
-/// Points fitted on the scan lines: in µm with their σ (for the line fit)
-/// and in px (for the overlay).
+/// A scan-line fit's position as the image shows it (distorted), with its
+/// σ along the scan: what a lens calibration undistorts anew for every
+/// trial distortion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImagePoint {
+    /// Position in the image (px, as seen: distorted).
+    pub p_px: [f64; 2],
+    /// 1σ of the position along the scan (px).
+    pub sigma_px: f64,
+    /// Unit scan axis in the image: `[0, 1]` down a column, `[1, 0]` along
+    /// a row.
+    pub axis: [f64; 2],
+}
+
+/// Points fitted on the scan lines: in µm (ideal, undistorted) with their
+/// σ (for the line fit), in image px (for the overlay) and as the image
+/// shows them with their σ along the scan.
 #[derive(Default)]
 pub(super) struct Points {
     pub um: Vec<LinePoint>,
     pub px: Vec<[f64; 2]>,
+    pub image: Vec<ImagePoint>,
+    /// The first point whose undistortion did not converge (then dropped).
+    pub fault: Option<NotConverged>,
+}
+
+impl Points {
+    /// An error naming the point whose undistortion failed, if one did.
+    pub fn check(&self) -> Result<(), super::FrameError> {
+        match &self.fault {
+            Some(e) => Err(super::FrameError::Internal(e.to_string())),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Limits of one feature's per-line fits.
@@ -176,6 +208,8 @@ pub(super) struct Across<'a> {
     pub cos: f64,
     /// |sin| of that angle: the scan axis's component along the feature.
     sin: f64,
+    /// The feature's unit normal (µm).
+    normal: [f64; 2],
     /// Negate the samples: the feature's normal points towards lower scan
     /// coordinates and the model must rise along the scan.
     negate: bool,
@@ -195,6 +229,7 @@ impl<'a> Across<'a> {
             pix,
             cos: dot.abs(),
             sin: (along[0] * e[0] + along[1] * e[1]).abs(),
+            normal,
             negate: rising && dot < 0.0,
         }
     }
@@ -295,14 +330,54 @@ impl<'a> Across<'a> {
 
     /// Keeps the fitted position of line `i` as a line point (µm, with its
     /// perpendicular σ: the scan-axis σ times the µm per px across the
-    /// feature) and as a pixel point for the overlay.
+    /// feature), undistorted when the lens distorts, and as a pixel point
+    /// of the image for the overlay.
     fn record(&self, i: usize, f: &ScanFit, points: &mut Points) {
-        let um_per_px_across = self.pix * self.cos;
         let p = self.scan.point_um(self.axis, i, f.position_px);
-        points.um.push(LinePoint {
-            p_um: p,
-            sigma_um: f.sigma_px * um_per_px_across,
+        let seen = [p[0] / self.scan.pw, p[1] / self.scan.ph];
+        let point = match self.scan.distortion {
+            None => LinePoint {
+                p_um: p,
+                sigma_um: f.sigma_px * (self.pix * self.cos),
+            },
+            Some(d) => match self.ideal_point(d, seen, f.sigma_px) {
+                Ok(q) => q,
+                Err(e) => {
+                    points.fault.get_or_insert(e);
+                    return;
+                }
+            },
+        };
+        points.um.push(point);
+        points.px.push(seen);
+        points.image.push(ImagePoint {
+            p_px: seen,
+            sigma_px: f.sigma_px,
+            axis: self.scan.axis(self.axis).1,
         });
-        points.px.push([p[0] / self.scan.pw, p[1] / self.scan.ph]);
+    }
+
+    /// The line point (ideal µm) of the image point `seen` (px) fitted
+    /// with σ `sigma_px` along the scan: undistorted, and its σ across the
+    /// feature scaled by the undistortion's local Jacobian (how far the
+    /// ideal point moves across the feature per px along the scan).
+    fn ideal_point(
+        &self,
+        d: &Distortion,
+        seen: [f64; 2],
+        sigma_px: f64,
+    ) -> Result<LinePoint, NotConverged> {
+        let (q, j) = d.undistort_jacobian_px(seen)?;
+        let (pw, ph) = (self.scan.pw, self.scan.ph);
+        let e = self.scan.axis(self.axis).1;
+        let moved_um = [
+            (j[0][0] * e[0] + j[0][1] * e[1]) * pw,
+            (j[1][0] * e[0] + j[1][1] * e[1]) * ph,
+        ];
+        let n = self.normal;
+        Ok(LinePoint {
+            p_um: [q[0] * pw, q[1] * ph],
+            sigma_um: sigma_px * (n[0] * moved_um[0] + n[1] * moved_um[1]).abs(),
+        })
     }
 }

@@ -6,5 +6,6 @@
 mod blur;
 pub mod campaign;
 pub mod frame_set;
+mod lens;
 pub mod paper;
 pub mod ruler;

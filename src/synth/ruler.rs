@@ -16,6 +16,12 @@
 //! sees it foreshortened ([`Foreshortening`]): a unit step along the ruler
 //! images to `α·t`, one into it to `β·(cos s·n + sin s·t)`, and the marks
 //! become parallelograms (orthographic: the affine image of the plate).
+//!
+//! A camera with lens distortion (`Camera::distortion`) gives a distorted
+//! image: each fine cell of the image sees the scene at the undistorted
+//! point of its centre, through the local affine map of the undistortion
+//! (`synth::lens`, with the approximation's bound). The truth stays in
+//! object (ideal) coordinates.
 
 use image::GrayImage;
 use rand::SeedableRng;
@@ -24,6 +30,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::blur::{Grid, disk_blur, gaussian_blur};
+use super::lens::{Fine, Lens};
 use crate::optics::{Camera, RulerSpec};
 
 /// Point-spread function of the lens, in the object plane.
@@ -277,15 +284,15 @@ pub struct RulerTruth {
 
 /// A half-plane `a·x + b·y ≥ c` in µm.
 #[derive(Clone, Copy, Debug)]
-struct HalfPlane {
-    a: f64,
-    b: f64,
-    c: f64,
+pub(super) struct HalfPlane {
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
 }
 
 /// Area of the axis-aligned cell `[x0, x0+w] × [y0, y0+h]` inside the convex
 /// intersection of `planes`, by clipping the cell polygon.
-fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
+pub(super) fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
     let (cx, cy) = (x0 + 0.5 * w, y0 + 0.5 * h);
     let mut partial: [Option<HalfPlane>; 4] = [None; 4];
     let mut np = 0;
@@ -441,31 +448,21 @@ pub fn render(
         ny,
         data: vec![0.0; nx * ny],
     };
-    // Cells wholly on one side need no clipping: the signed distance of
-    // their centres is linear along a row.
-    let reach = 0.5 * (ruler_plane.a.abs() * cw + ruler_plane.b.abs() * ch);
-    for j in 0..ny {
-        let y0 = y_origin + j as f64 * ch;
-        let d0 =
-            ruler_plane.a * (x_origin + 0.5 * cw) + ruler_plane.b * (y0 + 0.5 * ch) - ruler_plane.c;
-        let row = &mut grid.data[j * nx..(j + 1) * nx];
-        for (i, cell) in row.iter_mut().enumerate() {
-            let d = d0 + i as f64 * ruler_plane.a * cw;
-            let c = if d >= reach {
-                1.0
-            } else if d <= -reach {
-                0.0
-            } else {
-                coverage(
-                    x_origin + i as f64 * cw,
-                    y0,
-                    cw,
-                    ch,
-                    std::slice::from_ref(&ruler_plane),
-                )
-            };
-            *cell = (bg + (rl - bg) * c) as f32;
-        }
+    let fine = Fine {
+        x_origin,
+        y_origin,
+        cw,
+        ch,
+        nx,
+        ny,
+    };
+    let lens = match &camera.distortion {
+        Some(d) => Some(Lens::new(d, [pw, ph], &fine)?),
+        None => None,
+    };
+    match &lens {
+        Some(l) => l.fill_ruler(&mut grid, &fine, ruler_plane, [bg, rl])?,
+        None => fill_ruler(&mut grid, &fine, ruler_plane, [bg, rl]),
     }
     // Marks: loop over each mark's bounding box only.
     let diag = (camera.field_um()[0].powi(2) + camera.field_um()[1].powi(2)).sqrt();
@@ -511,19 +508,10 @@ pub fn render(
         let (ymin, ymax) = corners
             .iter()
             .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
-        let i0 = (((xmin - x_origin) / cw).floor().max(0.0) as usize).min(nx);
-        let i1 = (((xmax - x_origin) / cw).ceil().max(0.0) as usize).min(nx);
-        let j0 = (((ymin - y_origin) / ch).floor().max(0.0) as usize).min(ny);
-        let j1 = (((ymax - y_origin) / ch).ceil().max(0.0) as usize).min(ny);
-        for j in j0..j1 {
-            let y0 = y_origin + j as f64 * ch;
-            for i in i0..i1 {
-                let x0 = x_origin + i as f64 * cw;
-                let cov = coverage(x0, y0, cw, ch, &planes);
-                if cov > 0.0 {
-                    grid.data[j * nx + i] -= (depth_dn * cov) as f32;
-                }
-            }
+        let bbox_um = [xmin, xmax, ymin, ymax];
+        match &lens {
+            Some(l) => l.add_mark(&mut grid, &fine, &planes, bbox_um, depth_dn)?,
+            None => add_mark(&mut grid, &fine, &planes, bbox_um, depth_dn),
         }
         let [u, v] = camera.to_px(c[0], c[1]);
         if u >= 0.0 && v >= 0.0 && u < w_px as f64 && v < h_px as f64 {
@@ -589,6 +577,78 @@ pub fn render(
         scene: scene.clone(),
     };
     Ok((img, truth))
+}
+
+/// Fills the fine grid with the ruler half-plane `plane` (µm):
+/// `levels_dn = [background, ruler]`. Cells wholly on one side need no
+/// clipping: the signed distance of their centres is linear along a row.
+fn fill_ruler(grid: &mut Grid, fine: &Fine, plane: HalfPlane, levels_dn: [f64; 2]) {
+    let [bg, rl] = levels_dn;
+    let Fine {
+        x_origin,
+        y_origin,
+        cw,
+        ch,
+        nx,
+        ny,
+    } = *fine;
+    let reach = 0.5 * (plane.a.abs() * cw + plane.b.abs() * ch);
+    for j in 0..ny {
+        let y0 = y_origin + j as f64 * ch;
+        let d0 = plane.a * (x_origin + 0.5 * cw) + plane.b * (y0 + 0.5 * ch) - plane.c;
+        let row = &mut grid.data[j * nx..(j + 1) * nx];
+        for (i, cell) in row.iter_mut().enumerate() {
+            let d = d0 + i as f64 * plane.a * cw;
+            let c = if d >= reach {
+                1.0
+            } else if d <= -reach {
+                0.0
+            } else {
+                coverage(
+                    x_origin + i as f64 * cw,
+                    y0,
+                    cw,
+                    ch,
+                    std::slice::from_ref(&plane),
+                )
+            };
+            *cell = (bg + (rl - bg) * c) as f32;
+        }
+    }
+}
+
+/// Darkens the fine grid by `depth_dn` where the mark bounded by `planes`
+/// (µm) lies, over its bounding box `[xmin, xmax, ymin, ymax]` (µm) only.
+fn add_mark(
+    grid: &mut Grid,
+    fine: &Fine,
+    planes: &[HalfPlane; 4],
+    bbox_um: [f64; 4],
+    depth_dn: f64,
+) {
+    let Fine {
+        x_origin,
+        y_origin,
+        cw,
+        ch,
+        nx,
+        ny,
+    } = *fine;
+    let [xmin, xmax, ymin, ymax] = bbox_um;
+    let i0 = (((xmin - x_origin) / cw).floor().max(0.0) as usize).min(nx);
+    let i1 = (((xmax - x_origin) / cw).ceil().max(0.0) as usize).min(nx);
+    let j0 = (((ymin - y_origin) / ch).floor().max(0.0) as usize).min(ny);
+    let j1 = (((ymax - y_origin) / ch).ceil().max(0.0) as usize).min(ny);
+    for j in j0..j1 {
+        let y0 = y_origin + j as f64 * ch;
+        for i in i0..i1 {
+            let x0 = x_origin + i as f64 * cw;
+            let cov = coverage(x0, y0, cw, ch, planes);
+            if cov > 0.0 {
+                grid.data[j * nx + i] -= (depth_dn * cov) as f32;
+            }
+        }
+    }
 }
 
 fn gauss(rng: &mut ChaCha8Rng) -> f64 {
