@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use straightedge::design::{DesignName, Rows};
+use straightedge::optics::{Camera, Distortion};
 use straightedge::synth::ruler::PsfKind;
 
 /// Kinematic calibration of six-axis robots from a ruled straight edge.
@@ -63,6 +64,51 @@ pub enum Command {
         written), 2 usage error or unreadable folder/camera/ruler file."
     )]
     Measure(MeasureArgs),
+    /// The camera: its lens calibrated from ruler frames.
+    Camera {
+        /// What to do.
+        #[command(subcommand)]
+        what: CameraCommand,
+    },
+}
+
+/// `camera …`.
+#[derive(Subcommand)]
+pub enum CameraCommand {
+    /// Estimate the lens's radial distortion k1 (and the magnification)
+    /// from a folder of ruler frames alone: a straight edge and equally
+    /// spaced marks seen at many places and angles in the field.
+    #[command(
+        after_help = "Example:\n  straightedge camera calibrate frames/ --out camera.toml\n\n\
+        Writes the base camera (--camera, or the default one) with a [distortion]\n\
+        table. Frames that cannot be measured are reported and skipped. Exit\n\
+        status: 0 calibrated from every frame, 1 calibrated with some frames\n\
+        skipped, or not calibrated (too few frames, k1 not determined), 2 usage\n\
+        error or unreadable folder/camera/ruler file."
+    )]
+    Calibrate(CalibrateArgs),
+}
+
+/// `camera calibrate`.
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// Folder of PNG/TIFF/PGM/BMP ruler frames (8-bit grey).
+    pub dir: PathBuf,
+    /// The camera file to write (TOML).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Base camera file (TOML): its sensor, magnification and, if it has
+    /// one, its distortion table's camera matrix; default: Pulnix TM-6CN
+    /// behind a 2× lens.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
+    /// Ruler file (TOML); default: 1 mm pitch, 0.1 mm marks.
+    #[arg(long, value_name = "FILE")]
+    pub ruler: Option<PathBuf>,
+    /// Also write the calibration (k1, σ, magnification, skipped frames) as
+    /// JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
 }
 
 /// `demo`.
@@ -181,7 +227,8 @@ pub enum Synth {
     },
     /// Synthetic ruler frames (PNG) and their truth (truth.json).
     #[command(
-        after_help = "Example:\n  straightedge synth ruler --out frames/ --count 20 --seed 1 --blur-px 0.8,1.5"
+        after_help = "Examples:\n  straightedge synth ruler --out frames/ --count 20 --seed 1 --blur-px 0.8,1.5\n  \
+        straightedge synth ruler --out lens/ --count 48 --offset-px 200 --k1 -0.0017"
     )]
     Ruler(SynthRulerArgs),
 }
@@ -225,6 +272,28 @@ pub struct SynthRulerArgs {
     /// Mark width (mm).
     #[arg(long, default_value_t = 0.10)]
     pub mark_width_mm: f64,
+    /// Largest offset of the intersection from the image centre along u
+    /// and v (px).
+    #[arg(long, default_value_t = 40.0, value_name = "PX", value_parser = non_negative)]
+    pub offset_px: f64,
+    /// Render through a lens of radial distortion k1 about the image
+    /// centre (OpenCV's model with fx the sensor's half-diagonal in px; the
+    /// camera in truth.json carries the table); none by default.
+    #[arg(long, value_name = "K1", allow_hyphen_values = true)]
+    pub k1: Option<f64>,
+}
+
+impl SynthRulerArgs {
+    /// The camera the frames are rendered with.
+    pub fn camera(&self) -> Camera {
+        let camera = Camera::default();
+        Camera {
+            distortion: self
+                .k1
+                .map(|k1| Distortion::centred(camera.size_px, camera.cell_um, k1)),
+            ..camera
+        }
+    }
 }
 
 /// `MIN,MAX` (or one value for both) of finite numbers.

@@ -15,7 +15,8 @@ use anyhow::Context as _;
 use clap::Parser as _;
 
 use cli::{
-    Cli, Command, DemoArgs, MeasureArgs, ObserveArgs, RunArgs, Simulate, Synth, SynthRulerArgs,
+    CalibrateArgs, CameraCommand, Cli, Command, DemoArgs, MeasureArgs, ObserveArgs, RunArgs,
+    Simulate, Synth, SynthRulerArgs,
 };
 use straightedge::design::{DesignName, judge};
 use straightedge::io::{create_dir_all, write_atomic};
@@ -23,6 +24,7 @@ use straightedge::optics::{Camera, RulerSpec};
 use straightedge::pipeline;
 use straightedge::report::paper::experiment_text;
 use straightedge::ruler::batch::{BatchOptions, Outcome, list_frames, measure_frames, results_csv};
+use straightedge::ruler::calibrate::calibrate_frames;
 use straightedge::synth::campaign::{SynthOptions, synthesize};
 use straightedge::synth::frame_set::{FrameSetOptions, write_frame_set};
 use straightedge::synth::paper;
@@ -98,9 +100,10 @@ fn synth_ruler(a: &SynthRulerArgs) -> anyhow::Result<ExitCode> {
             electrons_per_dn: a.electrons_per_dn,
             gradient_per_mm: a.gradient,
             psf: a.psf,
+            offset_px: a.offset_px,
             ..SceneRanges::default()
         },
-        camera: Camera::default(),
+        camera: a.camera(),
         ruler: RulerSpec {
             pitch_mm: a.pitch_mm,
             mark_width_mm: a.mark_width_mm,
@@ -116,22 +119,26 @@ fn synth_ruler(a: &SynthRulerArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn measure_dir(a: &MeasureArgs) -> anyhow::Result<ExitCode> {
-    let camera = match &a.camera {
-        Some(p) => Camera::load(p).map_err(usage)?,
-        None => Camera::default(),
-    };
-    let ruler = match &a.ruler {
-        Some(p) => RulerSpec::load(p).map_err(usage)?,
-        None => RulerSpec::default(),
-    };
-    let frames = list_frames(&a.dir).map_err(usage)?;
+/// The frames of `dir` and the camera and ruler files (or the defaults).
+fn inputs(dir: &Path, camera: Option<&Path>, ruler: Option<&Path>) -> anyhow::Result<Inputs> {
+    let camera = camera.map_or(Ok(Camera::default()), Camera::load);
+    let ruler = ruler.map_or(Ok(RulerSpec::default()), RulerSpec::load);
+    let (camera, ruler) = (camera.map_err(usage)?, ruler.map_err(usage)?);
+    let frames = list_frames(dir).map_err(usage)?;
     if frames.is_empty() {
         return Err(usage(format!(
             "{}: no PNG/TIFF/PGM/BMP frames",
-            a.dir.display()
+            dir.display()
         )));
     }
+    Ok((frames, camera, ruler))
+}
+
+/// Frames, camera, ruler.
+type Inputs = (Vec<std::path::PathBuf>, Camera, RulerSpec);
+
+fn measure_dir(a: &MeasureArgs) -> anyhow::Result<ExitCode> {
+    let (frames, camera, ruler) = inputs(&a.dir, a.camera.as_deref(), a.ruler.as_deref())?;
     if let Some(o) = &a.overlays {
         create_dir_all(o)?;
     }
@@ -160,6 +167,18 @@ fn measure_dir(a: &MeasureArgs) -> anyhow::Result<ExitCode> {
         eprintln!("failed: {frame}: {error}");
     }
     Ok(exit_code(failed.len()))
+}
+
+fn camera_calibrate(a: &CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let (frames, camera, ruler) = inputs(&a.dir, a.camera.as_deref(), a.ruler.as_deref())?;
+    let run = calibrate_frames(&frames, &camera, &ruler)?;
+    for s in &run.skipped {
+        eprintln!("skipped: {}: {}", s.frame, s.error);
+    }
+    write_atomic(&a.out, run.camera_toml()?.as_bytes())?;
+    write_json(a.json.as_deref(), &run)?;
+    say!("{}wrote {}\n", run.summary_text(), a.out.display());
+    Ok(exit_code(run.skipped.len()))
 }
 
 fn synth_campaign(out: &Path, seed: u64, name: DesignName) -> anyhow::Result<ExitCode> {
@@ -245,6 +264,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             what: Synth::Ruler(a),
         } => synth_ruler(&a),
         Command::Measure(a) => measure_dir(&a),
+        Command::Camera {
+            what: CameraCommand::Calibrate(a),
+        } => camera_calibrate(&a),
     }
 }
 

@@ -104,6 +104,7 @@ fn every_subcommand_has_help_with_an_example() {
         &["synth", "campaign"],
         &["synth", "ruler"],
         &["simulate", "paper"],
+        &["camera", "calibrate"],
     ] {
         let out = straightedge().args(cmd).arg("--help").output().unwrap();
         assert!(out.status.success(), "{cmd:?}");
@@ -404,4 +405,84 @@ fn synth_campaign_run_and_observe() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn synth_through_a_lens_then_calibrate_it_from_the_frames() {
+    // 40 frames through a lens of known k1 (the corners 0.59 px out),
+    // within 200 px of the centre at any angle; the calibration from the
+    // frames alone against the k1 they were rendered with.
+    let dir = tempfile::tempdir().unwrap();
+    let k1 = 0.0013;
+    let out = straightedge()
+        .current_dir(dir.path())
+        .args([
+            "synth", "ruler", "--out", "lens", "--count", "40", "--seed", "4",
+        ])
+        .args(["--offset-px", "200", "--k1", &k1.to_string()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("lens/truth.json")).unwrap())
+            .unwrap();
+    assert_eq!(truth["camera"]["distortion"]["k1"].as_f64(), Some(k1));
+    let out = straightedge()
+        .current_dir(dir.path())
+        .args([
+            "camera",
+            "calibrate",
+            "lens",
+            "--out",
+            "camera.toml",
+            "--json",
+            "cal.json",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("lens calibrated from 40 frames"),
+        "{stdout}"
+    );
+    // The camera file reads back as a camera with the distortion found.
+    let camera = straightedge::optics::Camera::load(&dir.path().join("camera.toml")).unwrap();
+    let found = camera.distortion.unwrap().k1;
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("cal.json")).unwrap())
+            .unwrap();
+    let sigma = cal["calibration"]["sigma_k1"].as_f64().unwrap();
+    eprintln!("k1 {k1} found {found:.6e} ± {sigma:.1e}");
+    assert!((found / k1 - 1.0).abs() <= 0.10, "within 10 %");
+    assert!((found - k1).abs() <= 3.0 * sigma, "the truth within 3σ");
+    assert_eq!(cal["calibration"]["termination"], "step-tolerance");
+    assert_eq!(camera.magnification, 2.0, "the nominal magnification kept");
+
+    // Five frames are too few: exit 1, naming why; no camera file.
+    let out = straightedge()
+        .current_dir(dir.path())
+        .args([
+            "synth", "ruler", "--out", "few", "--count", "5", "--k1", "0.0013",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let out = straightedge()
+        .current_dir(dir.path())
+        .args(["camera", "calibrate", "few", "--out", "few.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("only 5 of 5 frames"), "{stderr}");
+    assert!(!dir.path().join("few.toml").exists());
 }

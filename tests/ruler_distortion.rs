@@ -282,3 +282,44 @@ fn camera_with(d: &Distortion) {
     };
     camera.check().unwrap();
 }
+
+#[test]
+fn the_overlay_draws_the_lines_where_the_image_shows_them() {
+    use image::Rgb;
+    use straightedge::ruler::overlay::overlay;
+    // A strong barrel (the corners 8 px in) and the edge near the top: at
+    // its ends the straight edge of the object is seen about 2.5 px lower.
+    let ruler = RulerSpec::default();
+    let plain = Camera::default();
+    let camera = Camera {
+        distortion: Some(distortion(&plain, 1, 8.0)),
+        ..Camera::default()
+    };
+    let mut scene = RulerScene::centred(&camera);
+    scene.angle_deg = 1.0;
+    scene.intersection_px = [376.3, 100.2];
+    let (frame, truth) = render(&camera, &ruler, &scene).unwrap();
+    let m = measure(&frame, &camera, &ruler).unwrap();
+    let img = overlay(&frame, &m, &camera);
+    let cyan = Rgb([40, 220, 255]);
+    let near = |p: [f64; 2], r: i64| {
+        let (cx, cy) = (p[0].round() as i64, p[1].round() as i64);
+        (-r..=r).any(|dy| {
+            (-r..=r).any(|dx| {
+                let (x, y) = (cx + dx, cy + dy);
+                x >= 0 && y >= 0 && *img.get_pixel(x as u32, y as u32) == cyan
+            })
+        })
+    };
+    for u in [12.0, 740.0] {
+        // The true edge at ideal column u, and where the image shows it.
+        let t = truth.edge.direction_um;
+        let p = truth.edge.point_px;
+        let [pw, ph] = camera.pixel_um();
+        let ideal = [u, p[1] + (u - p[0]) * (t[1] / t[0]) * pw / ph];
+        let image = camera.distort_px(ideal);
+        assert!((image[1] - ideal[1]).abs() > 2.0, "{ideal:?} {image:?}");
+        assert!(near(image, 1), "edge drawn at {image:?}");
+        assert!(!near(ideal, 1), "not at the ideal {ideal:?}");
+    }
+}

@@ -110,7 +110,14 @@ pub fn fit_line(points: &[LinePoint], hint: [f64; 2]) -> Option<LineFit> {
     Some(line)
 }
 
-fn weighted_tls(points: &[LinePoint], robust: &[f64], hint: [f64; 2]) -> Option<LineFit> {
+/// One weighted total-least-squares line through `points` (weights `1/σ²`
+/// times `robust`), directed along `hint`; `None` with fewer than 3 points
+/// of non-zero weight or no spread along the line.
+pub(super) fn weighted_tls(
+    points: &[LinePoint],
+    robust: &[f64],
+    hint: [f64; 2],
+) -> Option<LineFit> {
     let w: Vec<f64> = points
         .iter()
         .zip(robust)

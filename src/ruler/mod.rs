@@ -12,6 +12,7 @@
 //! least squares (the `line` module); the centre mark's line meets the edge's.
 
 pub mod batch;
+pub mod calibrate;
 pub mod coarse;
 mod edge;
 mod identity;

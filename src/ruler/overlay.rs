@@ -3,7 +3,10 @@
 //! Green: edge points used; red: points rejected by the robust fit; cyan:
 //! the edge line; yellow: the centre mark's line and points; orange: the
 //! other marks; magenta: the intersection. The residual RMS and the result
-//! are written in the corner.
+//! are written in the corner. Everything is drawn where the image shows it:
+//! with lens distortion, the measured lines and points (ideal, undistorted)
+//! are mapped back through the forward model, so a fitted line is drawn as
+//! the curve the straight feature makes in the image.
 
 use image::{GrayImage, Rgb, RgbImage};
 use imageproc::drawing::{draw_cross_mut, draw_hollow_circle_mut, draw_line_segment_mut};
@@ -19,6 +22,11 @@ const YELLOW: Rgb<u8> = Rgb([255, 230, 0]);
 const ORANGE: Rgb<u8> = Rgb([255, 140, 0]);
 const MAGENTA: Rgb<u8> = Rgb([255, 0, 255]);
 const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
+
+/// A line seen through a distorting lens is drawn as this many straight
+/// pieces across the field: the bow of a curve moving the corners by a few
+/// px is then a few thousandths of a px per piece.
+const CURVE_PIECES: usize = 64;
 
 /// Draws `text` with the 8×8 bitmap font at (x, y), scaled by `scale`, on a
 /// dark box so it reads on any background.
@@ -72,6 +80,55 @@ fn line_ends(l: &LineFit, camera: &Camera) -> ((f32, f32), (f32, f32)) {
     ((pa[0] as f32, pa[1] as f32), (pb[0] as f32, pb[1] as f32))
 }
 
+/// The part of line `l` (µm) inside the field, as ideal px end points.
+fn inside_field(l: &LineFit, camera: &Camera) -> Option<([f64; 2], [f64; 2])> {
+    let [pw, ph] = camera.pixel_um();
+    let p = [l.point_um[0] / pw, l.point_um[1] / ph];
+    let d = [l.direction[0] / pw, l.direction[1] / ph];
+    let size = [camera.size_px[0] as f64, camera.size_px[1] as f64];
+    // Liang–Barsky: the parameter range inside 0 ≤ p + t·d ≤ size.
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for k in 0..2 {
+        if d[k].abs() < 1e-12 {
+            if !(0.0..=size[k]).contains(&p[k]) {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((0.0 - p[k]) / d[k], (size[k] - p[k]) / d[k]);
+        lo = lo.max(a.min(b));
+        hi = hi.min(a.max(b));
+    }
+    (lo < hi).then(|| {
+        (
+            [p[0] + lo * d[0], p[1] + lo * d[1]],
+            [p[0] + hi * d[0], p[1] + hi * d[1]],
+        )
+    })
+}
+
+/// Draws line `l` (µm) across the image: straight without distortion, else
+/// the curve it makes in the image, inside the field (the model means
+/// nothing far beyond it).
+fn draw_line(img: &mut RgbImage, l: &LineFit, camera: &Camera, color: Rgb<u8>) {
+    if camera.distortion.is_none() {
+        let (a, b) = line_ends(l, camera);
+        draw_line_segment_mut(img, a, b, color);
+        return;
+    }
+    let Some((a, b)) = inside_field(l, camera) else {
+        return;
+    };
+    let at = |k: usize| {
+        let s = k as f64 / CURVE_PIECES as f64;
+        let q = camera.distort_px([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]);
+        (q[0] as f32, q[1] as f32)
+    };
+    for k in 0..CURVE_PIECES {
+        draw_line_segment_mut(img, at(k), at(k + 1), color);
+    }
+}
+
 fn grey_to_rgb(frame: &GrayImage) -> RgbImage {
     RgbImage::from_fn(frame.width(), frame.height(), |x, y| {
         let v = frame.get_pixel(x, y)[0];
@@ -83,15 +140,16 @@ fn grey_to_rgb(frame: &GrayImage) -> RgbImage {
 pub fn overlay(frame: &GrayImage, m: &FrameMeasurement, camera: &Camera) -> RgbImage {
     let mut img = grey_to_rgb(frame);
     let pt = |p: [f64; 2]| (p[0].round() as i32, p[1].round() as i32);
+    // Measured positions are ideal px; the image shows them here.
+    let seen = |p: [f64; 2]| pt(camera.distort_px(p));
     for (p, used) in m.edge_points_px.iter().zip(&m.edge.used) {
         let (x, y) = pt(*p);
         draw_cross_mut(&mut img, if *used { GREEN } else { RED }, x, y);
     }
     for mk in &m.marks {
         if mk.k != 0 {
-            let (a, b) = line_ends(&mk.line, camera);
-            draw_line_segment_mut(&mut img, a, b, ORANGE);
-            let (x, y) = pt(mk.intersection_px);
+            draw_line(&mut img, &mk.line, camera, ORANGE);
+            let (x, y) = seen(mk.intersection_px);
             draw_hollow_circle_mut(&mut img, (x, y), 6, ORANGE);
         }
     }
@@ -99,16 +157,14 @@ pub fn overlay(frame: &GrayImage, m: &FrameMeasurement, camera: &Camera) -> RgbI
         let (x, y) = pt(*p);
         draw_cross_mut(&mut img, if *used { YELLOW } else { RED }, x, y);
     }
-    let (a, b) = line_ends(&m.edge, camera);
-    draw_line_segment_mut(&mut img, a, b, CYAN);
-    let (a, b) = line_ends(&m.centre.line, camera);
-    draw_line_segment_mut(&mut img, a, b, YELLOW);
-    let (x, y) = pt(m.intersection_px);
+    draw_line(&mut img, &m.edge, camera, CYAN);
+    draw_line(&mut img, &m.centre.line, camera, YELLOW);
+    let (x, y) = seen(m.intersection_px);
     draw_hollow_circle_mut(&mut img, (x, y), 10, MAGENTA);
     draw_hollow_circle_mut(&mut img, (x, y), 11, MAGENTA);
     // Label the centre mark at its far end.
     let far = m.centre.line.point_um;
-    let [lx, ly] = camera.to_px(far[0], far[1]);
+    let [lx, ly] = camera.distort_px(camera.to_px(far[0], far[1]));
     draw_text(&mut img, lx as i32 + 12, ly as i32, 2, YELLOW, "centre");
     let lines = [
         format!(

@@ -164,6 +164,32 @@ pub struct ImagePoint {
     pub axis: [f64; 2],
 }
 
+impl ImagePoint {
+    /// The line point (ideal µm) of this image point through the lens
+    /// `d`, for pixels of `px_um` and a feature of unit normal `normal_um`:
+    /// undistorted, and its σ across the feature scaled by the
+    /// undistortion's local Jacobian (how far the ideal point moves across
+    /// the feature per px along the scan).
+    pub fn undistorted(
+        &self,
+        d: &Distortion,
+        px_um: [f64; 2],
+        normal_um: [f64; 2],
+    ) -> Result<LinePoint, NotConverged> {
+        let (q, j) = d.undistort_jacobian_px(self.p_px)?;
+        let e = self.axis;
+        let moved_um = [
+            (j[0][0] * e[0] + j[0][1] * e[1]) * px_um[0],
+            (j[1][0] * e[0] + j[1][1] * e[1]) * px_um[1],
+        ];
+        let n = normal_um;
+        Ok(LinePoint {
+            p_um: [q[0] * px_um[0], q[1] * px_um[1]],
+            sigma_um: self.sigma_px * (n[0] * moved_um[0] + n[1] * moved_um[1]).abs(),
+        })
+    }
+}
+
 /// Points fitted on the scan lines: in µm (ideal, undistorted) with their
 /// σ (for the line fit), in image px (for the overlay) and as the image
 /// shows them with their σ along the scan.
@@ -335,12 +361,17 @@ impl<'a> Across<'a> {
     fn record(&self, i: usize, f: &ScanFit, points: &mut Points) {
         let p = self.scan.point_um(self.axis, i, f.position_px);
         let seen = [p[0] / self.scan.pw, p[1] / self.scan.ph];
+        let image = ImagePoint {
+            p_px: seen,
+            sigma_px: f.sigma_px,
+            axis: self.scan.axis(self.axis).1,
+        };
         let point = match self.scan.distortion {
             None => LinePoint {
                 p_um: p,
                 sigma_um: f.sigma_px * (self.pix * self.cos),
             },
-            Some(d) => match self.ideal_point(d, seen, f.sigma_px) {
+            Some(d) => match image.undistorted(d, [self.scan.pw, self.scan.ph], self.normal) {
                 Ok(q) => q,
                 Err(e) => {
                     points.fault.get_or_insert(e);
@@ -350,34 +381,6 @@ impl<'a> Across<'a> {
         };
         points.um.push(point);
         points.px.push(seen);
-        points.image.push(ImagePoint {
-            p_px: seen,
-            sigma_px: f.sigma_px,
-            axis: self.scan.axis(self.axis).1,
-        });
-    }
-
-    /// The line point (ideal µm) of the image point `seen` (px) fitted
-    /// with σ `sigma_px` along the scan: undistorted, and its σ across the
-    /// feature scaled by the undistortion's local Jacobian (how far the
-    /// ideal point moves across the feature per px along the scan).
-    fn ideal_point(
-        &self,
-        d: &Distortion,
-        seen: [f64; 2],
-        sigma_px: f64,
-    ) -> Result<LinePoint, NotConverged> {
-        let (q, j) = d.undistort_jacobian_px(seen)?;
-        let (pw, ph) = (self.scan.pw, self.scan.ph);
-        let e = self.scan.axis(self.axis).1;
-        let moved_um = [
-            (j[0][0] * e[0] + j[0][1] * e[1]) * pw,
-            (j[1][0] * e[0] + j[1][1] * e[1]) * ph,
-        ];
-        let n = self.normal;
-        Ok(LinePoint {
-            p_um: [q[0] * pw, q[1] * ph],
-            sigma_um: sigma_px * (n[0] * moved_um[0] + n[1] * moved_um[1]).abs(),
-        })
+        points.image.push(image);
     }
 }
