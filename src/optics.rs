@@ -273,6 +273,41 @@ mod tests {
     }
 
     #[test]
+    fn camera_files_with_and_without_a_distortion_table() {
+        let plain = "size_px = [752, 582]\ncell_um = [8.6, 8.3]\nmagnification = 2.0\n";
+        let cam: Camera = toml::from_str(plain).unwrap();
+        assert_eq!(cam, Camera::default());
+        // Without a table the file is written as before.
+        assert_eq!(toml::to_string(&cam).unwrap(), plain);
+        let with = format!(
+            "{plain}\n[distortion]\nfocal_px = [1400.0, 1450.0]\ncentre_px = [375.5, 290.5]\nk1 = -0.03\n"
+        );
+        let cam: Camera = toml::from_str(&with).unwrap();
+        cam.validate(Path::new("camera.toml")).unwrap();
+        let d = cam.distortion.clone().unwrap();
+        assert_eq!((d.k1, d.k2, d.p1, d.p2, d.k3), (-0.03, 0.0, 0.0, 0.0, 0.0));
+        let back: Camera = toml::from_str(&toml::to_string(&cam).unwrap()).unwrap();
+        assert_eq!(back, cam);
+        // Errors name the file and the field.
+        let bad: Camera = toml::from_str(&with.replace("k1 = -0.03", "k1 = nan")).unwrap();
+        let e = bad
+            .validate(Path::new("camera.toml"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "camera.toml: distortion.k1: NaN is not a finite number");
+        let folded: Camera = toml::from_str(&with.replace("k1 = -0.03", "k1 = -5.0")).unwrap();
+        let e = folded
+            .validate(Path::new("camera.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("camera.toml: distortion.k1: the radial map"),
+            "{e}"
+        );
+        assert!(toml::from_str::<Camera>(&format!("{with}k4 = 0.1\n")).is_err());
+    }
+
+    #[test]
     fn long_marks_every_5_and_10() {
         let r = RulerSpec::default();
         assert!((r.mark_length_of(3) - 0.5).abs() < 1e-15);

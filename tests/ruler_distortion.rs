@@ -31,9 +31,9 @@ fn corner_shift(d: &Distortion, camera: &Camera) -> f64 {
 /// model is linear in its coefficients at fixed (fx, fy, cx, cy), so
 /// scaling them scales the shift.
 fn distortion(camera: &Camera, k: u64, shift_px: f64) -> Distortion {
-    let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
     let mut d = Distortion::centred(camera.size_px, camera.cell_um, 1.0);
-    if k % 3 == 0 {
+    if k.is_multiple_of(3) {
         d.centre_px = [d.centre_px[0] + 14.3, d.centre_px[1] - 9.1];
         d.k2 = 0.4;
         d.k3 = -0.2;

@@ -425,7 +425,7 @@ pub fn calibrate(
         (cov[0][0] * chi2_per_dof).sqrt(),
         (cov[1][1] * chi2_per_dof).sqrt(),
     ];
-    if !(sigma[0] <= MAX_CORNER_SIGMA_PX) {
+    if sigma[0].is_nan() || sigma[0] > MAX_CORNER_SIGMA_PX {
         return Err(CalibrationError::NotDetermined {
             sigma_px: sigma[0],
             limit_px: MAX_CORNER_SIGMA_PX,
