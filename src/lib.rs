@@ -14,10 +14,12 @@
 //!    the iteration, the rows of point and relative-move problems, and
 //!    [`identify::identifiability`](mod@identify::identifiability): rank, null space by name,
 //!    per-parameter identifiability, O1–O5, standard deviations.
-//! 3. [`optics`] — camera and ruler descriptions, pixels to µm.
+//! 3. [`optics`] — camera and ruler descriptions, pixels to µm, and the
+//!    lens distortion (OpenCV's Brown–Conrady model) with its inverse.
 //! 4. [`ruler`] — one frame: the centre graduation mark's line intersected
 //!    with the ruler edge's line, sub-pixel, in µm, with its uncertainty;
-//!    debug overlays; folder batches.
+//!    debug overlays; folder batches; the lens's k1 calibrated from ruler
+//!    frames ([`ruler::calibrate`]).
 //! 5. [`campaign`] — the inputs of a campaign: the manifest and loading
 //!    every file it names, laser voltages to heights
 //!    ([`campaign::laser`]), the controller's log of axis angles and

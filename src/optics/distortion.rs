@@ -198,7 +198,13 @@ impl Distortion {
         let mut step_px = f64::INFINITY;
         for steps in 1..=MAX_UNDISTORT_STEPS {
             let (d, j) = self.forward(q);
-            let Some(inv) = inverse(j) else { break };
+            let Some(inv) = inverse(j) else {
+                return Err(NotConverged {
+                    image_px,
+                    step_px,
+                    steps,
+                });
+            };
             let r = [target[0] - d[0], target[1] - d[1]];
             let dq = [
                 inv[0][0] * r[0] + inv[0][1] * r[1],

@@ -17,9 +17,9 @@
 //! The focal lengths and principal point (OpenCV's camera matrix) are the
 //! base camera's distortion table's, else [`Distortion::centred`]; k2, p1,
 //! p2 and k3 stay as the base table has them (0 without one): straight
-//! lines seen at many places determine the radial shift's r³ term, and the
-//! higher terms and the tangential ones are far less well determined by
-//! 3 × 2.4 mm of field (not shown to be determined, so not estimated).
+//! lines seen at many places determine the radial shift's r³ term; the
+//! higher and the tangential terms are not estimated, as these frames are
+//! not shown to determine them.
 //! The view must be square to the ruler: a foreshortened view scales the
 //! spacing along the ruler and would be taken for magnification.
 
@@ -117,11 +117,11 @@ pub enum CalibrationError {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Termination {
-    /// The last step was below [`STEP_TOLERANCE`] of the σ.
+    /// The last step was below 1e-4 of the unknowns' σ.
     StepTolerance,
-    /// χ² fell by less than [`FIT_TOLERANCE`], or no step lowered it.
+    /// χ² fell by less than a fraction 1e-12, or no step lowered it.
     FitTolerance,
-    /// [`MAX_ITERATIONS`] reached.
+    /// The most iterations (30) were reached.
     MaxIterations,
 }
 
@@ -256,7 +256,7 @@ impl FrameFeatures {
 pub struct LensCalibration {
     /// The distortion table to write: the base's with k1 estimated.
     pub distortion: Distortion,
-    /// k1 (1) and its σ.
+    /// The radial coefficient k1 found (1).
     pub k1: f64,
     /// σ of k1 (1).
     pub sigma_k1: f64,
