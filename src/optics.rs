@@ -6,10 +6,17 @@
 //! `x_um = u_px · pixel_w_um`, `y_um = v_px · pixel_h_um` with the same
 //! origin (the image's top-left corner) and axes. Pixels are not square
 //! (8.6 × 8.3 µm cells), so every line fit is done in µm.
+//!
+//! A camera may carry lens distortion ([`Distortion`], OpenCV's model): then
+//! the pixels converted to µm are *ideal* (undistorted) pixels; only the
+//! image itself is distorted.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+
+mod distortion;
+pub use distortion::{Distortion, Mat2, NotConverged, UNDISTORT_TOL_PX, inverse};
 
 /// Errors of camera and ruler files.
 #[derive(Debug, thiserror::Error)]
@@ -47,6 +54,10 @@ pub struct Camera {
     /// own depth. 8-bit frames' full scale is 255 whatever this says.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bit_depth: Option<u8>,
+    /// Lens distortion (the `[distortion]` table); none by default, and
+    /// then the image's pixels are the ideal ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distortion: Option<Distortion>,
 }
 
 impl Default for Camera {
@@ -57,6 +68,7 @@ impl Default for Camera {
             cell_um: [8.6, 8.3],
             magnification: 2.0,
             bit_depth: None,
+            distortion: None,
         }
     }
 }
@@ -71,13 +83,13 @@ impl Camera {
         ]
     }
 
-    /// Image point (px) to object point (µm).
+    /// Ideal (undistorted) image point (px) to object point (µm).
     pub fn to_um(&self, u_px: f64, v_px: f64) -> [f64; 2] {
         let [w, h] = self.pixel_um();
         [u_px * w, v_px * h]
     }
 
-    /// Object point (µm) to image point (px).
+    /// Object point (µm) to ideal (undistorted) image point (px).
     pub fn to_px(&self, x_um: f64, y_um: f64) -> [f64; 2] {
         let [w, h] = self.pixel_um();
         [x_um / w, y_um / h]
@@ -119,11 +131,24 @@ impl Camera {
         {
             return Err(bad(format!("bit_depth: {b} must be 8 to 16")));
         }
+        if let Some(d) = &self.distortion {
+            d.check(self.size_px)
+                .map_err(|p| bad(format!("distortion.{p}")))?;
+        }
         Ok(())
     }
 
+    /// Where the image shows the ideal point `ideal_px` (px): itself
+    /// without distortion.
+    pub fn distort_px(&self, ideal_px: [f64; 2]) -> [f64; 2] {
+        match &self.distortion {
+            Some(d) => d.distort_px(ideal_px),
+            None => ideal_px,
+        }
+    }
+
     /// Reads a camera file (TOML: `size_px`, `cell_um`, `magnification`,
-    /// optional `bit_depth`).
+    /// optional `bit_depth`, optionally a `[distortion]` table).
     pub fn load(path: &Path) -> Result<Camera, OpticsError> {
         let cam: Camera = load_toml(path)?;
         cam.validate(path)?;
@@ -256,6 +281,41 @@ mod tests {
         let [x, y] = Camera::default().to_um(10.0, 20.0);
         let [u, v] = Camera::default().to_px(x, y);
         assert!((u - 10.0).abs() < 1e-12 && (v - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn camera_files_with_and_without_a_distortion_table() {
+        let plain = "size_px = [752, 582]\ncell_um = [8.6, 8.3]\nmagnification = 2.0\n";
+        let cam: Camera = toml::from_str(plain).unwrap();
+        assert_eq!(cam, Camera::default());
+        // Without a table the file is written as before.
+        assert_eq!(toml::to_string(&cam).unwrap(), plain);
+        let with = format!(
+            "{plain}\n[distortion]\nfocal_px = [1400.0, 1450.0]\ncentre_px = [375.5, 290.5]\nk1 = -0.03\n"
+        );
+        let cam: Camera = toml::from_str(&with).unwrap();
+        cam.validate(Path::new("camera.toml")).unwrap();
+        let d = cam.distortion.clone().unwrap();
+        assert_eq!((d.k1, d.k2, d.p1, d.p2, d.k3), (-0.03, 0.0, 0.0, 0.0, 0.0));
+        let back: Camera = toml::from_str(&toml::to_string(&cam).unwrap()).unwrap();
+        assert_eq!(back, cam);
+        // Errors name the file and the field.
+        let bad: Camera = toml::from_str(&with.replace("k1 = -0.03", "k1 = nan")).unwrap();
+        let e = bad
+            .validate(Path::new("camera.toml"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "camera.toml: distortion.k1: NaN is not a finite number");
+        let folded: Camera = toml::from_str(&with.replace("k1 = -0.03", "k1 = -5.0")).unwrap();
+        let e = folded
+            .validate(Path::new("camera.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("camera.toml: distortion.k1: the radial map"),
+            "{e}"
+        );
+        assert!(toml::from_str::<Camera>(&format!("{with}k4 = 0.1\n")).is_err());
     }
 
     #[test]

@@ -16,6 +16,7 @@ use super::{
     ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION, MarkMeasurement,
     too_many_rejected,
 };
+use crate::optics::NotConverged;
 
 /// The centre mark, which gives the frame's result, is fitted on every
 /// scan line.
@@ -200,6 +201,10 @@ pub(super) enum MarkFault {
     /// This fraction of its scan lines held clipped pixels.
     #[error("{:.0} % of its scan lines clipped", 100.0 * .0)]
     Clipped(f64),
+    /// A point's undistortion did not converge (a defect, never expected
+    /// in a field the camera check accepted).
+    #[error("{0}")]
+    Undistort(NotConverged),
 }
 
 /// A mark fitted alone.
@@ -257,9 +262,13 @@ pub(super) fn measure_marks(
         if marks.iter().any(|m| m.mark.k == k - k0) {
             continue;
         }
-        if let Ok(mut m) = measure_mark(scene, feet[i], OTHER_MARK_STRIDE, Some(shape)) {
-            m.mark.k = k - k0;
-            marks.push(m);
+        match measure_mark(scene, feet[i], OTHER_MARK_STRIDE, Some(shape)) {
+            Ok(mut m) => {
+                m.mark.k = k - k0;
+                marks.push(m);
+            }
+            Err(MarkFault::Undistort(e)) => return Err(FrameError::Internal(e.to_string())),
+            Err(_) => {}
         }
     }
     Ok((marks, grid.spacing_um))
@@ -306,6 +315,9 @@ fn choose_centre(
 /// `foot` (µm), could not be measured: outside the field, a stub cut by
 /// the border, not there (faded, missing, occluded) or not fitted.
 fn centre_error(scene: &MarkScene<'_>, foot: [f64; 2], fault: MarkFault) -> FrameError {
+    if let MarkFault::Undistort(e) = fault {
+        return FrameError::Internal(e.to_string());
+    }
     let (pw, ph) = (scene.scan.pw, scene.scan.ph);
     let foot_px = [foot[0] / pw, foot[1] / ph];
     let [fw, fh] = scene.field_um();
@@ -427,6 +439,7 @@ fn measure_mark(
     };
     let points = fit_bars(&across, &candidates, &limits, model);
     let (fit, p) = mark_line(scene, &points, stride)?;
+    let clipped_fraction = points.clipped_fraction();
     Ok(FittedMark {
         mark: MarkMeasurement {
             k: 0,
@@ -435,8 +448,9 @@ fn measure_mark(
             line: fit,
             length_um: length,
             width_um: 2.0 * h * across.pix * across.cos,
+            samples: points.image,
         },
-        clipped_fraction: points.clipped_fraction(),
+        clipped_fraction,
         points_px: points.px,
         points: points.um,
         model,
@@ -516,6 +530,9 @@ fn mark_line(
 ) -> Result<(LineFit, [f64; 2]), MarkFault> {
     if points.clipped_fraction() > MAX_CLIPPED_FRACTION {
         return Err(MarkFault::Clipped(points.clipped_fraction()));
+    }
+    if let Some(e) = points.fault {
+        return Err(MarkFault::Undistort(e));
     }
     if points.um.len() < MIN_MARK_POINTS / stride {
         return Err(MarkFault::Points(points.um.len()));

@@ -46,15 +46,17 @@ pub fn measure_reference(
     camera: &Camera,
     ruler: &RulerSpec,
 ) -> Result<[f64; 2], FrameError> {
-    let lv = coarse::levels(img);
+    // The coarse stage is this crate's, on its own frame type.
+    let frame = super::Frame::from_gray8(img);
+    let lv = coarse::levels(&frame);
     let contrast = lv.bright_dn - lv.dark_dn;
-    let ce = coarse::edge(img, camera, &lv)
+    let ce = coarse::edge(&frame, camera, &lv)
         .ok_or_else(|| FrameError::NoEdge("no strong gradients".into()))?;
-    let inside = coarse::EdgeProfile::inside(img, camera, &ce);
+    let inside = coarse::EdgeProfile::inside(&frame, camera, &ce);
     let marks = coarse::marks(
         ruler,
         &inside,
-        &coarse::ruler_levels(img, camera, &ce, &inside, &lv),
+        &coarse::ruler_levels(&frame, camera, &ce, &inside, &lv),
     );
     let [pw, ph] = camera.pixel_um();
     let [fw, fh] = camera.field_um();

@@ -3,9 +3,12 @@
 //! warm-started per-line fits whose positions become the feature's line
 //! points.
 
+use serde::{Deserialize, Serialize};
+
 use super::frame::{FULL_SCALE_DN, Frame};
 use super::line::LinePoint;
 use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
+use crate::optics::{Distortion, NotConverged};
 
 /// Floor of |cos| (scan axis against the feature's normal) when a window is
 /// stretched along the scan: a guard only, since the scan runs along the
@@ -53,9 +56,11 @@ pub(super) fn fit_reach(s: f64) -> f64 {
     FIT_REACH_BLURS * s + FIT_REACH_PAD_PX
 }
 
-/// A window with this many clipped samples is dropped: one is noise
-/// reaching full scale, more say the level is close to it.
-const MAX_CLIPPED_SAMPLES: usize = 2;
+/// A window with more than this fraction of its samples clipped is
+/// dropped: the level is within about a noise σ of full scale, where the
+/// clipped noise biases it (steel 1.5 σ below full scale clips 7 % of its
+/// samples; a window of 30 passes this fraction on 6 % of the lines).
+const MAX_CLIPPED_SAMPLE_FRACTION: f64 = 0.15;
 
 /// Scan axis: along image columns (v varies) or rows (u varies).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,11 +69,13 @@ pub(super) enum ScanAxis {
     Rows,
 }
 
-/// The frame and its pixel size (µm).
+/// The frame, its pixel size (µm) and the lens distortion, if any: the
+/// fitted positions are undistorted before they become line points.
 pub(super) struct Scan<'a> {
     pub img: &'a Frame,
     pub pw: f64,
     pub ph: f64,
+    pub distortion: Option<&'a Distortion>,
 }
 
 impl Scan<'_> {
@@ -109,19 +116,19 @@ impl Scan<'_> {
                 ScanAxis::Columns => j * w + i,
                 ScanAxis::Rows => i * w + j,
             };
-            // Near an over-exposed block the levels are unknown. Two
-            // clipped samples in one window: the level itself is near full
-            // scale, where the clipped noise biases it (noise alone, steel
-            // 1.5 σ below full scale, does that to a fifth of the lines; 2.5 σ
-            // below, to one in 200).
-            clipped += usize::from(raw[k] >= FULL_SCALE_DN);
-            if self.img.guarded(k) || clipped >= MAX_CLIPPED_SAMPLES {
+            // Near an over-exposed block the levels are unknown.
+            if self.img.guarded(k) {
                 return Window::Clipped;
             }
+            clipped += usize::from(raw[k] >= FULL_SCALE_DN);
             out.x.push(j as f64 + 0.5);
             out.y.push(f64::from(raw[k]));
         }
-        if out.x.len() >= MIN_SAMPLES {
+        // Many clipped samples: the level itself is near full scale, where
+        // the clipped noise biases it.
+        if clipped as f64 > MAX_CLIPPED_SAMPLE_FRACTION * out.x.len() as f64 {
+            Window::Clipped
+        } else if out.x.len() >= MIN_SAMPLES {
             Window::Taken
         } else {
             Window::Outside
@@ -174,12 +181,56 @@ fn across(n: [f64; 2]) -> ScanAxis {
     }
 }
 
-/// Points fitted on the scan lines: in µm with their σ (for the line fit)
-/// and in px (for the overlay).
+/// A scan-line fit's position as the image shows it (distorted), with its
+/// σ along the scan: what a lens calibration undistorts anew for every
+/// trial distortion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImagePoint {
+    /// Position in the image (px, as seen: distorted).
+    pub p_px: [f64; 2],
+    /// 1σ of the position along the scan (px).
+    pub sigma_px: f64,
+    /// Unit scan axis in the image: `[0, 1]` down a column, `[1, 0]` along
+    /// a row.
+    pub axis: [f64; 2],
+}
+
+impl ImagePoint {
+    /// The line point (ideal µm) of this image point through the lens
+    /// `d`, for pixels of `px_um` and a feature of unit normal `normal_um`:
+    /// undistorted, and its σ across the feature scaled by the
+    /// undistortion's local Jacobian (how far the ideal point moves across
+    /// the feature per px along the scan).
+    pub fn undistorted(
+        &self,
+        d: &Distortion,
+        px_um: [f64; 2],
+        normal_um: [f64; 2],
+    ) -> Result<LinePoint, NotConverged> {
+        let (q, j) = d.undistort_jacobian_px(self.p_px)?;
+        let e = self.axis;
+        let moved_um = [
+            (j[0][0] * e[0] + j[0][1] * e[1]) * px_um[0],
+            (j[1][0] * e[0] + j[1][1] * e[1]) * px_um[1],
+        ];
+        let n = normal_um;
+        Ok(LinePoint {
+            p_um: [q[0] * px_um[0], q[1] * px_um[1]],
+            sigma_um: self.sigma_px * (n[0] * moved_um[0] + n[1] * moved_um[1]).abs(),
+        })
+    }
+}
+
+/// Points fitted on the scan lines: in µm (ideal, undistorted) with their
+/// σ (for the line fit), in image px (for the overlay) and as the image
+/// shows them with their σ along the scan.
 #[derive(Default)]
 pub(super) struct Points {
     pub um: Vec<LinePoint>,
     pub px: Vec<[f64; 2]>,
+    pub image: Vec<ImagePoint>,
+    /// The first point whose undistortion did not converge (then dropped).
+    pub fault: Option<NotConverged>,
     /// Lines tried, and of those lost to clipped pixels.
     pub tried: usize,
     pub clipped: usize,
@@ -189,6 +240,14 @@ impl Points {
     /// Fraction of the lines tried that were lost to clipping.
     pub fn clipped_fraction(&self) -> f64 {
         self.clipped as f64 / self.tried.max(1) as f64
+    }
+
+    /// An error naming the point whose undistortion failed, if one did.
+    pub fn check(&self) -> Result<(), super::FrameError> {
+        match &self.fault {
+            Some(e) => Err(super::FrameError::Internal(e.to_string())),
+            None => Ok(()),
+        }
     }
 }
 
@@ -214,6 +273,8 @@ pub(super) struct Across<'a> {
     pub cos: f64,
     /// |sin| of that angle: the scan axis's component along the feature.
     sin: f64,
+    /// The feature's unit normal (µm).
+    normal: [f64; 2],
     /// Negate the samples: the feature's normal points towards lower scan
     /// coordinates and the model must rise along the scan.
     negate: bool,
@@ -233,6 +294,7 @@ impl<'a> Across<'a> {
             pix,
             cos: dot.abs(),
             sin: (along[0] * e[0] + along[1] * e[1]).abs(),
+            normal,
             negate: rising && dot < 0.0,
         }
     }
@@ -336,14 +398,31 @@ impl<'a> Across<'a> {
 
     /// Keeps the fitted position of line `i` as a line point (µm, with its
     /// perpendicular σ: the scan-axis σ times the µm per px across the
-    /// feature) and as a pixel point for the overlay.
+    /// feature), undistorted when the lens distorts, and as a pixel point
+    /// of the image for the overlay.
     fn record(&self, i: usize, f: &ScanFit, points: &mut Points) {
-        let um_per_px_across = self.pix * self.cos;
         let p = self.scan.point_um(self.axis, i, f.position_px);
-        points.um.push(LinePoint {
-            p_um: p,
-            sigma_um: f.sigma_px * um_per_px_across,
-        });
-        points.px.push([p[0] / self.scan.pw, p[1] / self.scan.ph]);
+        let seen = [p[0] / self.scan.pw, p[1] / self.scan.ph];
+        let image = ImagePoint {
+            p_px: seen,
+            sigma_px: f.sigma_px,
+            axis: self.scan.axis(self.axis).1,
+        };
+        let point = match self.scan.distortion {
+            None => LinePoint {
+                p_um: p,
+                sigma_um: f.sigma_px * (self.pix * self.cos),
+            },
+            Some(d) => match image.undistorted(d, [self.scan.pw, self.scan.ph], self.normal) {
+                Ok(q) => q,
+                Err(e) => {
+                    points.fault.get_or_insert(e);
+                    return;
+                }
+            },
+        };
+        points.um.push(point);
+        points.px.push(seen);
+        points.image.push(image);
     }
 }

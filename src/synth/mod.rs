@@ -7,6 +7,7 @@ pub mod artifacts;
 mod blur;
 pub mod campaign;
 pub mod frame_set;
+mod lens;
 pub mod paper;
 pub mod ruler;
 pub mod stains;
