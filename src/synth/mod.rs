@@ -5,6 +5,7 @@
 
 mod blur;
 pub mod campaign;
+mod draw;
 pub mod frame_set;
 pub mod paper;
 pub mod ruler;

@@ -16,14 +16,15 @@
 //! sees it foreshortened ([`Foreshortening`]): a unit step along the ruler
 //! images to `α·t`, one into it to `β·(cos s·n + sin s·t)`, and the marks
 //! become parallelograms (orthographic: the affine image of the plate).
+//! An interlaced frame ([`Interlace`]) is two such drawings, one per field
+//! of rows. The drawing itself is in the `draw` module.
 
 use image::GrayImage;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use super::blur::{Grid, disk_blur, gaussian_blur};
+use super::draw::{Canvas, Fine, Plate};
 use crate::optics::{Camera, RulerSpec};
 
 /// Point-spread function of the lens, in the object plane.
@@ -105,6 +106,21 @@ pub struct RulerScene {
     /// ruler defect); none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing_marks: Vec<i64>,
+    /// Interlaced exposure: the odd rows exposed at another instant than
+    /// the even rows; none (progressive) by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interlace: Option<Interlace>,
+}
+
+/// A frame from an interlaced (CCIR) camera whose two fields are exposed
+/// 20 ms apart: field 1 is the even rows (j = 0, 2, …, counted from 0 at
+/// the top), field 2 the odd rows. The odd rows see the whole scene
+/// rigidly shifted by `field_offset_px` against the even rows (the head
+/// moved between the fields); the noise stays independent per pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Interlace {
+    /// Odd field minus even field: the scene's shift (px, along u and v).
+    pub field_offset_px: [f64; 2],
 }
 
 /// A mark drawn with a fraction of its contrast.
@@ -142,11 +158,12 @@ impl RulerScene {
             foreshortening: Foreshortening::default(),
             faded_marks: Vec::new(),
             missing_marks: Vec::new(),
+            interlace: None,
         }
     }
 
     /// Fraction of the full contrast with which mark `k` is drawn.
-    fn mark_contrast(&self, k: i64) -> f64 {
+    pub(super) fn mark_contrast(&self, k: i64) -> f64 {
         if self.missing_marks.contains(&k) {
             return 0.0;
         }
@@ -271,66 +288,14 @@ pub struct RulerTruth {
     /// the image centre on the edge: the one a measurement must report.
     #[serde(default)]
     pub nearest: NearestMark,
+    /// An interlaced frame's field offset, odd field minus even field (px);
+    /// none for a progressive frame. The intersection, the lines, the marks
+    /// and `nearest` above are then those of the midpoint between the two
+    /// fields' instants: the mean of the two fields' positions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field_offset_px: Option<[f64; 2]>,
     /// The scene.
     pub scene: RulerScene,
-}
-
-/// A half-plane `a·x + b·y ≥ c` in µm.
-#[derive(Clone, Copy, Debug)]
-struct HalfPlane {
-    a: f64,
-    b: f64,
-    c: f64,
-}
-
-/// Area of the axis-aligned cell `[x0, x0+w] × [y0, y0+h]` inside the convex
-/// intersection of `planes`, by clipping the cell polygon.
-fn coverage(x0: f64, y0: f64, w: f64, h: f64, planes: &[HalfPlane]) -> f64 {
-    let (cx, cy) = (x0 + 0.5 * w, y0 + 0.5 * h);
-    let mut partial: [Option<HalfPlane>; 4] = [None; 4];
-    let mut np = 0;
-    for p in planes {
-        let d = p.a * cx + p.b * cy - p.c;
-        let r = 0.5 * (p.a.abs() * w + p.b.abs() * h);
-        if d <= -r {
-            return 0.0;
-        }
-        if d < r {
-            partial[np] = Some(*p);
-            np += 1;
-        }
-    }
-    if np == 0 {
-        return 1.0;
-    }
-    let mut poly: Vec<[f64; 2]> = vec![[x0, y0], [x0 + w, y0], [x0 + w, y0 + h], [x0, y0 + h]];
-    for p in partial.iter().take(np).flatten() {
-        let mut out = Vec::with_capacity(poly.len() + 2);
-        for i in 0..poly.len() {
-            let a = poly[i];
-            let b = poly[(i + 1) % poly.len()];
-            let da = p.a * a[0] + p.b * a[1] - p.c;
-            let db = p.a * b[0] + p.b * b[1] - p.c;
-            if da >= 0.0 {
-                out.push(a);
-            }
-            if (da >= 0.0) != (db >= 0.0) {
-                let t = da / (da - db);
-                out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
-            }
-        }
-        poly = out;
-        if poly.len() < 3 {
-            return 0.0;
-        }
-    }
-    let mut area2 = 0.0;
-    for i in 0..poly.len() {
-        let a = poly[i];
-        let b = poly[(i + 1) % poly.len()];
-        area2 += a[0] * b[1] - b[0] * a[1];
-    }
-    (0.5 * area2.abs() / (w * h)).clamp(0.0, 1.0)
 }
 
 /// A scene that cannot be rendered.
@@ -350,7 +315,8 @@ impl RulerScene {
             self.gradient_per_mm[0],
             self.gradient_per_mm[1],
         ];
-        if finite.iter().any(|x| !x.is_finite()) {
+        let offset = self.interlace.map_or([0.0; 2], |i| i.field_offset_px);
+        if finite.iter().chain(&offset).any(|x| !x.is_finite()) {
             return Err(SceneError("every number must be finite".into()));
         }
         let blur = match self.psf {
@@ -384,6 +350,10 @@ impl RulerScene {
 }
 
 /// Renders one frame and its truth.
+///
+/// An interlaced scene ([`Interlace`]) is drawn twice: the even rows from
+/// the scene as given, the odd rows from it shifted by the field offset;
+/// its truth is the midpoint between the two fields.
 pub fn render(
     camera: &Camera,
     ruler: &RulerSpec,
@@ -392,208 +362,51 @@ pub fn render(
     scene.validate()?;
     camera.check().map_err(SceneError)?;
     ruler.check().map_err(SceneError)?;
-    let f = scene.supersample;
-    let [pw, ph] = camera.pixel_um();
-    let (cw, ch) = (pw / f as f64, ph / f as f64);
+    let canvas = Canvas {
+        camera,
+        ruler,
+        scene,
+        plate: Plate::new(ruler, scene),
+        fine: Fine::new(camera, scene),
+    };
     let [w_px, h_px] = [camera.size_px[0] as usize, camera.size_px[1] as usize];
-    let theta = scene.angle_deg.to_radians();
-    let t = [theta.cos(), theta.sin()];
-    let n = [-theta.sin(), theta.cos()];
-    let p0 = camera.to_um(scene.intersection_px[0], scene.intersection_px[1]);
-    let fs = scene.foreshortening;
-    let (alpha, beta, skew) = (fs.along_scale, fs.into_scale, fs.skew_deg.to_radians());
-    // Image pitch along t; the marks' direction into the ruler, scaled (the
-    // image of a unit object step into the ruler).
-    let pitch = ruler.pitch_mm * 1000.0 * alpha;
-    let half_w = 0.5 * ruler.mark_width_mm * 1000.0;
-    let b = [
-        beta * (skew.cos() * n[0] + skew.sin() * t[0]),
-        beta * (skew.cos() * n[1] + skew.sin() * t[1]),
-    ];
-    // Dual of t for the marks' sides: a*·(α t) = 1, a*·b = 0.
-    let a_dual = [
-        (t[0] - skew.tan() * n[0]) / alpha,
-        (t[1] - skew.tan() * n[1]) / alpha,
-    ];
-
-    // Margin of fine cells around the image so the PSF sees the scene
-    // beyond the border.
-    let reach_um = match scene.psf {
-        Psf::Gaussian { sigma_um } => 4.0 * sigma_um,
-        Psf::Disk { radius_um } => radius_um,
-    };
-    let mx = (reach_um / cw).ceil() as usize + 1;
-    let my = (reach_um / ch).ceil() as usize + 1;
-    let nx = w_px * f + 2 * mx;
-    let ny = h_px * f + 2 * my;
-    let x_origin = -(mx as f64) * cw;
-    let y_origin = -(my as f64) * ch;
-
-    // The ruler half-plane n·(p − p0) ≥ 0.
-    let ruler_plane = HalfPlane {
-        a: n[0],
-        b: n[1],
-        c: n[0] * p0[0] + n[1] * p0[1],
-    };
-    let (bg, rl, mk) = (scene.background_dn, scene.ruler_dn, scene.mark_dn);
-    let mut grid = Grid {
-        nx,
-        ny,
-        data: vec![0.0; nx * ny],
-    };
-    // Cells wholly on one side need no clipping: the signed distance of
-    // their centres is linear along a row.
-    let reach = 0.5 * (ruler_plane.a.abs() * cw + ruler_plane.b.abs() * ch);
-    for j in 0..ny {
-        let y0 = y_origin + j as f64 * ch;
-        let d0 =
-            ruler_plane.a * (x_origin + 0.5 * cw) + ruler_plane.b * (y0 + 0.5 * ch) - ruler_plane.c;
-        let row = &mut grid.data[j * nx..(j + 1) * nx];
-        for (i, cell) in row.iter_mut().enumerate() {
-            let d = d0 + i as f64 * ruler_plane.a * cw;
-            let c = if d >= reach {
-                1.0
-            } else if d <= -reach {
-                0.0
-            } else {
-                coverage(
-                    x_origin + i as f64 * cw,
-                    y0,
-                    cw,
-                    ch,
-                    std::slice::from_ref(&ruler_plane),
-                )
-            };
-            *cell = (bg + (rl - bg) * c) as f32;
-        }
-    }
-    // Marks: loop over each mark's bounding box only.
-    let diag = (camera.field_um()[0].powi(2) + camera.field_um()[1].powi(2)).sqrt();
-    let kmax = (diag / pitch).ceil() as i64 + 1;
-    let mut marks = Vec::new();
-    for k in -kmax..=kmax {
-        let depth_dn = (rl - mk) * scene.mark_contrast(k);
-        let index = scene.centre_index + k;
-        let len = ruler.mark_length_of(index) * 1000.0;
-        let c = [
-            p0[0] + k as f64 * pitch * t[0],
-            p0[1] + k as f64 * pitch * t[1],
-        ];
-        let ac = a_dual[0] * c[0] + a_dual[1] * c[1];
-        let planes = [
-            HalfPlane {
-                a: a_dual[0],
-                b: a_dual[1],
-                c: ac - half_w,
-            },
-            HalfPlane {
-                a: -a_dual[0],
-                b: -a_dual[1],
-                c: -ac - half_w,
-            },
-            ruler_plane,
-            HalfPlane {
-                a: -n[0],
-                b: -n[1],
-                c: -(n[0] * c[0] + n[1] * c[1]) - len * (n[0] * b[0] + n[1] * b[1]),
-            },
-        ];
-        let w = [half_w * alpha * t[0], half_w * alpha * t[1]];
-        let corners = [
-            [c[0] - w[0], c[1] - w[1]],
-            [c[0] + w[0], c[1] + w[1]],
-            [c[0] - w[0] + len * b[0], c[1] - w[1] + len * b[1]],
-            [c[0] + w[0] + len * b[0], c[1] + w[1] + len * b[1]],
-        ];
-        let (xmin, xmax) = corners
-            .iter()
-            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
-        let (ymin, ymax) = corners
-            .iter()
-            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
-        let i0 = (((xmin - x_origin) / cw).floor().max(0.0) as usize).min(nx);
-        let i1 = (((xmax - x_origin) / cw).ceil().max(0.0) as usize).min(nx);
-        let j0 = (((ymin - y_origin) / ch).floor().max(0.0) as usize).min(ny);
-        let j1 = (((ymax - y_origin) / ch).ceil().max(0.0) as usize).min(ny);
-        for j in j0..j1 {
-            let y0 = y_origin + j as f64 * ch;
-            for i in i0..i1 {
-                let x0 = x_origin + i as f64 * cw;
-                let cov = coverage(x0, y0, cw, ch, &planes);
-                if cov > 0.0 {
-                    grid.data[j * nx + i] -= (depth_dn * cov) as f32;
-                }
+    let at = scene.intersection_px;
+    let p0 = camera.to_um(at[0], at[1]);
+    let mut expected = vec![0.0; w_px * h_px];
+    let offset = scene.interlace.map(|i| i.field_offset_px);
+    match offset {
+        None => canvas.expose(&canvas.draw(p0), None, &mut expected),
+        Some(d) => {
+            let odd = camera.to_um(at[0] + d[0], at[1] + d[1]);
+            for (parity, p) in [(0, p0), (1, odd)] {
+                canvas.expose(&canvas.draw(p), Some(parity), &mut expected);
             }
         }
-        let [u, v] = camera.to_px(c[0], c[1]);
-        if u >= 0.0 && v >= 0.0 && u < w_px as f64 && v < h_px as f64 {
-            marks.push(TrueMark {
-                k,
-                index,
-                intersection_px: [u, v],
-                length_mm: len / 1000.0,
-            });
-        }
     }
+    let img = canvas.add_noise(&expected);
 
-    match scene.psf {
-        Psf::Gaussian { sigma_um } => gaussian_blur(&mut grid, sigma_um / cw, sigma_um / ch),
-        Psf::Disk { radius_um } => disk_blur(&mut grid, radius_um / cw, radius_um / ch),
-    }
-
-    // Box-integrate to pixels, light, add noise, round.
-    let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
-    let centre = camera.to_um(w_px as f64 / 2.0, h_px as f64 / 2.0);
-    let mut img = GrayImage::new(w_px as u32, h_px as u32);
-    let inv = 1.0 / (f * f) as f64;
-    for v in 0..h_px {
-        for u in 0..w_px {
-            let mut sum = 0.0;
-            for jj in 0..f {
-                let row = (my + v * f + jj) * nx + mx + u * f;
-                sum += grid.data[row..row + f]
-                    .iter()
-                    .map(|&x| x as f64)
-                    .sum::<f64>();
-            }
-            let [x, y] = camera.to_um(u as f64 + 0.5, v as f64 + 0.5);
-            let light = 1.0
-                + scene.gradient_per_mm[0] * (x - centre[0]) / 1000.0
-                + scene.gradient_per_mm[1] * (y - centre[1]) / 1000.0;
-            let mut dn: f64 = sum * inv * light;
-            if scene.electrons_per_dn > 0.0 {
-                let e = dn.max(0.0) * scene.electrons_per_dn;
-                dn += e.sqrt() * gauss(&mut rng) / scene.electrons_per_dn;
-            }
-            dn += scene.read_noise_dn * gauss(&mut rng);
-            img.put_pixel(
-                u as u32,
-                v as u32,
-                image::Luma([dn.round().clamp(0.0, 255.0) as u8]),
-            );
-        }
-    }
-
+    // The truth at the midpoint between the fields' instants.
+    let d = offset.unwrap_or([0.0; 2]);
+    let mut mid = scene.clone();
+    mid.intersection_px = [at[0] + 0.5 * d[0], at[1] + 0.5 * d[1]];
+    let pm = camera.to_um(mid.intersection_px[0], mid.intersection_px[1]);
+    let plate = &canvas.plate;
     let line = |p: [f64; 2], d: [f64; 2]| TrueLine {
         point_px: camera.to_px(p[0], p[1]),
         point_um: p,
         direction_um: d,
     };
     let truth = RulerTruth {
-        intersection_px: scene.intersection_px,
-        intersection_um: p0,
-        edge: line(p0, t),
-        centre_mark: line(p0, [b[0] / beta, b[1] / beta]),
-        marks,
-        nearest: scene.nearest(camera, ruler),
+        intersection_px: mid.intersection_px,
+        intersection_um: pm,
+        edge: line(pm, plate.t),
+        centre_mark: line(pm, [plate.b[0] / plate.beta, plate.b[1] / plate.beta]),
+        marks: canvas.true_marks(pm),
+        nearest: mid.nearest(camera, ruler),
+        field_offset_px: offset,
         scene: scene.clone(),
     };
     Ok((img, truth))
-}
-
-fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-    let x: f64 = StandardNormal.sample(rng);
-    x
 }
 
 #[cfg(test)]
@@ -601,28 +414,42 @@ mod tests {
     use super::*;
 
     #[test]
-    fn coverage_of_a_half_plane_is_exact() {
-        // Line x + y ≥ 1 over the unit cell: the triangle above it has area 1/2.
-        let p = HalfPlane {
-            a: 1.0,
-            b: 1.0,
-            c: 1.0,
-        };
-        assert!((coverage(0.0, 0.0, 1.0, 1.0, &[p]) - 0.5).abs() < 1e-15);
-        // x ≥ 0.25: three quarters.
-        let p = HalfPlane {
-            a: 1.0,
-            b: 0.0,
-            c: 0.25,
-        };
-        assert!((coverage(0.0, 0.0, 1.0, 1.0, &[p]) - 0.75).abs() < 1e-15);
-        // A band 0.25 ≤ x ≤ 0.5 in a 2 × 1 cell: 0.25/2.
-        let q = HalfPlane {
-            a: -1.0,
-            b: 0.0,
-            c: -0.5,
-        };
-        assert!((coverage(0.0, 0.0, 2.0, 1.0, &[p, q]) - 0.125).abs() < 1e-15);
+    fn interlaced_frames_are_two_progressive_fields() {
+        // The even rows are the scene as given, the odd rows the scene
+        // shifted by the field offset, pixel for pixel (the noise is drawn
+        // in the same order); the truth is the midpoint.
+        let camera = Camera::default();
+        let ruler = RulerSpec::default();
+        let mut scene = RulerScene::centred(&camera);
+        scene.angle_deg = 23.0;
+        scene.seed = 5;
+        let d = [0.31, -0.17];
+        let mut shifted = scene.clone();
+        shifted.intersection_px = [
+            scene.intersection_px[0] + d[0],
+            scene.intersection_px[1] + d[1],
+        ];
+        let mut interlaced = scene.clone();
+        interlaced.interlace = Some(Interlace { field_offset_px: d });
+        let (even, _) = render(&camera, &ruler, &scene).unwrap();
+        let (odd, _) = render(&camera, &ruler, &shifted).unwrap();
+        let (both, truth) = render(&camera, &ruler, &interlaced).unwrap();
+        for (j, row) in both.rows().enumerate() {
+            let field = if j % 2 == 0 { &even } else { &odd };
+            assert!(row.eq(field.rows().nth(j).unwrap()), "row {j}");
+        }
+        let mid = [0, 1].map(|k| scene.intersection_px[k] + 0.5 * d[k]);
+        // The same arithmetic as the renderer's (exact), and the line's
+        // point through µm and back (to rounding).
+        let close = |a: [f64; 2], b: [f64; 2], tol: f64| (0..2).all(|k| (a[k] - b[k]).abs() <= tol);
+        assert!(close(truth.intersection_px, mid, 0.0));
+        assert!(truth.field_offset_px.is_some_and(|t| close(t, d, 0.0)));
+        assert!(close(truth.edge.point_px, mid, 1e-9));
+        // A progressive scene's truth says nothing of fields, in JSON too.
+        let (_, plain) = render(&camera, &ruler, &scene).unwrap();
+        assert_eq!(plain.field_offset_px, None);
+        let json = serde_json::to_string(&plain).unwrap();
+        assert!(!json.contains("field_offset") && !json.contains("interlace"));
     }
 }
 
@@ -735,5 +562,6 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         foreshortening: Foreshortening::default(),
         faded_marks: Vec::new(),
         missing_marks: Vec::new(),
+        interlace: None,
     }
 }
