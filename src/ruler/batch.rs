@@ -229,32 +229,50 @@ fn stem(name: &str) -> &str {
     name.rsplit_once('.').map_or(name, |(s, _)| s)
 }
 
+/// The header of [`results_csv`].
+const HEADER: [&str; 26] = [
+    "frame",
+    "status",
+    "error",
+    "u_px",
+    "v_px",
+    "x_um",
+    "y_um",
+    "sigma_u_px",
+    "sigma_v_px",
+    "mark_angle_deg",
+    "edge_angle_deg",
+    "magnification",
+    "marks",
+    "contrast_dn",
+    "blur_um",
+    "edge_points",
+    "edge_rejected",
+    "edge_rms_um",
+    "mark_points",
+    "mark_rejected",
+    "mark_rms_um",
+    "field_offset_u_px",
+    "field_offset_v_px",
+    "sigma_field_offset_u_px",
+    "sigma_field_offset_v_px",
+    "field_offset_corrected",
+];
+
+/// `x` to 5 decimals, empty when it is not finite (a field offset that
+/// could not be estimated).
+fn finite(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.5}")
+    } else {
+        String::new()
+    }
+}
+
 /// The CSV table of a batch: one row per frame, in order.
 pub fn results_csv(results: &[FrameResult]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record([
-        "frame",
-        "status",
-        "error",
-        "u_px",
-        "v_px",
-        "x_um",
-        "y_um",
-        "sigma_u_px",
-        "sigma_v_px",
-        "mark_angle_deg",
-        "edge_angle_deg",
-        "magnification",
-        "marks",
-        "contrast_dn",
-        "blur_um",
-        "edge_points",
-        "edge_rejected",
-        "edge_rms_um",
-        "mark_points",
-        "mark_rejected",
-        "mark_rms_um",
-    ]);
+    let _ = w.write_record(HEADER);
     for r in results {
         let row: Vec<String> = match &r.outcome {
             Outcome::Ok { measurement: m } => vec![
@@ -279,10 +297,15 @@ pub fn results_csv(results: &[FrameResult]) -> String {
                 m.centre.line.points_used.to_string(),
                 m.centre.line.points_rejected.to_string(),
                 format!("{:.4}", m.centre.line.residual_rms_um),
+                finite(m.field_offset_px[0]),
+                finite(m.field_offset_px[1]),
+                finite(m.field_offset_sigma_px[0]),
+                finite(m.field_offset_sigma_px[1]),
+                m.field_offset_corrected.to_string(),
             ],
             Outcome::Failed { error } => {
                 let mut v = vec![r.frame.clone(), "failed".into(), error.to_string()];
-                v.resize(21, String::new());
+                v.resize(HEADER.len(), String::new());
                 v
             }
         };

@@ -3,6 +3,7 @@
 //! fitted with a robust line.
 
 use super::coarse::{CoarseEdge, CoarseMark};
+use super::fields::{FieldEvidence, evidence};
 use super::line::{LineFit, fit_line};
 use super::profile::{Model, estimate_shape, fit};
 use super::scan::{
@@ -31,6 +32,8 @@ pub(super) struct MeasuredEdge {
     pub points_px: Vec<[f64; 2]>,
     /// The blur σ of the fitted edge model (µm).
     pub blur_um: f64,
+    /// What the edge says about the fields of an interlaced frame.
+    pub field: Option<FieldEvidence>,
 }
 
 /// Measures the edge near the coarse edge `ce`, skipping the scan lines
@@ -55,6 +58,8 @@ pub(super) fn measure_edge(
         stride: 1,
         contrast_dn: contrast,
         max_move_px: MAX_EDGE_MOVE_PX,
+        model,
+        trend: false,
     };
     // No illumination trend for the edge: a trend is even about an edge
     // where the position is odd, so it cannot bias it, while fitting it
@@ -64,6 +69,7 @@ pub(super) fn measure_edge(
     });
     let line = edge_line(&points, t)?;
     Ok(MeasuredEdge {
+        field: evidence(&across, &points, &line),
         line,
         points_px: points.px,
         blur_um: s_edge * across.pix * across.cos,

@@ -5,6 +5,7 @@
 //! direction.
 
 use super::coarse::{self, CoarseEdge, CoarseMark};
+use super::fields::{FieldEvidence, evidence};
 use super::identity::{self, Graduations};
 use super::line::{self, LineFit, LinePoint, fit_line, intersect};
 use super::profile::{Model, estimate_shape, fit};
@@ -199,6 +200,8 @@ pub(super) struct FittedMark {
     points: Vec<LinePoint>,
     /// The bar model used.
     model: Model,
+    /// What the mark says about the fields of an interlaced frame.
+    pub field: Option<FieldEvidence>,
 }
 
 /// Measures the coarse marks, the centre mark first, numbered from it: the
@@ -405,10 +408,13 @@ fn measure_mark(
         stride,
         contrast_dn: scene.contrast,
         max_move_px: MAX_MARK_MOVE_HALF_WIDTHS * h,
+        model,
+        trend: true,
     };
     let points = fit_bars(&across, &candidates, &limits, model);
     let (fit, p) = mark_line(scene, &points, stride)?;
     Ok(FittedMark {
+        field: evidence(&across, &points, &fit),
         mark: MarkMeasurement {
             k: 0,
             intersection_um: p,

@@ -14,6 +14,7 @@
 pub mod batch;
 pub mod coarse;
 mod edge;
+mod fields;
 mod identity;
 pub mod line;
 mod mark;
@@ -27,6 +28,7 @@ use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
 use crate::optics::{Camera, RulerSpec};
+use fields::FieldOffset;
 use line::{LineFit, intersect};
 use mark::MarkScene;
 use scan::Scan;
@@ -175,6 +177,17 @@ pub struct FrameMeasurement {
     /// Unit direction of the edge (µm coordinates) along which the marks'
     /// numbers `k` grow; the ruler lies on its +90° side.
     pub along_um: [f64; 2],
+    /// Field offset of an interlaced frame: where the odd rows (field 2)
+    /// see the ruler minus where the even rows (field 1) see it, along u
+    /// and v (px); about zero for a progressive frame, NaN when it could
+    /// not be estimated (null in JSON). The intersection is the midpoint
+    /// between the fields.
+    pub field_offset_px: [f64; 2],
+    /// 1σ of the field offset along u and v (px); NaN with it.
+    pub field_offset_sigma_px: [f64; 2],
+    /// Whether the field offset was taken out of the fits (significant
+    /// beyond 5σ, or given); otherwise the fields were fitted as one.
+    pub field_offset_corrected: bool,
 }
 
 /// Below this spread of grey levels (DN, 1st to 99th percentile) a frame is
@@ -210,7 +223,9 @@ fn too_many_rejected(fit: &LineFit) -> bool {
     fit.points_rejected * kept > fit.points_used * rejected
 }
 
-/// Measures one frame.
+/// Measures one frame. The field offset of an interlaced frame is
+/// estimated and reported on every frame, and taken out of the fits when
+/// it is significant (docs/MEASUREMENT.md, step 9).
 ///
 /// # Example
 ///
@@ -238,6 +253,38 @@ pub fn measure(
     camera: &Camera,
     ruler: &RulerSpec,
 ) -> Result<FrameMeasurement, FrameError> {
+    measure_frame(img, camera, ruler, None)
+}
+
+/// Measures one frame of an interlaced camera whose field offset is known
+/// (`field_offset_px`: odd rows minus even rows, px; from another
+/// measurement of the same motion, say): it is taken out of the fits
+/// without estimating it first. The offset reported is the one given plus
+/// what the frame still shows, with the σ of the latter (NaN when the
+/// frame shows nothing).
+pub fn measure_with_field_offset(
+    img: &GrayImage,
+    camera: &Camera,
+    ruler: &RulerSpec,
+    field_offset_px: [f64; 2],
+) -> Result<FrameMeasurement, FrameError> {
+    if !field_offset_px.iter().all(|x| x.is_finite()) {
+        return Err(FrameError::Setup(format!(
+            "field offset {field_offset_px:?} px must be finite"
+        )));
+    }
+    measure_frame(img, camera, ruler, Some(field_offset_px))
+}
+
+/// [`measure`], with the field offset (px) taken out when it is `known`;
+/// otherwise it is estimated on every frame, and taken out of the fits
+/// (which are then repeated) when it is significant.
+fn measure_frame(
+    img: &GrayImage,
+    camera: &Camera,
+    ruler: &RulerSpec,
+    known: Option<[f64; 2]>,
+) -> Result<FrameMeasurement, FrameError> {
     check_frame(img, camera, ruler)?;
     let lv = frame_levels(img)?;
     let ce = coarse_edge(img, camera, &lv)?;
@@ -245,7 +292,6 @@ pub fn measure(
     // beside it, as dark, or brighter.
     let inside = coarse::EdgeProfile::inside(img, camera, &ce);
     let rl = coarse::ruler_levels(img, camera, &ce, &inside, &lv);
-    let contrast = rl.edge_contrast();
     let coarse_marks = coarse::marks(ruler, &inside, &rl);
     if coarse_marks.is_empty() {
         return Err(FrameError::NoMarks(
@@ -253,13 +299,98 @@ pub fn measure(
         ));
     }
     let [pw, ph] = camera.pixel_um();
-    let scan = Scan { img, pw, ph };
+    let coarse = Coarse {
+        camera,
+        ruler,
+        ce: &ce,
+        rl: &rl,
+        marks: &coarse_marks,
+    };
+    let scan = Scan {
+        img,
+        pw,
+        ph,
+        field_offset_um: [0.0; 2],
+    };
+    // The offset taken out: the one known, or the one the frame shows when
+    // it is significant.
+    let out = match known {
+        Some(d) => FieldOffset {
+            offset_um: [d[0] * pw, d[1] * ph],
+            cov_um2: [[f64::NAN; 2]; 2],
+        },
+        None => {
+            let (m, field) = fine(&scan, &coarse)?;
+            match field.filter(FieldOffset::significant) {
+                Some(f) => f,
+                None => return Ok(with_field(m, field, camera)),
+            }
+        }
+    };
+    let corrected = Scan {
+        field_offset_um: out.offset_um,
+        ..scan
+    };
+    let (mut m, residual) = fine(&corrected, &coarse)?;
+    m.field_offset_corrected = true;
+    // What is left after the correction is the error of what was taken out.
+    Ok(with_field(
+        m,
+        Some(residual.map_or(out, |r| out.plus(&r))),
+        camera,
+    ))
+}
+
+/// `m` with the field offset `field` (NaN when none) in px.
+fn with_field(
+    mut m: FrameMeasurement,
+    field: Option<FieldOffset>,
+    camera: &Camera,
+) -> FrameMeasurement {
+    let [pw, ph] = camera.pixel_um();
+    if let Some(f) = field {
+        let c = f.cov_um2;
+        m.field_offset_px = [f.offset_um[0] / pw, f.offset_um[1] / ph];
+        m.field_offset_sigma_px = [c[0][0].sqrt() / pw, c[1][1].sqrt() / ph];
+    }
+    m
+}
+
+/// What the coarse steps found.
+struct Coarse<'a> {
+    camera: &'a Camera,
+    ruler: &'a RulerSpec,
+    ce: &'a coarse::CoarseEdge,
+    rl: &'a coarse::RulerLevels,
+    marks: &'a [coarse::CoarseMark],
+}
+
+/// The sub-pixel steps on `scan`: edge, marks, the centre mark's
+/// intersection, the magnification; and what the features say about the
+/// fields of an interlaced frame (the offset left in `scan`'s samples).
+fn fine(
+    scan: &Scan<'_>,
+    coarse: &Coarse<'_>,
+) -> Result<(FrameMeasurement, Option<FieldOffset>), FrameError> {
+    let Coarse {
+        camera,
+        ruler,
+        ce,
+        rl,
+        marks: coarse_marks,
+    } = *coarse;
+    let (pw, ph) = (scan.pw, scan.ph);
+    let contrast = rl.edge_contrast();
     let width_um = ruler.mark_width_mm * 1000.0;
-    let edge = edge::measure_edge(&scan, &ce, &coarse_marks, width_um, contrast)?;
-    let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, &rl);
+    let edge = edge::measure_edge(scan, ce, coarse_marks, width_um, contrast)?;
+    let scene = MarkScene::new(scan, &edge.line, ce, width_um, rl);
     let pitch = ruler.pitch_mm * 1000.0;
-    let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, &ce, &coarse_marks, pitch)?;
-    mark::refit_parallel(&mut marks, &edge.line, &scan);
+    let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, ce, coarse_marks, pitch)?;
+    mark::refit_parallel(&mut marks, &edge.line, scan);
+    let evidence: Vec<_> = std::iter::once(edge.field)
+        .chain(marks.iter().map(|m| m.field))
+        .flatten()
+        .collect();
     // The centre mark was measured first.
     let centre = marks.remove(0);
     mark::check_centre(&scene, &centre.mark, grid_spacing_um)?;
@@ -271,7 +402,7 @@ pub fn measure(
     all.sort_by_key(|m| m.k);
     let along_um = scene.t;
     let (magnification, spacing_um) = magnification(&all, along_um, camera, pitch);
-    Ok(FrameMeasurement {
+    let m = FrameMeasurement {
         edge: edge.line,
         edge_points_px: edge.points_px,
         centre: centre.mark,
@@ -286,7 +417,11 @@ pub fn measure(
         contrast_dn: contrast,
         blur_um: edge.blur_um,
         along_um,
-    })
+        field_offset_px: [f64::NAN; 2],
+        field_offset_sigma_px: [f64::NAN; 2],
+        field_offset_corrected: false,
+    };
+    Ok((m, fields::combine(&evidence)))
 }
 
 /// Checks the descriptions and the frame's size.

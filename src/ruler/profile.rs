@@ -147,6 +147,10 @@ pub struct ScanLine {
     pub x: Vec<f64>,
     /// Values (DN).
     pub y: Vec<f64>,
+    /// Per sample: from an odd image row, the second field of an
+    /// interlaced frame. Empty for samples at their pixels' centres
+    /// (x = j + ½ of row j), whose row is ⌊x⌋.
+    pub odd: Vec<bool>,
 }
 
 /// A fitted position on one scan line.
@@ -449,6 +453,101 @@ fn solve3(m: &[f64; 6], v: &[f64; 3]) -> Option<[f64; 3]> {
     ])
 }
 
+/// The two fields' positions on one scan line that samples both (an image
+/// column of an interlaced frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldStep {
+    /// Odd-row position minus even-row position (px along the scan).
+    pub shift_px: f64,
+    /// Its standard deviation (px).
+    pub sigma_px: f64,
+}
+
+/// Fewest samples of each field a field step accepts: with the levels
+/// shared, a few samples of a field fix its position.
+const MIN_FIELD_SAMPLES: usize = 3;
+
+/// The odd rows' position minus the even rows' on `line` (px): one
+/// Gauss–Newton step from the converged fit `f` of `model` (with the
+/// illumination trend when `with_trend`, as it was fitted) with one more
+/// unknown δ, the odd rows' samples at the fitted position + δ/2 and the
+/// even rows' at − δ/2. The levels, the trend and the midpoint move with
+/// δ, so δ is what the data say beyond them; its σ is from the residuals
+/// after the step. `None` with too few samples of a field, or when the
+/// system is singular.
+pub fn field_step(
+    line: &ScanLine,
+    model: Model,
+    f: &ScanFit,
+    with_trend: bool,
+) -> Option<FieldStep> {
+    let n = line.x.len();
+    let unknowns = if with_trend { 5 } else { 4 };
+    let odd_at = |k: usize| {
+        line.odd
+            .get(k)
+            .copied()
+            .unwrap_or_else(|| (line.x[k] as usize) % 2 == 1)
+    };
+    let n_odd = (0..n).filter(|&k| odd_at(k)).count();
+    if !(line.odd.is_empty() || line.odd.len() == n)
+        || n <= unknowns + 1
+        || n_odd < MIN_FIELD_SAMPLES
+        || n - n_odd < MIN_FIELD_SAMPLES
+    {
+        return None;
+    }
+    let pm = Prepared::new(model);
+    let (a, b, c, g) = (f.level_dn, f.contrast_dn, f.position_px, f.trend_per_px);
+    // JᵀJ's upper triangle and Jᵀr of (a, b, c, g, δ), by hand: one pass
+    // over the samples per line.
+    let mut m = [0.0; 15];
+    let mut v = [0.0; 5];
+    let mut ss = 0.0;
+    for (k, (&x, &y)) in line.x.iter().zip(&line.y).enumerate() {
+        let odd = odd_at(k);
+        let (value, d) = pm.eval(x - c, a, b, g);
+        let r = y - value;
+        // d(model)/dδ: half the position's derivative, of either sign.
+        let half = if odd { 0.5 } else { -0.5 };
+        let trend = if with_trend { d[3] } else { 0.0 };
+        let j = [d[0], d[1], d[2], trend, half * d[2]];
+        let mut e = 0;
+        for p in 0..5 {
+            v[p] += j[p] * r;
+            for q in p..5 {
+                m[e] += j[p] * j[q];
+                e += 1;
+            }
+        }
+        ss += r * r;
+    }
+    let mut jtj = SMatrix::<f64, 5, 5>::zeros();
+    let mut e = 0;
+    for p in 0..5 {
+        for q in p..5 {
+            jtj[(p, q)] = m[e];
+            jtj[(q, p)] = m[e];
+            e += 1;
+        }
+    }
+    let jtr = SVector::<f64, 5>::from(v);
+    if !with_trend {
+        // The trend is held at its value: no unknown there.
+        jtj[(3, 3)] = 1.0;
+    }
+    let chol = jtj.cholesky()?;
+    let step = chol.solve(&jtr);
+    let var = (ss - jtr.dot(&step)).max(0.0) / (n - unknowns) as f64;
+    // (JᵀJ)⁻¹ at (δ, δ): δ is the last unknown, so 1/L₄₄².
+    let l44 = chol.l_dirty()[(4, 4)];
+    let cov = 1.0 / (l44 * l44);
+    (step[4].is_finite() && cov > 0.0).then(|| FieldStep {
+        shift_px: step[4],
+        sigma_px: (var * cov).sqrt(),
+    })
+}
+
 /// Estimates the blur (and for a bar the half-width) of a feature along the
 /// scan axis: a full fit of (a, b, c, s[, h]) on each line, medians over the
 /// lines. `guess` supplies the starting model; returns the refined model.
@@ -588,7 +687,53 @@ mod tests {
     fn sampled(model: Model, c: f64, a: f64, b: f64) -> ScanLine {
         let x: Vec<f64> = (0..30).map(|i| i as f64 + 0.5).collect();
         let y = x.iter().map(|&x| model.eval(x, a, b, c, 0.0).0).collect();
-        ScanLine { x, y }
+        ScanLine {
+            x,
+            y,
+            odd: Vec::new(),
+        }
+    }
+
+    /// `model` sampled at x = j + ½ (j = 0..30), the odd rows' samples
+    /// from it at `c + δ/2`, the even rows' at `c − δ/2`.
+    fn two_fields(model: Model, c: f64, delta: f64, g: f64) -> ScanLine {
+        let x: Vec<f64> = (0..30).map(|j| j as f64 + 0.5).collect();
+        let odd: Vec<bool> = (0..30).map(|j| j % 2 == 1).collect();
+        let y = x
+            .iter()
+            .zip(&odd)
+            .map(|(&x, &o)| {
+                let at = if o { c + 0.5 * delta } else { c - 0.5 * delta };
+                model.eval(x, 150.0, 100.0, at, g).0
+            })
+            .collect();
+        ScanLine { x, y, odd }
+    }
+
+    #[test]
+    fn field_step_finds_the_fields_positions() {
+        // One Gauss–Newton step from δ = 0, with the levels and the
+        // midpoint free: its error is of second order in δ (measured 3e-5
+        // px at δ = 0.03 px); bound 1e-4 px.
+        let edge = Model::Edge { s: 1.2 };
+        let bar = Model::Bar { s: 1.1, h: 5.5 };
+        for (model, trend, g) in [(edge, false, 0.0), (bar, true, 0.004)] {
+            for delta in [0.03, -0.03, 0.0] {
+                let line = two_fields(model, 14.63, delta, g);
+                let f = fit(&line, model, 14.0, None, trend).unwrap();
+                let step = field_step(&line, model, &f, trend).unwrap();
+                assert!(
+                    (step.shift_px - delta).abs() < 1e-4,
+                    "{model:?}: {} for {delta}",
+                    step.shift_px
+                );
+            }
+        }
+        // Samples from one field only (a row) say nothing about the other.
+        let mut row = two_fields(edge, 14.63, 0.0, 0.0);
+        row.odd.iter_mut().for_each(|o| *o = false);
+        let f = fit(&row, edge, 14.0, None, false).unwrap();
+        assert_eq!(field_step(&row, edge, &f, false), None);
     }
 
     #[test]

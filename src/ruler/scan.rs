@@ -6,7 +6,7 @@
 use image::GrayImage;
 
 use super::line::LinePoint;
-use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
+use super::profile::{FieldStep, MIN_SAMPLES, Model, ScanFit, ScanLine, field_step};
 
 /// Floor of |cos| (scan axis against the feature's normal) when a window is
 /// stretched along the scan: a guard only, since the scan runs along the
@@ -45,6 +45,13 @@ pub(super) const MIN_FIT_REACH_PX: f64 = 5.0;
 /// not lead the next fit astray.
 const MAX_START_SHIFT_PX: f64 = 2.0;
 
+/// Every this-many-th fitted column also gives the fields' positions
+/// (`profile::field_step`, an extra pass over its samples): on every
+/// second one the field estimate adds 6.4 % to a progressive frame's
+/// instructions (docs/PERFORMANCE.md, 10 % allowed), and the offset's σ is
+/// still about 0.007 px (tests/ruler_interlace.rs).
+const FIELD_STEP_STRIDE: usize = 2;
+
 /// A line fit must find at least this fraction of the frame's contrast:
 /// dust, a scratch or a mark's end gives a weak or partial profile.
 const MIN_CONTRAST_FRACTION: f64 = 0.3;
@@ -66,6 +73,11 @@ pub(super) struct Scan<'a> {
     pub img: &'a GrayImage,
     pub pw: f64,
     pub ph: f64,
+    /// The interlaced frame's field offset taken out of the samples (µm,
+    /// odd rows minus even rows; zero for none): every sample is moved to
+    /// the midpoint between the fields, the odd rows' by −½ of it, the even
+    /// rows' by +½.
+    pub field_offset_um: [f64; 2],
 }
 
 impl Scan<'_> {
@@ -147,11 +159,18 @@ fn across(n: [f64; 2]) -> ScanAxis {
 }
 
 /// Points fitted on the scan lines: in µm with their σ (for the line fit)
-/// and in px (for the overlay).
+/// and in px (for the overlay), and per point what it says about the
+/// fields of an interlaced frame.
 #[derive(Default)]
 pub(super) struct Points {
     pub um: Vec<LinePoint>,
     pub px: Vec<[f64; 2]>,
+    /// Per point: its scan line is an odd image row (row scans: a whole
+    /// line is one field).
+    pub odd: Vec<bool>,
+    /// Per point: the odd rows' position minus the even rows' on its scan
+    /// line (column scans, whose lines sample both fields).
+    pub steps: Vec<Option<FieldStep>>,
 }
 
 /// Limits of one feature's per-line fits.
@@ -164,12 +183,24 @@ pub(super) struct LineFits {
     pub contrast_dn: f64,
     /// Farthest a fit may end from its window's centre (px).
     pub max_move_px: f64,
+    /// The model the lines are fitted with: the fields' positions on a
+    /// column are estimated with it.
+    pub model: Model,
+    /// Whether the fits include the illumination trend.
+    pub trend: bool,
 }
 
 /// The scan lines across one straight feature.
 pub(super) struct Across<'a> {
     scan: &'a Scan<'a>,
-    axis: ScanAxis,
+    pub axis: ScanAxis,
+    /// The feature's unit normal (µm).
+    pub normal: [f64; 2],
+    /// The normal's component along the scan axis (signed).
+    pub dot: f64,
+    /// Where the field offset taken out ([`Scan::field_offset_um`]) moves
+    /// the feature's crossing on a scan line (px along the scan).
+    field_shift_px: f64,
     /// Pixel size along the scan axis (µm).
     pub pix: f64,
     /// |cos| of the angle between the scan axis and the feature's normal.
@@ -189,9 +220,19 @@ impl<'a> Across<'a> {
         let axis = across(normal);
         let (pix, e) = scan.axis(axis);
         let dot = normal[0] * e[0] + normal[1] * e[1];
+        let d = scan.field_offset_um;
+        let moved = normal[0] * d[0] + normal[1] * d[1];
         Across {
             scan,
             axis,
+            normal,
+            dot,
+            // Zero without a field offset; |dot| ≥ 1/√2 (`across`).
+            field_shift_px: if moved == 0.0 {
+                0.0
+            } else {
+                moved / (dot * pix)
+            },
             pix,
             cos: dot.abs(),
             sin: (along[0] * e[0] + along[1] * e[1]).abs(),
@@ -231,18 +272,47 @@ impl<'a> Across<'a> {
     }
 
     /// The samples of line `i` within `half` of `centre` (px), negated
-    /// where the feature falls along the scan.
+    /// where the feature falls along the scan, and moved to the midpoint
+    /// between the fields when a field offset is taken out (a column's
+    /// samples then marked with their field).
     pub fn window(&self, i: usize, centre: f64, half: f64, out: &mut ScanLine) -> bool {
-        if !self
-            .scan
-            .take(self.axis, i, centre - half, centre + half, out)
-        {
+        // A row is one field: its window is taken where the row's samples
+        // will lie symmetric about `centre` once moved.
+        let row_move = match self.axis {
+            ScanAxis::Rows => self.field_move_px(i % 2 == 1),
+            ScanAxis::Columns => 0.0,
+        };
+        let (a, b) = (centre - half - row_move, centre + half - row_move);
+        if !self.scan.take(self.axis, i, a, b, out) {
             return false;
         }
         if self.negate {
             out.y.iter_mut().for_each(|y| *y = -*y);
         }
+        out.odd.clear();
+        match self.axis {
+            // Sample k of a column lies in row ⌊x⌋ before it is moved: its
+            // field is only kept when the samples are moved.
+            ScanAxis::Columns if self.field_shift_px != 0.0 => {
+                out.odd.extend(out.x.iter().map(|&x| (x as usize) % 2 == 1));
+                for (x, &odd) in out.x.iter_mut().zip(&out.odd) {
+                    *x += self.field_move_px(odd);
+                }
+            }
+            ScanAxis::Rows if row_move != 0.0 => out.x.iter_mut().for_each(|x| *x += row_move),
+            _ => {}
+        }
         true
+    }
+
+    /// How far a sample of the odd or even field moves to the midpoint
+    /// between the fields (px along the scan).
+    fn field_move_px(&self, odd: bool) -> f64 {
+        if odd {
+            -0.5 * self.field_shift_px
+        } else {
+            0.5 * self.field_shift_px
+        }
     }
 
     /// Windows of half-width `half` on about [`SHAPE_LINES`] candidates
@@ -288,6 +358,14 @@ impl<'a> Across<'a> {
             {
                 prev = Some((coarse_c, f));
                 self.record(i, &f, &mut points);
+                // A column samples both fields: their positions on it.
+                let step =
+                    self.axis == ScanAxis::Columns && points.steps.len() % FIELD_STEP_STRIDE == 0;
+                points.steps.push(
+                    step.then(|| field_step(&line, limits.model, &f, limits.trend))
+                        .flatten(),
+                );
+                points.odd.push(self.axis == ScanAxis::Rows && i % 2 == 1);
             }
         }
         points
