@@ -255,7 +255,22 @@ pub const CSV_COLUMNS: &[&str] = &[
     "mark_rejected",
     "mark_rms_um",
     "clipped_fraction",
+    "field_offset_u_px",
+    "field_offset_v_px",
+    "sigma_field_offset_u_px",
+    "sigma_field_offset_v_px",
+    "field_offset_corrected",
 ];
+
+/// `x` to 5 decimals, empty when it is not finite (a field offset that
+/// could not be estimated).
+fn finite(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.5}")
+    } else {
+        String::new()
+    }
+}
 
 /// The CSV table of a batch: one row per frame, in order.
 pub fn results_csv(results: &[FrameResult]) -> String {
@@ -286,6 +301,11 @@ pub fn results_csv(results: &[FrameResult]) -> String {
                 m.centre.line.points_rejected.to_string(),
                 format!("{:.4}", m.centre.line.residual_rms_um),
                 format!("{:.4}", m.clipped_fraction),
+                finite(m.field_offset_px[0]),
+                finite(m.field_offset_px[1]),
+                finite(m.field_offset_sigma_px[0]),
+                finite(m.field_offset_sigma_px[1]),
+                m.field_offset_corrected.to_string(),
             ],
             Outcome::Failed { error } => {
                 let mut v = vec![r.frame.clone(), "failed".into(), error.to_string()];

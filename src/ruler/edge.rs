@@ -3,6 +3,7 @@
 //! fitted with a robust line.
 
 use super::coarse::{CoarseEdge, CoarseMark};
+use super::fields::{FieldEvidence, evidence};
 use super::line::{LineFit, fit_line};
 use super::profile::{Model, estimate_shape, fit};
 use super::scan::{
@@ -38,6 +39,8 @@ pub(super) struct MeasuredEdge {
     pub blur_um: f64,
     /// Fraction of its scan lines lost to clipped pixels.
     pub clipped_fraction: f64,
+    /// What the edge says about the fields of an interlaced frame.
+    pub field: Option<FieldEvidence>,
 }
 
 /// Measures the edge near the coarse edge `ce`, skipping the scan lines
@@ -62,6 +65,8 @@ pub(super) fn measure_edge(
         stride: 1,
         contrast_dn: contrast,
         max_move_px: MAX_EDGE_MOVE_PX,
+        model,
+        trend: false,
     };
     // No illumination trend for the edge: a trend is even about an edge
     // where the position is odd, so it cannot bias it, while fitting it
@@ -79,6 +84,7 @@ pub(super) fn measure_edge(
     points.check()?;
     let line = edge_line(&points, t)?;
     Ok(MeasuredEdge {
+        field: evidence(&across, &points, &line),
         line,
         points_px: points.px,
         samples: points.image,

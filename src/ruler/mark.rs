@@ -5,6 +5,7 @@
 //! direction.
 
 use super::coarse::{self, CoarseEdge, CoarseMark};
+use super::fields::{FieldEvidence, evidence};
 use super::identity::{self, Graduations};
 use super::line::{self, LineFit, LinePoint, fit_line, intersect};
 use super::profile::{Model, estimate_shape, fit};
@@ -219,6 +220,8 @@ pub(super) struct FittedMark {
     model: Model,
     /// Fraction of its scan lines lost to clipped pixels.
     pub clipped_fraction: f64,
+    /// What the mark says about the fields of an interlaced frame.
+    pub field: Option<FieldEvidence>,
 }
 
 /// Measures the coarse marks, the centre mark first, numbered from it: the
@@ -436,11 +439,14 @@ fn measure_mark(
         stride,
         contrast_dn: scene.contrast,
         max_move_px: MAX_MARK_MOVE_HALF_WIDTHS * h,
+        model,
+        trend: true,
     };
     let points = fit_bars(&across, &candidates, &limits, model);
     let (fit, p) = mark_line(scene, &points, stride)?;
     let clipped_fraction = points.clipped_fraction();
     Ok(FittedMark {
+        field: evidence(&across, &points, &fit),
         mark: MarkMeasurement {
             k: 0,
             intersection_um: p,

@@ -15,6 +15,7 @@ pub mod batch;
 pub mod calibrate;
 pub mod coarse;
 mod edge;
+mod fields;
 pub mod findings;
 pub mod frame;
 mod identity;
@@ -33,6 +34,7 @@ pub use findings::Findings;
 pub use frame::Frame;
 
 use crate::optics::{Camera, RulerSpec};
+use fields::FieldOffset;
 use line::{LineFit, intersect};
 use mark::MarkScene;
 pub use scan::ImagePoint;
@@ -242,6 +244,17 @@ pub struct FrameMeasurement {
     /// [`frame::CLIP_GUARD_PX`] of one).
     #[serde(default)]
     pub clipped_fraction: f64,
+    /// Field offset of an interlaced frame: where the odd rows (field 2)
+    /// see the ruler minus where the even rows (field 1) see it, along u
+    /// and v (px); about zero for a progressive frame, NaN when it could
+    /// not be estimated (null in JSON). The intersection is the midpoint
+    /// between the fields.
+    pub field_offset_px: [f64; 2],
+    /// 1σ of the field offset along u and v (px); NaN with it.
+    pub field_offset_sigma_px: [f64; 2],
+    /// Whether the field offset was taken out of the fits (significant
+    /// beyond 5σ, or given); otherwise the fields were fitted as one.
+    pub field_offset_corrected: bool,
 }
 
 /// Below this spread of grey levels (DN, 1st to 99th percentile) a frame is
@@ -289,7 +302,9 @@ fn too_many_rejected(fit: &LineFit) -> bool {
     fit.points_rejected * kept > fit.points_used * rejected
 }
 
-/// Measures one frame.
+/// Measures one frame. The field offset of an interlaced frame is
+/// estimated and reported on every frame, and taken out of the fits when
+/// it is significant (docs/MEASUREMENT.md, step 9).
 ///
 /// # Example
 ///
@@ -337,6 +352,40 @@ pub fn measure_traced(
     ruler: &RulerSpec,
     found: &mut Findings,
 ) -> Result<FrameMeasurement, FrameError> {
+    measure_fields(img, camera, ruler, None, found)
+}
+
+/// Measures one frame of an interlaced camera whose field offset is known
+/// (`field_offset_px`: odd rows minus even rows, px; from another
+/// measurement of the same motion, say): it is taken out of the fits
+/// without estimating it first. The offset reported is the one given plus
+/// what the frame still shows, with the σ of the latter (NaN when the
+/// frame shows nothing).
+pub fn measure_with_field_offset(
+    img: &Frame,
+    camera: &Camera,
+    ruler: &RulerSpec,
+    field_offset_px: [f64; 2],
+) -> Result<FrameMeasurement, FrameError> {
+    if !field_offset_px.iter().all(|x| x.is_finite()) {
+        return Err(FrameError::Setup(format!(
+            "field offset {field_offset_px:?} px must be finite"
+        )));
+    }
+    let mut found = Findings::default();
+    measure_fields(img, camera, ruler, Some(field_offset_px), &mut found)
+}
+
+/// [`measure_traced`], with the field offset (px) taken out when it is
+/// `known`; otherwise it is estimated on every frame, and taken out of the
+/// fits (which are then repeated) when it is significant.
+fn measure_fields(
+    img: &Frame,
+    camera: &Camera,
+    ruler: &RulerSpec,
+    known: Option<[f64; 2]>,
+    found: &mut Findings,
+) -> Result<FrameMeasurement, FrameError> {
     check_frame(img, camera, ruler)?;
     let lv = frame_levels(img)?;
     let ce = coarse_edge(img, camera, &lv)?;
@@ -346,7 +395,6 @@ pub fn measure_traced(
     // beside it, as dark, or brighter.
     let inside = coarse::EdgeProfile::inside(img, camera, &ce);
     let rl = coarse::ruler_levels(img, camera, &ce, &inside, &lv);
-    let contrast = rl.edge_contrast();
     let coarse_marks = coarse::marks(ruler, &inside, &rl);
     found.coarse_marks(&ce, &coarse_marks, camera, pitch);
     if coarse_marks.is_empty() {
@@ -355,18 +403,102 @@ pub fn measure_traced(
         ));
     }
     let [pw, ph] = camera.pixel_um();
+    let coarse = Coarse {
+        camera,
+        ruler,
+        ce: &ce,
+        rl: &rl,
+        marks: &coarse_marks,
+    };
     let scan = Scan {
         img,
         pw,
         ph,
         distortion: camera.distortion.as_ref(),
+        field_offset_um: [0.0; 2],
     };
+    // The offset taken out: the one known, or the one the frame shows when
+    // it is significant.
+    let out = match known {
+        Some(d) => FieldOffset {
+            offset_um: [d[0] * pw, d[1] * ph],
+            cov_um2: [[f64::NAN; 2]; 2],
+        },
+        None => {
+            let (m, field) = fine(&scan, &coarse, found)?;
+            match field.filter(FieldOffset::significant) {
+                Some(f) => f,
+                None => return Ok(with_field(m, field, camera)),
+            }
+        }
+    };
+    let corrected = Scan {
+        field_offset_um: out.offset_um,
+        ..scan
+    };
+    let (mut m, residual) = fine(&corrected, &coarse, found)?;
+    m.field_offset_corrected = true;
+    // What is left after the correction is the error of what was taken out.
+    Ok(with_field(
+        m,
+        Some(residual.map_or(out, |r| out.plus(&r))),
+        camera,
+    ))
+}
+
+/// `m` with the field offset `field` (NaN when none) in px.
+fn with_field(
+    mut m: FrameMeasurement,
+    field: Option<FieldOffset>,
+    camera: &Camera,
+) -> FrameMeasurement {
+    let [pw, ph] = camera.pixel_um();
+    if let Some(f) = field {
+        let c = f.cov_um2;
+        m.field_offset_px = [f.offset_um[0] / pw, f.offset_um[1] / ph];
+        m.field_offset_sigma_px = [c[0][0].sqrt() / pw, c[1][1].sqrt() / ph];
+    }
+    m
+}
+
+/// What the coarse steps found.
+struct Coarse<'a> {
+    camera: &'a Camera,
+    ruler: &'a RulerSpec,
+    ce: &'a coarse::CoarseEdge,
+    rl: &'a coarse::RulerLevels,
+    marks: &'a [coarse::CoarseMark],
+}
+
+/// The sub-pixel steps on `scan`: edge, marks, the centre mark's
+/// intersection, the magnification; and what the features say about the
+/// fields of an interlaced frame (the offset left in `scan`'s samples).
+/// The fitted edge goes into `found`.
+fn fine(
+    scan: &Scan<'_>,
+    coarse: &Coarse<'_>,
+    found: &mut Findings,
+) -> Result<(FrameMeasurement, Option<FieldOffset>), FrameError> {
+    let Coarse {
+        camera,
+        ruler,
+        ce,
+        rl,
+        marks: coarse_marks,
+    } = *coarse;
+    let (pw, ph) = (scan.pw, scan.ph);
+    let contrast = rl.edge_contrast();
     let width_um = ruler.mark_width_mm * 1000.0;
-    let edge = edge::measure_edge(&scan, &ce, &coarse_marks, width_um, contrast)?;
+    let edge = edge::measure_edge(scan, ce, coarse_marks, width_um, contrast)?;
     found.edge = Some(edge.line.clone());
-    let scene = MarkScene::new(&scan, &edge.line, &ce, width_um, &rl);
-    let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, &ce, &coarse_marks, pitch)?;
-    mark::refit_parallel(&mut marks, &edge.line, &scan);
+    let scene = MarkScene::new(scan, &edge.line, ce, width_um, rl);
+    let pitch = ruler.pitch_mm * 1000.0;
+    let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, ce, coarse_marks, pitch)?;
+    mark::refit_parallel(&mut marks, &edge.line, scan);
+    let evidence: Vec<_> = std::iter::once(edge.field)
+        .chain(marks.iter().map(|m| m.field))
+        .flatten()
+        .collect();
     // The centre mark was measured first.
     let centre = marks.remove(0);
     mark::check_centre(&scene, &centre.mark, grid_spacing_um)?;
@@ -381,7 +513,7 @@ pub fn measure_traced(
     let along_um = scene.t;
     let (magnification, spacing_um) = magnification(&all, along_um, camera, pitch);
     let clipped_fraction = 0.5 * (edge.clipped_fraction + centre.clipped_fraction);
-    Ok(FrameMeasurement {
+    let m = FrameMeasurement {
         edge: edge.line,
         edge_points_px: edge.points_px,
         edge_samples: edge.samples,
@@ -398,7 +530,11 @@ pub fn measure_traced(
         blur_um: edge.blur_um,
         along_um,
         clipped_fraction,
-    })
+        field_offset_px: [f64::NAN; 2],
+        field_offset_sigma_px: [f64::NAN; 2],
+        field_offset_corrected: false,
+    };
+    Ok((m, fields::combine(&evidence)))
 }
 
 /// Checks the descriptions and the frame's size.

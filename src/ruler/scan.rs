@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::frame::{FULL_SCALE_DN, Frame};
 use super::line::LinePoint;
-use super::profile::{MIN_SAMPLES, ScanFit, ScanLine};
+use super::profile::{FieldStep, MIN_SAMPLES, Model, ScanFit, ScanLine, field_step};
 use crate::optics::{Distortion, NotConverged};
 
 /// Floor of |cos| (scan axis against the feature's normal) when a window is
@@ -47,6 +47,13 @@ pub(super) const MIN_FIT_REACH_PX: f64 = 5.0;
 /// not lead the next fit astray.
 const MAX_START_SHIFT_PX: f64 = 2.0;
 
+/// Every this-many-th fitted column also gives the fields' positions
+/// (`profile::field_step`, an extra pass over its samples): on every
+/// second one the field estimate adds 6.4 % to a progressive frame's
+/// instructions (docs/PERFORMANCE.md, 10 % allowed), and the offset's σ is
+/// still about 0.007 px (tests/ruler_interlace.rs).
+const FIELD_STEP_STRIDE: usize = 2;
+
 /// A line fit must find at least this fraction of the frame's contrast:
 /// dust, a scratch or a mark's end gives a weak or partial profile.
 const MIN_CONTRAST_FRACTION: f64 = 0.3;
@@ -76,6 +83,11 @@ pub(super) struct Scan<'a> {
     pub pw: f64,
     pub ph: f64,
     pub distortion: Option<&'a Distortion>,
+    /// The interlaced frame's field offset taken out of the samples (µm,
+    /// odd rows minus even rows; zero for none): every sample is moved to
+    /// the midpoint between the fields, the odd rows' by −½ of it, the even
+    /// rows' by +½.
+    pub field_offset_um: [f64; 2],
 }
 
 impl Scan<'_> {
@@ -222,8 +234,9 @@ impl ImagePoint {
 }
 
 /// Points fitted on the scan lines: in µm (ideal, undistorted) with their
-/// σ (for the line fit), in image px (for the overlay) and as the image
-/// shows them with their σ along the scan.
+/// σ (for the line fit), in image px (for the overlay), as the image shows
+/// them with their σ along the scan, and per point what it says about the
+/// fields of an interlaced frame.
 #[derive(Default)]
 pub(super) struct Points {
     pub um: Vec<LinePoint>,
@@ -234,6 +247,12 @@ pub(super) struct Points {
     /// Lines tried, and of those lost to clipped pixels.
     pub tried: usize,
     pub clipped: usize,
+    /// Per point: its scan line is an odd image row (row scans: a whole
+    /// line is one field).
+    pub odd: Vec<bool>,
+    /// Per point: the odd rows' position minus the even rows' on its scan
+    /// line (column scans, whose lines sample both fields).
+    pub steps: Vec<Option<FieldStep>>,
 }
 
 impl Points {
@@ -261,20 +280,30 @@ pub(super) struct LineFits {
     pub contrast_dn: f64,
     /// Farthest a fit may end from its window's centre (px).
     pub max_move_px: f64,
+    /// The model the lines are fitted with: the fields' positions on a
+    /// column are estimated with it.
+    pub model: Model,
+    /// Whether the fits include the illumination trend.
+    pub trend: bool,
 }
 
 /// The scan lines across one straight feature.
 pub(super) struct Across<'a> {
     scan: &'a Scan<'a>,
-    axis: ScanAxis,
+    pub axis: ScanAxis,
+    /// The feature's unit normal (µm).
+    pub normal: [f64; 2],
+    /// The normal's component along the scan axis (signed).
+    pub dot: f64,
+    /// Where the field offset taken out ([`Scan::field_offset_um`]) moves
+    /// the feature's crossing on a scan line (px along the scan).
+    field_shift_px: f64,
     /// Pixel size along the scan axis (µm).
     pub pix: f64,
     /// |cos| of the angle between the scan axis and the feature's normal.
     pub cos: f64,
     /// |sin| of that angle: the scan axis's component along the feature.
     sin: f64,
-    /// The feature's unit normal (µm).
-    normal: [f64; 2],
     /// Negate the samples: the feature's normal points towards lower scan
     /// coordinates and the model must rise along the scan.
     negate: bool,
@@ -288,13 +317,22 @@ impl<'a> Across<'a> {
         let axis = across(normal);
         let (pix, e) = scan.axis(axis);
         let dot = normal[0] * e[0] + normal[1] * e[1];
+        let d = scan.field_offset_um;
+        let moved = normal[0] * d[0] + normal[1] * d[1];
         Across {
             scan,
             axis,
+            normal,
+            dot,
+            // Zero without a field offset; |dot| ≥ 1/√2 (`across`).
+            field_shift_px: if moved == 0.0 {
+                0.0
+            } else {
+                moved / (dot * pix)
+            },
             pix,
             cos: dot.abs(),
             sin: (along[0] * e[0] + along[1] * e[1]).abs(),
-            normal,
             negate: rising && dot < 0.0,
         }
     }
@@ -331,15 +369,48 @@ impl<'a> Across<'a> {
     }
 
     /// The samples of line `i` within `half` of `centre` (px), negated
-    /// where the feature falls along the scan.
+    /// where the feature falls along the scan, and moved to the midpoint
+    /// between the fields when a field offset is taken out (a column's
+    /// samples then marked with their field).
     pub fn window(&self, i: usize, centre: f64, half: f64, out: &mut ScanLine) -> Window {
-        let got = self
-            .scan
-            .take(self.axis, i, centre - half, centre + half, out);
-        if got == Window::Taken && self.negate {
+        // A row is one field: its window is taken where the row's samples
+        // will lie symmetric about `centre` once moved.
+        let row_move = match self.axis {
+            ScanAxis::Rows => self.field_move_px(i % 2 == 1),
+            ScanAxis::Columns => 0.0,
+        };
+        let (a, b) = (centre - half - row_move, centre + half - row_move);
+        let got = self.scan.take(self.axis, i, a, b, out);
+        if got != Window::Taken {
+            return got;
+        }
+        if self.negate {
             out.y.iter_mut().for_each(|y| *y = -*y);
         }
-        got
+        out.odd.clear();
+        match self.axis {
+            // Sample k of a column lies in row ⌊x⌋ before it is moved: its
+            // field is only kept when the samples are moved.
+            ScanAxis::Columns if self.field_shift_px != 0.0 => {
+                out.odd.extend(out.x.iter().map(|&x| (x as usize) % 2 == 1));
+                for (x, &odd) in out.x.iter_mut().zip(&out.odd) {
+                    *x += self.field_move_px(odd);
+                }
+            }
+            ScanAxis::Rows if row_move != 0.0 => out.x.iter_mut().for_each(|x| *x += row_move),
+            _ => {}
+        }
+        Window::Taken
+    }
+
+    /// How far a sample of the odd or even field moves to the midpoint
+    /// between the fields (px along the scan).
+    fn field_move_px(&self, odd: bool) -> f64 {
+        if odd {
+            -0.5 * self.field_shift_px
+        } else {
+            0.5 * self.field_shift_px
+        }
     }
 
     /// Windows of half-width `half` on about [`SHAPE_LINES`] candidates
@@ -390,7 +461,17 @@ impl<'a> Across<'a> {
                 && (f.position_px - c).abs() < limits.max_move_px
             {
                 prev = Some((coarse_c, f));
-                self.record(i, &f, &mut points);
+                if !self.record(i, &f, &mut points) {
+                    continue;
+                }
+                // A column samples both fields: their positions on it.
+                let step =
+                    self.axis == ScanAxis::Columns && points.steps.len() % FIELD_STEP_STRIDE == 0;
+                points.steps.push(
+                    step.then(|| field_step(&line, limits.model, &f, limits.trend))
+                        .flatten(),
+                );
+                points.odd.push(self.axis == ScanAxis::Rows && i % 2 == 1);
             }
         }
         points
@@ -400,7 +481,8 @@ impl<'a> Across<'a> {
     /// perpendicular σ: the scan-axis σ times the µm per px across the
     /// feature), undistorted when the lens distorts, and as a pixel point
     /// of the image for the overlay.
-    fn record(&self, i: usize, f: &ScanFit, points: &mut Points) {
+    /// Returns whether it was kept (not when its undistortion failed).
+    fn record(&self, i: usize, f: &ScanFit, points: &mut Points) -> bool {
         let p = self.scan.point_um(self.axis, i, f.position_px);
         let seen = [p[0] / self.scan.pw, p[1] / self.scan.ph];
         let image = ImagePoint {
@@ -417,12 +499,13 @@ impl<'a> Across<'a> {
                 Ok(q) => q,
                 Err(e) => {
                     points.fault.get_or_insert(e);
-                    return;
+                    return false;
                 }
             },
         };
         points.um.push(point);
         points.px.push(seen);
         points.image.push(image);
+        true
     }
 }

@@ -19,7 +19,8 @@
 //! gradient already varies the brightness more.
 
 use super::blur::Grid;
-use super::ruler::{HalfPlane, SceneError, coverage};
+use super::draw::{HalfPlane, coverage};
+use super::ruler::SceneError;
 use crate::optics::{Distortion, Mat2};
 
 /// Points per side of the grid on which the lens's largest shift is

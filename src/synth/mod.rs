@@ -6,6 +6,7 @@
 pub mod artifacts;
 mod blur;
 pub mod campaign;
+mod draw;
 pub mod frame_set;
 mod lens;
 pub mod paper;

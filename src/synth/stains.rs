@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::blur::Grid;
-use super::ruler::{HalfPlane, coverage};
+use super::draw::{HalfPlane, coverage};
 use crate::optics::Camera;
 
 /// Sides of the polygon that stands for a round speck: its area is within
