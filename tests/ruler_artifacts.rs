@@ -42,11 +42,13 @@ struct Row {
 }
 
 fn row(artifact: Artifact) -> Row {
-    let (camera, ruler) = (Camera::default(), RulerSpec::default());
-    let pitch_px = ruler.pitch_mm * 1000.0 / camera.pixel_um()[0];
+    let (base, ruler) = (Camera::default(), RulerSpec::default());
+    let pitch_px = ruler.pitch_mm * 1000.0 / base.pixel_um()[0];
     let results: Vec<_> = (FIRST_SEED..FIRST_SEED + FRAMES)
         .into_par_iter()
         .map(|seed| {
+            // A distorting lens is known to the measurement (camera file).
+            let camera = artifacts::camera(artifact, &base, seed);
             let s = artifacts::scene(&camera, &ruler, artifact, seed);
             let (img, truth) = render(&camera, &ruler, &s).unwrap();
             let img = artifacts::recorded(artifact, img, seed).unwrap();

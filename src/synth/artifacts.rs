@@ -9,9 +9,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::ruler::{FadedMark, Glint, RulerScene, SceneRanges, random_scene};
+use super::ruler::{FadedMark, Glint, Interlace, RulerScene, SceneRanges, random_scene};
 use super::stains::{Scratch, Speck};
-use crate::optics::{Camera, RulerSpec};
+use crate::optics::{Camera, Distortion, RulerSpec};
 
 /// What is done to a regression frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -48,11 +48,17 @@ pub enum Artifact {
     /// The regression frame saved as a JPEG of quality 75–95 (8 × 8 block
     /// artifacts, ringing at the edges) and read back.
     Jpeg,
+    /// An interlaced (CCIR) frame whose fields are 0.1–0.5 px apart in a
+    /// random direction.
+    Interlace,
+    /// A lens whose radial distortion moves the corners by 0.5–1 px
+    /// (barrel or pincushion), its coefficients in the camera file.
+    Distortion,
 }
 
 impl Artifact {
     /// Every artifact, in table order.
-    pub const ALL: [Artifact; 12] = [
+    pub const ALL: [Artifact; 14] = [
         Artifact::Clean,
         Artifact::AnyPhase,
         Artifact::CentreStub,
@@ -65,6 +71,8 @@ impl Artifact {
         Artifact::Glints,
         Artifact::OverExposed,
         Artifact::Jpeg,
+        Artifact::Interlace,
+        Artifact::Distortion,
     ];
 
     /// Whether the nearest graduation is made unmeasurable or doubtful on
@@ -86,7 +94,17 @@ impl Artifact {
 pub fn scene(camera: &Camera, ruler: &RulerSpec, artifact: Artifact, seed: u64) -> RulerScene {
     let mut s = random_scene(camera, &SceneRanges::default(), seed);
     match artifact {
-        Artifact::Clean | Artifact::Jpeg => {}
+        Artifact::Clean | Artifact::Jpeg | Artifact::Distortion => {}
+        Artifact::Interlace => {
+            let mut rng = ChaCha8Rng::seed_from_u64(s.seed ^ 0x1a7e_71ac);
+            let (r, phi) = (
+                rng.random_range(0.1..0.5),
+                rng.random_range(0.0..std::f64::consts::TAU),
+            );
+            s.interlace = Some(Interlace {
+                field_offset_px: [r * phi.cos(), r * phi.sin()],
+            });
+        }
         Artifact::Dust => dust(camera, &mut s),
         Artifact::Scratches => scratches(camera, &mut s),
         Artifact::Glints => glints(camera, &mut s),
@@ -229,4 +247,34 @@ pub fn recorded(artifact: Artifact, img: GrayImage, seed: u64) -> Result<GrayIma
     image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
         .map(|d| d.to_luma8())
         .map_err(|e| e.to_string())
+}
+
+/// The camera frame `seed` is taken with: for [`Artifact::Distortion`]
+/// `base` with a radial distortion about the sensor's middle that moves
+/// the farthest corner by 0.5–1 px, barrel or pincushion; otherwise `base`.
+pub fn camera(artifact: Artifact, base: &Camera, seed: u64) -> Camera {
+    if artifact != Artifact::Distortion {
+        return base.clone();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0d15_7047);
+    let shift_px = rng.random_range(0.5..1.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    // The model is linear in k1 at a fixed camera matrix: scale a unit k1
+    // to the corner shift wanted.
+    let unit = Distortion::centred(base.size_px, base.cell_um, 1.0);
+    let [w, h] = base.size_px.map(f64::from);
+    let corner = [[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]
+        .into_iter()
+        .map(|c| {
+            let d = unit.distort_px(c);
+            (d[0] - c[0]).hypot(d[1] - c[1])
+        })
+        .fold(0.0, f64::max);
+    Camera {
+        distortion: Some(Distortion::centred(
+            base.size_px,
+            base.cell_um,
+            shift_px / corner,
+        )),
+        ..base.clone()
+    }
 }
