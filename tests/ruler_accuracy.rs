@@ -14,17 +14,7 @@ mod common;
 use common::{BoundRatio, centre_mark_offset, edge_offset, errors, stats};
 
 fn run(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
-    let camera = Camera::default();
-    let ruler = RulerSpec::default();
-    scenes
-        .par_iter()
-        .map(|s| {
-            let (img, truth) = render(&camera, &ruler, s).unwrap();
-            let m =
-                measure(&img, &camera, &ruler).unwrap_or_else(|e| panic!("seed {}: {e}", s.seed));
-            (truth, m)
-        })
-        .collect()
+    common::measure_all(scenes)
 }
 
 #[test]

@@ -56,17 +56,7 @@ fn interlaced(camera: &Camera, seed: u64) -> RulerScene {
 }
 
 fn run(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
-    let camera = Camera::default();
-    let ruler = RulerSpec::default();
-    scenes
-        .par_iter()
-        .map(|s| {
-            let (img, truth) = render(&camera, &ruler, s).unwrap();
-            let m =
-                measure(&img, &camera, &ruler).unwrap_or_else(|e| panic!("seed {}: {e}", s.seed));
-            (truth, m)
-        })
-        .collect()
+    common::measure_all(scenes)
 }
 
 /// The interlaced set, measured once for all tests.

@@ -122,7 +122,7 @@ fn a_frame_without_marks_shows_its_coarse_edge() {
     let mut found = Findings::default();
     let e = measure_traced(&Frame::from_gray8(&frame), &camera, &ruler, &mut found).unwrap_err();
     assert!(matches!(e, FrameError::NoMarks(_)), "{e}");
-    assert!(found.marks.is_empty() && found.edge.is_none());
+    assert!(found.marks().is_empty() && found.edge.is_none());
     let img = failure_overlay(Some(&frame), &e, &camera, &found);
     // Dashes of the coarse edge in blue along the true edge: 12 px drawn
     // in every 24, so some of the points 40 µm apart lie on one.

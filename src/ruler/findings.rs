@@ -4,7 +4,6 @@
 
 use super::coarse::{CoarseEdge, CoarseMark};
 use super::identity;
-use super::line::LineFit;
 use crate::optics::Camera;
 
 /// A mark detected on the coarse profile along the edge.
@@ -17,15 +16,21 @@ pub struct FoundMark {
     pub k: Option<i64>,
 }
 
-/// The stages' results so far.
+/// The stages' results so far. Kept cheap, since every frame records
+/// them: the marks are numbered only when asked for (by a failure overlay).
 #[derive(Clone, Debug, Default)]
 pub struct Findings {
     /// The coarse edge: a point on it and its direction (µm).
     pub coarse_edge_um: Option<([f64; 2], [f64; 2])>,
-    /// The fitted edge, once measured.
-    pub edge: Option<LineFit>,
-    /// The marks detected.
-    pub marks: Vec<FoundMark>,
+    /// The fitted edge, once measured: a point on it and its direction (µm).
+    pub edge: Option<([f64; 2], [f64; 2])>,
+    /// The coarse marks' along-edge coordinates from the coarse edge's base
+    /// (µm).
+    mark_s_um: Vec<f64>,
+    /// The image centre's along-edge coordinate (µm).
+    centre_s_um: f64,
+    /// The graduations' nominal pitch (µm).
+    pitch_um: f64,
 }
 
 impl Findings {
@@ -34,8 +39,7 @@ impl Findings {
         self.coarse_edge_um = Some((ce.base(), ce.along()));
     }
 
-    /// Records the coarse marks, numbered on their grid from the
-    /// graduation nearest the image centre's foot on the coarse edge.
+    /// Records the coarse marks on the coarse edge `ce`.
     pub(super) fn coarse_marks(
         &mut self,
         ce: &CoarseEdge,
@@ -45,17 +49,31 @@ impl Findings {
     ) {
         let (base, t) = (ce.base(), ce.along());
         let [fw, fh] = camera.field_um();
-        let s_centre = t[0] * (0.5 * fw - base[0]) + t[1] * (0.5 * fh - base[1]);
-        let s: Vec<f64> = marks.iter().map(|m| m.s_um - s_centre).collect();
-        let numbers = identity::graduations(&s, pitch_um)
-            .map_or_else(|| vec![None; marks.len()], |g| g.numbers);
-        self.marks = marks
+        self.centre_s_um = t[0] * (0.5 * fw - base[0]) + t[1] * (0.5 * fh - base[1]);
+        self.mark_s_um = marks.iter().map(|m| m.s_um).collect();
+        self.pitch_um = pitch_um;
+    }
+
+    /// The marks detected, numbered on their grid from the graduation
+    /// nearest the image centre's foot on the coarse edge.
+    pub fn marks(&self) -> Vec<FoundMark> {
+        let Some((base, t)) = self.coarse_edge_um else {
+            return Vec::new();
+        };
+        let s: Vec<f64> = self
+            .mark_s_um
+            .iter()
+            .map(|m| m - self.centre_s_um)
+            .collect();
+        let numbers = identity::graduations(&s, self.pitch_um)
+            .map_or_else(|| vec![None; s.len()], |g| g.numbers);
+        self.mark_s_um
             .iter()
             .zip(numbers)
-            .map(|(m, k)| FoundMark {
-                foot_um: [base[0] + m.s_um * t[0], base[1] + m.s_um * t[1]],
+            .map(|(&m, k)| FoundMark {
+                foot_um: [base[0] + m * t[0], base[1] + m * t[1]],
                 k,
             })
-            .collect();
+            .collect()
     }
 }

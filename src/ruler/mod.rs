@@ -490,7 +490,7 @@ fn fine(
     let contrast = rl.edge_contrast();
     let width_um = ruler.mark_width_mm * 1000.0;
     let edge = edge::measure_edge(scan, ce, coarse_marks, width_um, contrast)?;
-    found.edge = Some(edge.line.clone());
+    found.edge = Some((edge.line.point_um, edge.line.direction));
     let scene = MarkScene::new(scan, &edge.line, ce, width_um, rl);
     let pitch = ruler.pitch_mm * 1000.0;
     let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, ce, coarse_marks, pitch)?;

@@ -239,8 +239,8 @@ pub fn failure_overlay(
 
 /// The edge and the detected marks, numbered.
 fn draw_findings(img: &mut RgbImage, found: &Findings, camera: &Camera) {
-    if let Some(edge) = &found.edge {
-        let (a, b) = line_ends(edge, camera);
+    if let Some((p, d)) = found.edge {
+        let (a, b) = segment(p, d, camera);
         draw_line_segment_mut(img, a, b, CYAN);
     } else if let Some((p, d)) = found.coarse_edge_um {
         let ((ax, ay), (bx, by)) = segment(p, d, camera);
@@ -253,7 +253,7 @@ fn draw_findings(img: &mut RgbImage, found: &Findings, camera: &Camera) {
             draw_line_segment_mut(img, at(f0), at(f1), BLUE);
         }
     }
-    for m in &found.marks {
+    for m in &found.marks() {
         let [u, v] = camera.to_px(m.foot_um[0], m.foot_um[1]);
         let (x, y) = (u.round() as i32, v.round() as i32);
         draw_hollow_circle_mut(img, (x, y), 6, ORANGE);

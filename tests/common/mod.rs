@@ -126,3 +126,23 @@ pub fn variant(e: &FrameError) -> String {
         .unwrap_or("")
         .to_string()
 }
+
+/// Renders and measures every scene with the paper's camera and ruler, in
+/// parallel; a frame that fails panics with its seed.
+pub fn measure_all(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
+    use rayon::prelude::*;
+    use straightedge::optics::RulerSpec;
+    use straightedge::ruler::measure;
+    use straightedge::synth::ruler::render;
+    let camera = Camera::default();
+    let ruler = RulerSpec::default();
+    scenes
+        .par_iter()
+        .map(|s| {
+            let (img, truth) = render(&camera, &ruler, s).unwrap();
+            let m =
+                measure(&img, &camera, &ruler).unwrap_or_else(|e| panic!("seed {}: {e}", s.seed));
+            (truth, m)
+        })
+        .collect()
+}
