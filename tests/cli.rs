@@ -193,10 +193,20 @@ fn synth_then_measure_a_folder_with_a_bad_frame() {
         "mark_angle_deg",
         "edge_angle_deg",
         "magnification",
+        "contrast_dn",
+        "clipped_fraction",
+        "field_offset_u_px",
+        "field_offset_v_px",
     ] {
         assert!(header.contains(&col.to_string()), "missing column {col}");
     }
     assert_eq!(rows.len(), 4);
+    // The synthetic steel is far below full scale: nothing clipped.
+    let clipped = header.iter().position(|c| c == "clipped_fraction").unwrap();
+    for row in &rows {
+        let f: f64 = row[clipped].parse().unwrap();
+        assert!((0.0..1e-9).contains(&f), "clipped fraction {f}");
+    }
     for (row, t) in rows.iter().zip(truth["frames"].as_array().unwrap()) {
         assert_eq!(row[0], t["frame"].as_str().unwrap());
         assert_eq!(row[1], "ok");

@@ -1,46 +1,26 @@
 //! Every order of the three grey levels: marks darker than the steel are
 //! measured whether the background beside the ruler is darker than the
-//! marks, about as dark, or between the marks and the steel.
+//! marks, about as dark, between the marks and the steel, or brighter
+//! than the steel.
 //!
-//! Range, honestly stated: steel 120–250 DN; marks anywhere from 10 DN (`FLOOR_DN`) up to
-//! `MIN_MARK_CONTRAST_DN` (40 DN) below the steel; the background anywhere
-//! from 10 DN up to `MIN_EDGE_CONTRAST_DN` (80 DN) below the steel. The edge
-//! is the steel/background boundary: its contrast is steel − background,
-//! and the coarse edge search does not yet find every edge of less than
-//! 80 DN beside marks much darker than the background.
+//! Range, honestly stated (`synth::artifacts::draw_levels`): steel
+//! 120–250 DN; marks anywhere from 10 DN up to 40 DN below the steel; the
+//! background anywhere from 10 DN up to 40 DN below the steel, or from
+//! 40 DN above it up to 250 DN. The edge is the steel/background boundary:
+//! its contrast is |steel − background|, at least 40 DN like the marks'.
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use straightedge::optics::{Camera, RulerSpec};
 use straightedge::ruler::measure;
+use straightedge::synth::artifacts::{LevelOrder as Order, draw_levels};
 use straightedge::synth::ruler::{RulerScene, SceneRanges, random_scene, render};
 
 mod common;
 use common::{BoundRatio, centre_mark_offset, edge_offset, stats};
 
-/// Frames per level order.
+/// Frames per level order (four orders: 400 frames).
 const FRAMES_PER_ORDER: u64 = 100;
-
-/// Steel levels drawn (DN).
-const STEEL_DN: [f64; 2] = [120.0, 250.0];
-
-/// Least contrast of the marks against the steel (DN).
-const MIN_MARK_CONTRAST_DN: f64 = 40.0;
-
-/// Least contrast of the edge, steel minus background (DN): below it the
-/// coarse edge search fails on some frames whose marks are much darker
-/// than the background (their sides and ends outweigh the edge).
-const MIN_EDGE_CONTRAST_DN: f64 = 80.0;
-
-/// Largest difference between background and marks in the `Equal` order (DN).
-const EQUAL_WITHIN_DN: f64 = 5.0;
-
-/// Darkest level drawn (DN): a camera's black level, five noise σ above
-/// 0, so that the 8-bit rounding does not clip the noise (a level at 0
-/// clips half of it and biases the edge by several times its bound).
-const FLOOR_DN: f64 = 10.0;
 
 /// The accuracy bounds apply where both contrasts reach this (DN).
 const ACCURATE_CONTRAST_DN: f64 = 80.0;
@@ -48,43 +28,13 @@ const ACCURATE_CONTRAST_DN: f64 = 80.0;
 /// The contrast bins (DN) in which the Cramér–Rao ratios are checked.
 const CONTRAST_BINS: [f64; 5] = [40.0, 80.0, 120.0, 160.0, 260.0];
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Order {
-    /// Background darker than the marks.
-    Darker,
-    /// Background within a few DN of the marks (the renderer's default).
-    Equal,
-    /// Background between the marks and the steel.
-    Between,
-}
-
-const ORDERS: [Order; 3] = [Order::Darker, Order::Equal, Order::Between];
+const ORDERS: [Order; 4] = [Order::Darker, Order::Equal, Order::Between, Order::Brighter];
 
 /// The regression set's scene (blur, noise, gradient, angle, phase) with
-/// levels of the given order drawn from a seeded RNG.
+/// levels of the given order.
 fn scene(camera: &Camera, order: Order, seed: u64) -> RulerScene {
     let mut s = random_scene(camera, &SceneRanges::default(), seed);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x001e_7e15);
-    let steel = rng.random_range(STEEL_DN[0]..STEEL_DN[1]);
-    let edge_top = steel - MIN_EDGE_CONTRAST_DN;
-    let (mark, background) = match order {
-        Order::Darker => {
-            let mark = rng.random_range(FLOOR_DN + 1.0..steel - MIN_MARK_CONTRAST_DN);
-            (mark, rng.random_range(FLOOR_DN..mark.min(edge_top)))
-        }
-        Order::Equal => {
-            let mark = rng.random_range(FLOOR_DN..edge_top - EQUAL_WITHIN_DN);
-            let d = rng.random_range(-EQUAL_WITHIN_DN..EQUAL_WITHIN_DN);
-            (mark, (mark + d).max(FLOOR_DN))
-        }
-        Order::Between => {
-            let mark = rng.random_range(FLOOR_DN..edge_top - 1.0);
-            (mark, rng.random_range(mark..edge_top))
-        }
-    };
-    s.ruler_dn = steel;
-    s.mark_dn = mark;
-    s.background_dn = background;
+    draw_levels(order, &mut s);
     s
 }
 
@@ -147,7 +97,7 @@ fn every_level_order_is_measured() {
     // Accuracy where both contrasts reach ACCURATE_CONTRAST_DN.
     let contrasts = |t: &straightedge::synth::ruler::RulerTruth| {
         let s = &t.scene;
-        (s.ruler_dn - s.mark_dn, s.ruler_dn - s.background_dn)
+        (s.ruler_dn - s.mark_dn, (s.ruler_dn - s.background_dn).abs())
     };
     let (mut eu, mut ev) = (Vec::new(), Vec::new());
     for (_, t, m) in &ok {

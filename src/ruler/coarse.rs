@@ -1,7 +1,7 @@
-//! Coarse detection of the ruler edge and the graduation marks at any
-//! angle: grey levels from the histogram, the edge normal from the
-//! asymmetry of the gradient-orientation histogram, the edge offset from a
-//! projection histogram, the marks from a profile along the edge.
+//! Coarse detection at any angle: grey levels from the histogram, the
+//! profile along a candidate edge, the levels along the ruler and the
+//! graduation marks on that profile. The candidate edges themselves come
+//! from [`super::search`].
 
 use super::frame::Frame;
 use crate::optics::{Camera, RulerSpec};
@@ -120,10 +120,13 @@ pub fn sample(img: &Frame, u: f64, v: f64) -> Option<f64> {
     )
 }
 
-/// The coarse edge: unit normal towards the ruler and offset, in µm.
+/// The coarse edge: unit normal towards the ruler and offset, in µm. The
+/// ruler lies on the normal's side whether it is brighter than the
+/// background beside it or darker.
 #[derive(Clone, Copy, Debug)]
 pub struct CoarseEdge {
-    /// Unit normal pointing into the ruler.
+    /// Unit normal pointing into the ruler (a candidate line's normal points
+    /// up its gradient until the search orients it).
     pub normal: [f64; 2],
     /// `normal · p = offset_um` on the edge.
     pub offset_um: f64,
@@ -148,295 +151,6 @@ impl CoarseEdge {
             self.offset_um * self.normal[1],
         ]
     }
-}
-
-/// Spacing of the coarse gradient lattice (px): one sample per GRID² px,
-/// some 12 000 samples in a 752 × 582 frame, while an edge across the view
-/// still crosses over a hundred cells.
-const GRID: usize = 6;
-
-/// Gradient magnitude (DN per pixel) a lattice sample needs, as a fraction
-/// of the contrast: a blurred edge's peak gradient, A/(σ√2π), is twice
-/// that even at σ = 2.5 px, while flat ruler and background, noise
-/// included, stay far below.
-const GRADIENT_FRACTION: f64 = 0.08;
-
-/// Fewest strong lattice gradients for an edge search: fewer is a blank or
-/// nearly blank frame.
-const MIN_GRADIENTS: usize = 20;
-
-/// Bins of the gradient-orientation histogram: 1° each.
-const ORIENTATION_BINS: usize = 360;
-
-/// The orientation histogram is smoothed over ±this many bins (±3°): the
-/// gradients of one blurred, noisy edge scatter by a few degrees.
-const ORIENTATION_SMOOTH_BINS: usize = 3;
-
-/// The edge normal is refined as the mean direction of the gradients within
-/// this angle of the histogram's peak (deg): the peak's own spread.
-const REFINE_CONE_DEG: f64 = 8.0;
-
-/// Gradients whose direction is within acos(0.97) ≈ 14° of the normal
-/// count towards the edge offset: the refined normal is good to a degree
-/// or two, a mark's end is 90° off.
-const ALONG_NORMAL_COS: f64 = 0.97;
-
-/// Bin width of the offset histogram (µm): about half a pixel.
-const OFFSET_BIN_UM: f64 = 2.0;
-
-/// The offset histogram is smoothed over ±this many bins (±4 µm): the
-/// jittered lattice samples a blurred edge within a pixel or two of it.
-const OFFSET_SMOOTH_BINS: usize = 2;
-
-/// Samples within this distance of the offset peak (µm) are on the edge
-/// and give its line: about two pixels, where the lattice meets a blurred
-/// edge's gradient.
-const ON_EDGE_UM: f64 = 8.0;
-
-/// Fewest samples on the edge for their principal axis to replace the
-/// gradients' mean direction.
-const MIN_LINE_SAMPLES: usize = 5;
-
-/// The samples on the edge must spread along their principal axis with this
-/// many times the variance across it to count as a line (a 10:1 ratio of
-/// extents): a blob of samples gives no direction.
-const MIN_ELONGATION: f64 = 100.0;
-
-/// A strong gradient of the lattice: position (µm), unit direction and
-/// magnitude (DN/µm).
-struct Gradient {
-    p: [f64; 2],
-    g: [f64; 2],
-    m: f64,
-}
-
-/// A gradient along the edge normal: its offset `n·p` (µm), magnitude and
-/// position (µm).
-type Offset = (f64, f64, [f64; 2]);
-
-/// Finds the edge: the dominant gradient direction whose opposite is weak
-/// (mark sides come in opposite pairs, the edge does not), then the offset
-/// with the most gradient along it.
-pub fn edge(img: &Frame, camera: &Camera, lv: &Levels) -> Option<CoarseEdge> {
-    let contrast = lv.bright_dn - lv.dark_dn;
-    let [pw, ph] = camera.pixel_um();
-    let grads = lattice_gradients(img, camera, contrast);
-    if grads.len() < MIN_GRADIENTS {
-        return None;
-    }
-    let n = edge_normal(&grads)?;
-    let offs = along_normal(&grads, n);
-    if offs.is_empty() {
-        return None;
-    }
-    let (centre, peak_w) = offset_peak(&offs);
-    let (n, offset_um) = principal_line(&offs, centre, n);
-    // What a full-length step would give: its gradient integrates to the
-    // contrast across the edge, sampled once per GRID × GRID px.
-    let [fw, fh] = camera.field_um();
-    let length = edge_length_in_view(n, offset_um, fw, fh);
-    let expected = contrast * length / ((GRID * GRID) as f64 * pw * ph);
-    Some(CoarseEdge {
-        normal: n,
-        offset_um,
-        support: if expected > 0.0 {
-            peak_w / expected
-        } else {
-            0.0
-        },
-        concentration: peak_w / offs.iter().map(|o| o.1).sum::<f64>().max(f64::MIN_POSITIVE),
-    })
-}
-
-/// 3×3 Sobel gradients on a sparse lattice, those above the
-/// threshold. One sample per GRID × GRID cell at a hashed offset within the
-/// cell (a jittered grid): a plain grid misses an edge parallel to the
-/// pixel rows or columns that falls between its lines, and any regular
-/// pattern misses lines along one of its own directions.
-fn lattice_gradients(img: &Frame, camera: &Camera, contrast: f64) -> Vec<Gradient> {
-    let [pw, ph] = camera.pixel_um();
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let raw = img.dn();
-    let mut grads = Vec::new();
-    let thr = GRADIENT_FRACTION * contrast;
-    let (sx, sy) = (1.0 / (8.0 * pw), 1.0 / (8.0 * ph));
-    // The test |g|·pw > thr on squares, so that the flat ruler and
-    // background (almost every sample) cost one branch and no root; thr2 is
-    // positive so that a zero gradient never passes.
-    let (kx, ky) = ((sx * pw).powi(2), (sy * pw).powi(2));
-    let thr2 = (thr * thr).max(1e-9);
-    for j in 0..h.saturating_sub(4) / GRID + 1 {
-        for i in 0..w.saturating_sub(4) / GRID + 1 {
-            let hash = (i as u32).wrapping_mul(0x9e37_79b1) ^ (j as u32).wrapping_mul(0x85eb_ca77);
-            let hash = hash ^ (hash >> 15);
-            let (u, v) = (
-                2 + GRID * i + (hash as usize % GRID),
-                2 + GRID * j + ((hash >> 8) as usize % GRID),
-            );
-            if u + 2 >= w || v + 2 >= h {
-                continue;
-            }
-            // The 3×3 neighbourhood in one slice: one bounds check, and the
-            // offsets below are provably inside it.
-            let k = (v - 1) * w + u - 1;
-            let Some(win) = raw.get(k..k + 2 * w + 3) else {
-                continue;
-            };
-            let p = |o: usize| win[o];
-            let (a0, a1, a2) = (p(0), p(1), p(2));
-            let (b0, b2) = (p(w), p(w + 2));
-            let (c0, c1, c2) = (p(2 * w), p(2 * w + 1), p(2 * w + 2));
-            let ix = a2 + 2.0 * b2 + c2 - a0 - 2.0 * b0 - c0;
-            let iy = c0 + 2.0 * c1 + c2 - a0 - 2.0 * a1 - a2;
-            let (ix, iy) = (f64::from(ix), f64::from(iy));
-            let m2 = ix * ix * kx + iy * iy * ky;
-            if m2 > thr2 {
-                let (gx, gy) = (ix * sx, iy * sy);
-                let m2 = gx * gx + gy * gy;
-                let m = m2.sqrt();
-                grads.push(Gradient {
-                    p: [(u as f64 + 0.5) * pw, (v as f64 + 0.5) * ph],
-                    g: [gx / m, gy / m],
-                    m,
-                });
-            }
-        }
-    }
-    grads
-}
-
-/// The edge normal: the orientation whose gradient weight minus that of
-/// the opposite orientation is largest, refined as the mean direction of
-/// the gradients near it.
-fn edge_normal(grads: &[Gradient]) -> Option<[f64; 2]> {
-    const BINS: usize = ORIENTATION_BINS;
-    const H: usize = ORIENTATION_SMOOTH_BINS;
-    let mut hist = vec![0.0; BINS];
-    for Gradient { g, m, .. } in grads {
-        let a = g[1].atan2(g[0]).to_degrees().rem_euclid(360.0);
-        hist[(a as usize) % BINS] += m;
-    }
-    let smooth = |i: usize| -> f64 {
-        (0..2 * H + 1)
-            .map(|k| hist[(i + BINS + k - H) % BINS])
-            .sum()
-    };
-    let (best, _) = (0..BINS)
-        .map(|i| (i, smooth(i) - smooth((i + BINS / 2) % BINS)))
-        .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
-    let a0 = (best as f64 + 0.5).to_radians();
-    let (c0, s0) = (a0.cos(), a0.sin());
-    let cone = REFINE_CONE_DEG.to_radians().cos();
-    let (mut sx, mut sy) = (0.0, 0.0);
-    for Gradient { g, m, .. } in grads {
-        if g[0] * c0 + g[1] * s0 > cone {
-            sx += m * g[0];
-            sy += m * g[1];
-        }
-    }
-    let norm = (sx * sx + sy * sy).sqrt();
-    if norm == 0.0 {
-        return None;
-    }
-    Some([sx / norm, sy / norm])
-}
-
-/// The gradients along the normal `n`, with their offsets `n·p`.
-fn along_normal(grads: &[Gradient], n: [f64; 2]) -> Vec<Offset> {
-    grads
-        .iter()
-        .filter(|gr| gr.g[0] * n[0] + gr.g[1] * n[1] > ALONG_NORMAL_COS)
-        .map(|gr| (n[0] * gr.p[0] + n[1] * gr.p[1], gr.m, gr.p))
-        .collect()
-}
-
-/// The offset (µm) with the most gradient weight, and that weight: the
-/// peak of a smoothed histogram of the offsets (non-empty).
-fn offset_peak(offs: &[Offset]) -> (f64, f64) {
-    const H: usize = OFFSET_SMOOTH_BINS;
-    // (A perfectly sharp edge may give one offset only: hi = lo is fine.)
-    let (lo, hi) = offs
-        .iter()
-        .fold((f64::MAX, f64::MIN), |a, o| (a.0.min(o.0), a.1.max(o.0)));
-    let bins = ((hi - lo) / OFFSET_BIN_UM) as usize + 1;
-    let mut oh = vec![0.0; bins];
-    for (o, m, _) in offs {
-        oh[(((o - lo) / OFFSET_BIN_UM) as usize).min(bins - 1)] += m;
-    }
-    let sm = |i: usize| -> f64 {
-        (i.saturating_sub(H)..(i + H + 1).min(bins))
-            .map(|k| oh[k])
-            .sum()
-    };
-    let (peak, peak_w) = (0..bins)
-        .map(|i| (i, sm(i)))
-        .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
-    (lo + (peak as f64 + 0.5) * OFFSET_BIN_UM, peak_w)
-}
-
-/// The line through the samples on the edge (within [`ON_EDGE_UM`] of the
-/// offset `centre`), weighted by gradient: unit normal (turned like `n`)
-/// and offset (µm). Their positions span the view, so its direction is
-/// good to a small fraction of a degree, where the mean gradient
-/// orientation `n` is good to about one degree; `n` stays when the samples
-/// do not spread along a line.
-fn principal_line(offs: &[Offset], centre: f64, n: [f64; 2]) -> ([f64; 2], f64) {
-    let on_edge: Vec<([f64; 2], f64)> = offs
-        .iter()
-        .filter(|(o, _, _)| (o - centre).abs() < ON_EDGE_UM)
-        .map(|&(_, m, p)| (p, m))
-        .collect();
-    let sw: f64 = on_edge.iter().map(|e| e.1).sum();
-    let mean = on_edge.iter().fold([0.0; 2], |a, (p, m)| {
-        [a[0] + m * p[0] / sw, a[1] + m * p[1] / sw]
-    });
-    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-    for (p, m) in &on_edge {
-        let (dx, dy) = (p[0] - mean[0], p[1] - mean[1]);
-        sxx += m * dx * dx;
-        sxy += m * dx * dy;
-        syy += m * dy * dy;
-    }
-    // Principal axis of the scatter: the edge direction; its normal, turned
-    // like the gradient, replaces n when the samples are spread along a line.
-    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-    let spread_ok = {
-        let (l1, l2) = (
-            0.5 * (sxx + syy) + (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt(),
-            0.5 * (sxx + syy) - (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt(),
-        );
-        on_edge.len() >= MIN_LINE_SAMPLES && l1 > MIN_ELONGATION * l2.max(0.0) && l1 > 0.0
-    };
-    let n = if spread_ok {
-        let m = [-theta.sin(), theta.cos()];
-        if m[0] * n[0] + m[1] * n[1] >= 0.0 {
-            m
-        } else {
-            [-m[0], -m[1]]
-        }
-    } else {
-        n
-    };
-    (n, n[0] * mean[0] + n[1] * mean[1])
-}
-
-/// Length of the line `n·p = o` inside the rectangle `[0, w] × [0, h]` (µm).
-pub fn edge_length_in_view(n: [f64; 2], o: f64, w: f64, h: f64) -> f64 {
-    let t = [-n[1], n[0]];
-    let p0 = [o * n[0], o * n[1]];
-    let (mut lo, mut hi) = (f64::MIN, f64::MAX);
-    for (pc, tc, size) in [(p0[0], t[0], w), (p0[1], t[1], h)] {
-        if tc.abs() < 1e-12 {
-            if pc < 0.0 || pc > size {
-                return 0.0;
-            }
-        } else {
-            let (a, b) = ((0.0 - pc) / tc, (size - pc) / tc);
-            lo = lo.max(a.min(b));
-            hi = hi.min(a.max(b));
-        }
-    }
-    (hi - lo).max(0.0)
 }
 
 /// A coarse mark: along-edge coordinate of its centre and its width (µm).
@@ -467,11 +181,6 @@ const MIN_PROFILE_DEPTHS: usize = 2;
 /// several marks wide.
 const MARK_WIDTH_RANGE: [f64; 2] = [0.4, 2.5];
 
-/// Depths beyond the edge (µm, on the background) between which the
-/// background's profile is averaged: the mirror of [`PROFILE_DEPTHS_UM`],
-/// clear of the edge's blur.
-const BACKGROUND_DEPTHS_UM: [f64; 2] = [-150.0, -400.0];
-
 /// The mark level is this quantile of the profile inside the ruler: the
 /// marks cover about a tenth of it (0.1 mm in every 1 mm), their flat dark
 /// cores more than 2 % even when only two are in view.
@@ -486,6 +195,7 @@ const MIN_MARK_CONTRAST_DN: f64 = 20.0;
 /// A profile along the coarse edge at a few depths: sample `i` lies
 /// `s0_um + i·step_um` along the edge; `None` where too few of its depths
 /// are inside the image.
+#[derive(Clone, Debug)]
 pub struct EdgeProfile {
     /// Along-edge coordinate `t·p` of the first sample (µm).
     pub s0_um: f64,
@@ -590,16 +300,10 @@ impl RulerLevels {
 }
 
 /// The levels along the ruler from the profile `inside` it (the steel and
-/// the marks) and the profile beyond the edge (the background); the frame's
-/// levels `lv` where a profile has no sample.
-pub fn ruler_levels(
-    img: &Frame,
-    camera: &Camera,
-    e: &CoarseEdge,
-    inside: &EdgeProfile,
-    lv: &Levels,
-) -> RulerLevels {
-    let beyond = EdgeProfile::along(img, camera, e, BACKGROUND_DEPTHS_UM);
+/// the marks) and the profile `beyond` the edge, at the same depths on the
+/// other side (the background); the frame's levels `lv` where a profile
+/// has no sample.
+pub fn ruler_levels(inside: &EdgeProfile, beyond: &EdgeProfile, lv: &Levels) -> RulerLevels {
     let [steel_dn, mark_dn] = inside
         .quantiles([0.5, MARK_LEVEL_QUANTILE])
         .unwrap_or([lv.bright_dn, lv.dark_dn]);

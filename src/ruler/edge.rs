@@ -45,7 +45,8 @@ pub(super) struct MeasuredEdge {
 
 /// Measures the edge near the coarse edge `ce`, skipping the scan lines
 /// near the coarse marks (`width_um` wide) and the fits with less than a
-/// fraction of the frame's `contrast` (DN).
+/// fraction of the edge's `contrast` (steel − background, DN; negative
+/// where the background is the brighter).
 pub(super) fn measure_edge(
     scan: &Scan<'_>,
     ce: &CoarseEdge,
@@ -53,17 +54,22 @@ pub(super) fn measure_edge(
     width_um: f64,
     contrast: f64,
 ) -> Result<MeasuredEdge, FrameError> {
-    let n = ce.normal;
     let t = ce.along();
-    // The edge model rises along the scan; where the ruler lies towards
-    // lower coordinates the samples are negated (the position is unchanged).
+    // The edge model rises along the scan towards the brighter side (the
+    // ruler, or a brighter background); where that side lies towards lower
+    // coordinates the samples are negated (the position is unchanged).
+    let n = if contrast < 0.0 {
+        [-ce.normal[0], -ce.normal[1]]
+    } else {
+        ce.normal
+    };
     let across = Across::new(scan, n, t, true);
     let candidates = edge_lines(&across, ce, coarse_marks, width_um);
     let (model, s_edge) = edge_shape(&across, &candidates)?;
     let limits = LineFits {
         half: fit_reach(s_edge).clamp(MIN_FIT_REACH_PX, across.stretched(MAX_EDGE_REACH_PX)),
         stride: 1,
-        contrast_dn: contrast,
+        contrast_dn: contrast.abs(),
         max_move_px: MAX_EDGE_MOVE_PX,
         model,
         trend: false,

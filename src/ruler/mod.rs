@@ -4,7 +4,8 @@
 //! spacing; quality figures.
 //!
 //! Coarse then fine ([`measure`], step by step as in docs/MEASUREMENT.md):
-//! [`coarse`] finds the levels, the edge and the marks at any angle; then
+//! [`search`] finds the edge at any angle, and the ruler's side of it by
+//! its marks ([`coarse`]: the levels, the profile and the marks); then
 //! every image column (or row) that crosses a feature (the `scan` module)
 //! is fitted with a sub-pixel model ([`profile`]) — an edge model for the
 //! edge (the `edge` module), a symmetric bar model for a mark (the `mark`
@@ -26,6 +27,7 @@ pub mod profile;
 #[cfg(feature = "opencv")]
 pub mod reference;
 mod scan;
+pub mod search;
 
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
@@ -232,7 +234,8 @@ pub struct FrameMeasurement {
     pub magnification: Option<f64>,
     /// Mean mark spacing seen (µm, nominal scale).
     pub spacing_um: Option<f64>,
-    /// Ruler minus background (DN), measured beside the edge.
+    /// Ruler minus background (DN), measured beside the edge: negative where
+    /// the background is brighter than the steel.
     pub contrast_dn: f64,
     /// Edge blur (σ of the fitted edge model, µm).
     pub blur_um: f64,
@@ -276,15 +279,6 @@ const MAX_CLIPPED_FRACTION: f64 = 0.5;
 /// Above this fraction of pixels at 255 a frame is saturated: the ruler's
 /// level is clipped, and with it the models' contrast.
 const SATURATED_FRACTION: f64 = 0.5;
-
-/// Least fraction of the gradient along its normal that the coarse edge
-/// must carry: a real edge carries at least ~16 % (the rest: mark ends),
-/// the best line in noise about 1 %.
-const MIN_EDGE_CONCENTRATION: f64 = 0.05;
-
-/// Least gradient weight of the coarse edge, as a fraction of what an edge
-/// across the whole view would give: the same margin as the concentration.
-const MIN_EDGE_SUPPORT: f64 = 0.05;
 
 /// Clearance (µm) kept from a mark's sides along the edge, and from the
 /// edge and the mark's end along a mark: the corners where the two
@@ -388,20 +382,25 @@ fn measure_fields(
 ) -> Result<FrameMeasurement, FrameError> {
     check_frame(img, camera, ruler)?;
     let lv = frame_levels(img)?;
-    let ce = coarse_edge(img, camera, &lv)?;
-    found.coarse_edge(&ce);
     let pitch = ruler.pitch_mm * 1000.0;
-    // Levels along the ruler: the marks may be darker than the background
-    // beside it, as dark, or brighter.
-    let inside = coarse::EdgeProfile::inside(img, camera, &ce);
-    let rl = coarse::ruler_levels(img, camera, &ce, &inside, &lv);
-    let coarse_marks = coarse::marks(ruler, &inside, &rl);
+    // The edge and the ruler's side of it, with the levels along the ruler:
+    // the background beside it may be darker than the marks, as dark,
+    // between the marks and the steel, or brighter than the steel.
+    let search::Found {
+        edge: ce,
+        levels: rl,
+        marks: coarse_marks,
+        ..
+    } = match search::find(img, camera, ruler, &lv) {
+        Ok(f) => f,
+        Err(search::Missing::Edge(why)) => return Err(FrameError::NoEdge(why)),
+        Err(search::Missing::Marks(ce, why)) => {
+            found.coarse_edge(&ce);
+            return Err(FrameError::NoMarks(why));
+        }
+    };
+    found.coarse_edge(&ce);
     found.coarse_marks(&ce, &coarse_marks, camera, pitch);
-    if coarse_marks.is_empty() {
-        return Err(FrameError::NoMarks(
-            "no dark bars of the mark width along the edge".into(),
-        ));
-    }
     let [pw, ph] = camera.pixel_um();
     let coarse = Coarse {
         camera,
@@ -562,25 +561,6 @@ fn frame_levels(img: &Frame) -> Result<coarse::Levels, FrameError> {
         return Err(FrameError::Blank(range));
     }
     Ok(lv)
-}
-
-/// The coarse edge, refusing a frame whose best line is no edge.
-fn coarse_edge(
-    img: &Frame,
-    camera: &Camera,
-    lv: &coarse::Levels,
-) -> Result<coarse::CoarseEdge, FrameError> {
-    let ce = coarse::edge(img, camera, lv)
-        .ok_or_else(|| FrameError::NoEdge("no strong gradients".into()))?;
-    if ce.concentration < MIN_EDGE_CONCENTRATION || ce.support < MIN_EDGE_SUPPORT {
-        return Err(FrameError::NoEdge(format!(
-            "no straight boundary: the best line carries {:.1} % of the gradient along its normal and {:.0} % of \
-             what an edge across the view would",
-            100.0 * ce.concentration,
-            100.0 * ce.support
-        )));
-    }
-    Ok(ce)
 }
 
 /// Least-squares spacing of the marks' edge intersections against their

@@ -50,14 +50,12 @@ pub fn measure_reference(
     let frame = super::Frame::from_gray8(img);
     let lv = coarse::levels(&frame);
     let contrast = lv.bright_dn - lv.dark_dn;
-    let ce = coarse::edge(&frame, camera, &lv)
-        .ok_or_else(|| FrameError::NoEdge("no strong gradients".into()))?;
-    let inside = coarse::EdgeProfile::inside(&frame, camera, &ce);
-    let marks = coarse::marks(
-        ruler,
-        &inside,
-        &coarse::ruler_levels(&frame, camera, &ce, &inside, &lv),
-    );
+    let super::search::Found {
+        edge: ce, marks, ..
+    } = super::search::find(&frame, camera, ruler, &lv).map_err(|e| match e {
+        super::search::Missing::Edge(why) => FrameError::NoEdge(why),
+        super::search::Missing::Marks(_, why) => FrameError::NoMarks(why),
+    })?;
     let [pw, ph] = camera.pixel_um();
     let [fw, fh] = camera.field_um();
     let n = ce.normal;

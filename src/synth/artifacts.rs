@@ -1,7 +1,8 @@
 //! The artifacts a real camera and ruler give, as seeded scenes on the
 //! regression set's frames ([`SceneRanges::default`]): the centre
 //! graduation cut, faded or missing, dust, scratches, glints,
-//! over-exposure. Each scene keeps its truth; `tests/ruler_artifacts.rs`
+//! over-exposure, JPEG, interlace, lens distortion, and the background
+//! beside the ruler in every order of the grey levels ([`draw_levels`]). Each scene keeps its truth; `tests/ruler_artifacts.rs`
 //! measures a set per artifact and docs/MEASUREMENT.md tables the results.
 
 use image::GrayImage;
@@ -54,11 +55,80 @@ pub enum Artifact {
     /// A lens whose radial distortion moves the corners by 0.5–1 px
     /// (barrel or pincushion), its coefficients in the camera file.
     Distortion,
+    /// The background beside the ruler between the marks and the steel
+    /// ([`LevelOrder::Between`]).
+    BackgroundBetween,
+    /// The background beside the ruler brighter than the steel
+    /// ([`LevelOrder::Brighter`]).
+    BackgroundBrighter,
+}
+
+/// Where the background beside the ruler lies among the three grey
+/// levels; the marks are always darker than the steel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LevelOrder {
+    /// Background darker than the marks.
+    Darker,
+    /// Background within [`EQUAL_WITHIN_DN`] of the marks.
+    Equal,
+    /// Background between the marks and the steel.
+    Between,
+    /// Background brighter than the steel (a lit table, a white card).
+    Brighter,
+}
+
+/// Steel levels drawn by [`draw_levels`] (DN).
+pub const STEEL_DN: [f64; 2] = [120.0, 250.0];
+
+/// Least contrast of the marks against the steel, and of the edge
+/// (|steel − background|), drawn by [`draw_levels`] (DN).
+pub const MIN_CONTRAST_DN: f64 = 40.0;
+
+/// Darkest level drawn (DN): a camera's black level, five noise σ above
+/// 0, so that the 8-bit rounding does not clip the noise (a level at 0
+/// clips half of it and biases the edge by several times its bound).
+pub const FLOOR_DN: f64 = 10.0;
+
+/// Brightest level drawn (DN): a brighter background stays below the
+/// 8-bit full scale, noise included.
+pub const CEILING_DN: f64 = 250.0;
+
+/// Largest difference between background and marks in the `Equal` order (DN).
+pub const EQUAL_WITHIN_DN: f64 = 5.0;
+
+/// Draws the steel, mark and background levels of `s` in the given order
+/// (seeded by the scene's seed): steel 120–250 DN (up to 210 DN when the
+/// background is brighter); marks from [`FLOOR_DN`] up to
+/// [`MIN_CONTRAST_DN`] below the steel; the background from [`FLOOR_DN`]
+/// up to 40 DN below the steel, or from 40 DN above it up to
+/// [`CEILING_DN`].
+pub fn draw_levels(order: LevelOrder, s: &mut RulerScene) {
+    let mut rng = ChaCha8Rng::seed_from_u64(s.seed ^ 0x001e_7e15);
+    // A brighter background needs room above the steel.
+    let steel_top = match order {
+        LevelOrder::Brighter => CEILING_DN - MIN_CONTRAST_DN,
+        _ => STEEL_DN[1],
+    };
+    let steel = rng.random_range(STEEL_DN[0]..steel_top);
+    let top = steel - MIN_CONTRAST_DN;
+    let mark = rng.random_range(FLOOR_DN..top);
+    let background = match order {
+        LevelOrder::Darker => rng.random_range(FLOOR_DN..mark.max(FLOOR_DN + 1.0)),
+        LevelOrder::Equal => {
+            let d = rng.random_range(-EQUAL_WITHIN_DN..EQUAL_WITHIN_DN);
+            (mark + d).clamp(FLOOR_DN, top)
+        }
+        LevelOrder::Between => rng.random_range(mark..top),
+        LevelOrder::Brighter => rng.random_range(steel + MIN_CONTRAST_DN..CEILING_DN),
+    };
+    s.ruler_dn = steel;
+    s.mark_dn = mark;
+    s.background_dn = background;
 }
 
 impl Artifact {
     /// Every artifact, in table order.
-    pub const ALL: [Artifact; 14] = [
+    pub const ALL: [Artifact; 16] = [
         Artifact::Clean,
         Artifact::AnyPhase,
         Artifact::CentreStub,
@@ -73,6 +143,8 @@ impl Artifact {
         Artifact::Jpeg,
         Artifact::Interlace,
         Artifact::Distortion,
+        Artifact::BackgroundBetween,
+        Artifact::BackgroundBrighter,
     ];
 
     /// Whether the nearest graduation is made unmeasurable or doubtful on
@@ -105,6 +177,8 @@ pub fn scene(camera: &Camera, ruler: &RulerSpec, artifact: Artifact, seed: u64) 
                 field_offset_px: [r * phi.cos(), r * phi.sin()],
             });
         }
+        Artifact::BackgroundBetween => draw_levels(LevelOrder::Between, &mut s),
+        Artifact::BackgroundBrighter => draw_levels(LevelOrder::Brighter, &mut s),
         Artifact::Dust => dust(camera, &mut s),
         Artifact::Scratches => scratches(camera, &mut s),
         Artifact::Glints => glints(camera, &mut s),

@@ -99,8 +99,8 @@ fn offset(fit: &LineFit, truth: &TrueLine, camera: &Camera) -> (f64, f64) {
 pub fn edge_offset(t: &RulerTruth, m: &FrameMeasurement, camera: &Camera) -> (f64, f64) {
     let s = &t.scene;
     let (off, cos) = offset(&m.edge, &t.edge, camera);
-    let contrast = s.ruler_dn - s.background_dn;
-    let sn = sigma_n(s, s.background_dn + 0.5 * contrast);
+    let contrast = (s.ruler_dn - s.background_dn).abs();
+    let sn = sigma_n(s, 0.5 * (s.ruler_dn + s.background_dn));
     let bound =
         row_bound(sn, contrast, blur_px(s, camera), cos) / (m.edge.points_used as f64).sqrt();
     (off, bound)
