@@ -52,3 +52,57 @@ pub fn create_dir_all(path: &Path) -> Result<(), WriteError> {
         source,
     })
 }
+
+/// Deserializes a fixed-size array (`#[serde(deserialize_with =
+/// "crate::io::exact")]`), refusing any other number of values: serde's own
+/// arrays take the first N of a longer TOML array and ignore the rest.
+pub fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::Deserialize<'de>,
+{
+    use serde::de::Error;
+    let v: Vec<T> = serde::Deserialize::deserialize(d)?;
+    let n = v.len();
+    v.try_into()
+        .map_err(|_| D::Error::invalid_length(n, &format!("{N} values").as_str()))
+}
+
+/// Set once stdout can no longer be written (its reader has gone).
+static STDOUT_GONE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Writes `text` to stdout. A reader that has gone (`… | head`) only ends
+/// the printing: the command still writes its files and returns its exit
+/// code, quietly. Any other write error is named once on stderr.
+pub fn say(text: &str) {
+    use std::io::Write;
+    use std::sync::atomic::Ordering;
+    if STDOUT_GONE.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        STDOUT_GONE.store(true, Ordering::Relaxed);
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("error: writing to stdout: {e}");
+        }
+    }
+}
+
+/// An error and its causes in one line, each once: an error that already
+/// quotes its source (`{path}: {source}`) does not repeat it.
+pub fn one_line(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = String::new();
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        let s = c.to_string();
+        if !out.contains(&s) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&s);
+        }
+        cause = c.source();
+    }
+    out
+}

@@ -80,6 +80,7 @@ pub mod fuse;
 pub mod identify;
 pub mod io;
 pub mod optics;
+pub mod panics;
 pub mod pipeline;
 pub mod report;
 pub mod robot;

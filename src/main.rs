@@ -23,7 +23,9 @@ use straightedge::io::{create_dir_all, write_atomic};
 use straightedge::optics::{Camera, RulerSpec};
 use straightedge::pipeline;
 use straightedge::report::paper::experiment_text;
-use straightedge::ruler::batch::{BatchOptions, Outcome, list_frames, measure_frames, results_csv};
+use straightedge::ruler::batch::{
+    BatchOptions, failures, list_frames, measure_frames, results_csv,
+};
 use straightedge::ruler::calibrate::calibrate_frames;
 use straightedge::synth::campaign::{SynthOptions, synthesize};
 use straightedge::synth::frame_set::{FrameSetOptions, write_frame_set};
@@ -46,7 +48,7 @@ fn progress() -> bool {
 macro_rules! say {
     ($($t:tt)*) => {
         if !quiet() {
-            print!($($t)*);
+            straightedge::io::say(&format!($($t)*));
         }
     };
 }
@@ -71,11 +73,7 @@ fn write_json(path: Option<&Path>, value: &impl serde::Serialize) -> anyhow::Res
 
 /// 0 when nothing failed, 1 otherwise.
 fn exit_code(failures: usize) -> ExitCode {
-    if failures == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    }
+    ExitCode::from(u8::from(failures > 0))
 }
 
 fn simulate_paper(json: Option<&Path>) -> anyhow::Result<ExitCode> {
@@ -121,9 +119,7 @@ fn synth_ruler(a: &SynthRulerArgs) -> anyhow::Result<ExitCode> {
 
 /// The frames of `dir` and the camera and ruler files (or the defaults).
 fn inputs(dir: &Path, camera: Option<&Path>, ruler: Option<&Path>) -> anyhow::Result<Inputs> {
-    let camera = camera.map_or(Ok(Camera::default()), Camera::load);
-    let ruler = ruler.map_or(Ok(RulerSpec::default()), RulerSpec::load);
-    let (camera, ruler) = (camera.map_err(usage)?, ruler.map_err(usage)?);
+    let (camera, ruler) = straightedge::optics::load_setup(camera, ruler).map_err(usage)?;
     let frames = list_frames(dir).map_err(usage)?;
     if frames.is_empty() {
         return Err(usage(format!(
@@ -149,13 +145,7 @@ fn measure_dir(a: &MeasureArgs) -> anyhow::Result<ExitCode> {
     let results = measure_frames(&frames, &camera, &ruler, &options)?;
     write_atomic(&a.out, results_csv(&results).as_bytes())?;
     write_json(a.json.as_deref(), &results)?;
-    let failed: Vec<_> = results
-        .iter()
-        .filter_map(|r| match &r.outcome {
-            Outcome::Failed { error } => Some((r.frame.as_str(), error)),
-            Outcome::Ok { .. } => None,
-        })
-        .collect();
+    let failed = failures(&results);
     say!(
         "{} frames: {} measured, {} failed; wrote {}\n",
         results.len(),
@@ -218,6 +208,16 @@ fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
         a.out.display()
     );
     write_json(a.json.as_deref(), &result.summary)?;
+    // Failures and warnings on stderr as well, where `--quiet` keeps them.
+    for f in &result.summary.frames_failed {
+        eprintln!("failed: {}: {}", f.frame, f.error);
+    }
+    let excluded = result.summary.steps_excluded.len();
+    if excluded > 0 {
+        eprintln!(
+            "warning: {excluded} steps excluded from the identification (listed in the summary and steps.csv)"
+        );
+    }
     Ok(exit_code(result.summary.frames_failed.len()))
 }
 
@@ -271,6 +271,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
+    // A defect's panic is one line, never a backtrace (`panics`).
+    std::panic::set_hook(Box::new(straightedge::panics::report));
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -285,7 +287,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", straightedge::io::one_line(e.as_ref()));
             if e.downcast_ref::<UsageError>().is_some() {
                 ExitCode::from(2)
             } else {

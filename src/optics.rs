@@ -44,8 +44,10 @@ pub enum OpticsError {
 #[serde(deny_unknown_fields)]
 pub struct Camera {
     /// Sensor size `[width, height]` (px).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub size_px: [u32; 2],
     /// Cell size `[horizontal, vertical]` on the sensor (µm).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub cell_um: [f64; 2],
     /// Nominal lens magnification (image size / object size).
     pub magnification: f64,
@@ -117,12 +119,25 @@ impl Camera {
                 self.size_px
             )));
         }
-        if self.cell_um.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
-            return Err(bad(format!("cell_um: {:?} must be positive", self.cell_um)));
-        }
-        if !(self.magnification.is_finite() && self.magnification > 0.0) {
+        let pixels = u64::from(self.size_px[0]) * u64::from(self.size_px[1]);
+        if self.size_px.iter().any(|&s| s > MAX_SIDE_PX) || pixels > MAX_PIXELS {
             return Err(bad(format!(
-                "magnification: {} must be positive",
+                "size_px: {:?} is too large (at most {MAX_SIDE_PX} px a side and {} Mpx)",
+                self.size_px,
+                MAX_PIXELS >> 20
+            )));
+        }
+        let [lo, hi] = CELL_UM_RANGE;
+        if self.cell_um.iter().any(|c| !(lo..=hi).contains(c)) {
+            return Err(bad(format!(
+                "cell_um: {:?} must be within {lo}–{hi} µm",
+                self.cell_um
+            )));
+        }
+        let [lo, hi] = MAGNIFICATION_RANGE;
+        if !(lo..=hi).contains(&self.magnification) {
+            return Err(bad(format!(
+                "magnification: {} must be within {lo}–{hi}",
                 self.magnification
             )));
         }
@@ -231,6 +246,24 @@ impl RulerSpec {
                 return Err(bad(format!("{name}: {v} must be positive")));
             }
         }
+        let [lo, hi] = PITCH_MM_RANGE;
+        if !(lo..=hi).contains(&self.pitch_mm) {
+            return Err(bad(format!(
+                "pitch_mm: {} must be within {lo}–{hi} mm",
+                self.pitch_mm
+            )));
+        }
+        for (name, v) in [
+            ("mark_length_mm", self.mark_length_mm),
+            ("mark_length_5_mm", self.mark_length_5_mm),
+            ("mark_length_10_mm", self.mark_length_10_mm),
+        ] {
+            if v > MAX_MARK_LENGTH_MM {
+                return Err(bad(format!(
+                    "{name}: {v} must be at most {MAX_MARK_LENGTH_MM} mm"
+                )));
+            }
+        }
         if self.mark_width_mm >= 0.5 * self.pitch_mm {
             return Err(bad(format!(
                 "mark_width_mm: {} must be less than half the pitch ({} mm)",
@@ -249,6 +282,62 @@ impl RulerSpec {
     }
 }
 
+/// Largest image side (px) a camera file may give.
+pub const MAX_SIDE_PX: u32 = 16_384;
+
+/// Largest image a camera file may give (px): 64 Mpx, 256 MB as a frame
+/// of f32 levels.
+pub const MAX_PIXELS: u64 = 64 << 20;
+
+/// Sensor cell sizes a camera file may give (µm): every sensor made.
+pub const CELL_UM_RANGE: [f64; 2] = [0.5, 50.0];
+
+/// Magnifications a camera file may give: macro and telecentric lenses
+/// between a wide view and a microscope.
+pub const MAGNIFICATION_RANGE: [f64; 2] = [0.01, 100.0];
+
+/// Graduation pitches a ruler file may give (mm).
+pub const PITCH_MM_RANGE: [f64; 2] = [0.01, 100.0];
+
+/// Longest mark a ruler file may give (mm).
+pub const MAX_MARK_LENGTH_MM: f64 = 1000.0;
+
+/// A mark must be at least this wide in the image (px) for the bar model
+/// to measure it: this also bounds the number of pitches in view (and
+/// every allocation sized by it) to a quarter of the image's side.
+pub const MIN_MARK_WIDTH_PX: f64 = 2.0;
+
+/// Checks that `camera` sees the marks of `ruler` at least
+/// [`MIN_MARK_WIDTH_PX`] wide; the message names the ruler's
+/// `mark_width_mm` and the camera's pixel size.
+pub fn check_setup(camera: &Camera, ruler: &RulerSpec) -> Result<(), String> {
+    let pixel_um = camera.pixel_um()[0].max(camera.pixel_um()[1]);
+    let width_px = ruler.mark_width_mm * 1000.0 / pixel_um;
+    if width_px.is_nan() || width_px < MIN_MARK_WIDTH_PX {
+        return Err(format!(
+            "mark_width_mm: {} mm is {width_px:.3} px in this camera (pixel {pixel_um:.4} µm in the \
+             ruler plane); at least {MIN_MARK_WIDTH_PX} px are needed",
+            ruler.mark_width_mm
+        ));
+    }
+    Ok(())
+}
+
+/// Loads the camera and ruler files (the paper's where `None`) and checks
+/// them together ([`check_setup`]); an error names the file and field.
+pub fn load_setup(
+    camera: Option<&Path>,
+    ruler: Option<&Path>,
+) -> Result<(Camera, RulerSpec), OpticsError> {
+    let cam = camera.map_or(Ok(Camera::default()), Camera::load)?;
+    let rul = ruler.map_or(Ok(RulerSpec::default()), RulerSpec::load)?;
+    check_setup(&cam, &rul).map_err(|problem| OpticsError::Invalid {
+        path: ruler.map_or_else(|| PathBuf::from("the default ruler"), Path::to_path_buf),
+        problem,
+    })?;
+    Ok((cam, rul))
+}
+
 /// A validation result without the (placeholder) path.
 fn problem_only(r: Result<(), OpticsError>) -> Result<(), String> {
     r.map_err(|e| match e {
@@ -264,8 +353,23 @@ fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, OpticsErr
     })?;
     toml::from_str(&text).map_err(|e| OpticsError::Invalid {
         path: path.to_path_buf(),
-        problem: e.message().trim().to_string(),
+        problem: located(&text, &e),
     })
+}
+
+/// A TOML error with the line it is on, quoted (so the field is named):
+/// `line 2 (cell_um = [8.6, 8.3, 99.0]): invalid length 3, expected 2 values`.
+fn located(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim();
+    match e.span() {
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let line_no = text[..start].matches('\n').count() + 1;
+            let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+            format!("line {line_no} ({line}): {msg}")
+        }
+        None => msg.to_string(),
+    }
 }
 
 #[cfg(test)]

@@ -101,9 +101,11 @@ pub struct LaserSpec {
     pub offset_mm: f64,
     /// Valid measuring range `[lo, hi]` of the height (mm); readings outside
     /// are out of range.
+    #[serde(deserialize_with = "crate::io::exact")]
     pub range_mm: [f64; 2],
     /// The point on the head, in the robot's flange frame (mm), that the
     /// laser's spot belongs to.
+    #[serde(deserialize_with = "crate::io::exact")]
     pub position_mm: [f64; 3],
     /// 1σ of one reading (mm); the model's default when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]

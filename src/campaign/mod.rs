@@ -30,10 +30,13 @@ use crate::ruler::batch::{frame_name, list_frames};
 pub struct Head {
     /// Where the camera's optical axis meets the ruler plane, in the flange
     /// frame {6} (mm): the point whose x/y the frames measure.
+    #[serde(deserialize_with = "crate::io::exact")]
     pub camera_point_mm: [f64; 3],
     /// The image's u axis (to the right) in the flange frame (unit vector).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub camera_u_axis: [f64; 3],
     /// The image's v axis (down) in the flange frame (unit vector).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub camera_v_axis: [f64; 3],
     /// The laser sensors (two: their mean gives z, their difference tilt).
     pub lasers: Vec<LaserSpec>,
@@ -292,6 +295,15 @@ pub fn read_manifest(path: &Path) -> Result<Manifest, CampaignError> {
         return Err(bad("no [[line]] given".into()));
     }
     for (i, l) in m.lines.iter().enumerate() {
+        check_line_name(&l.name)
+            .map_err(|why| bad(format!("line[{i}] name {:?}: {why}", l.name)))?;
+        if let Some(j) = m.lines[..i].iter().position(|o| o.name == l.name) {
+            return Err(bad(format!(
+                "line[{i}] name {:?}: line[{j}] has the same name (names must be unique: they name \
+                 the line's outputs)",
+                l.name
+            )));
+        }
         if !(l.step_mm.is_finite() && l.step_mm != 0.0) {
             return Err(bad(format!(
                 "line[{i}] `{}`: step_mm {} must be a non-zero number",
@@ -310,12 +322,53 @@ pub fn read_manifest(path: &Path) -> Result<Manifest, CampaignError> {
     Ok(m)
 }
 
+/// Longest line name (characters).
+pub const MAX_LINE_NAME: usize = 64;
+
+/// A line's name names its output files (overlays, plots), so it must be
+/// a plain file name: non-empty, at most [`MAX_LINE_NAME`] characters of
+/// `A–Z a–z 0–9 _ . -`, and not `.` or `..` — never a path.
+pub fn check_line_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("must not be empty".into());
+    }
+    if name.chars().count() > MAX_LINE_NAME {
+        return Err(format!("longer than {MAX_LINE_NAME} characters"));
+    }
+    if name == "." || name == ".." {
+        return Err("must not be `.` or `..`".into());
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-')))
+    {
+        return Err(format!(
+            "{c:?} is not allowed (only A–Z, a–z, 0–9, `_`, `.` and `-`: the name becomes file names)"
+        ));
+    }
+    Ok(())
+}
+
 /// The robot a manifest names: a built-in name or a file relative to `dir`.
 pub fn load_manifest_robot(m: &Manifest, dir: &Path) -> Result<Robot, CampaignError> {
-    match preset::by_name(&m.robot) {
-        Some(r) => Ok(r),
-        None => Ok(load_robot(&dir.join(&m.robot))?),
+    let (robot, path) = match preset::by_name(&m.robot) {
+        Some(r) => (r, PathBuf::from(&m.robot)),
+        None => {
+            let path = dir.join(&m.robot);
+            (load_robot(&path)?, path)
+        }
+    };
+    // The controller logs A1…A6 and the head is on the sixth flange.
+    if robot.joints.len() != 6 {
+        return Err(CampaignError::Manifest {
+            path,
+            problem: format!(
+                "the robot has {} joints; a campaign needs a 6-axis robot (the controller logs A1…A6)",
+                robot.joints.len()
+            ),
+        });
     }
+    Ok(robot)
 }
 
 /// Loads a campaign: the manifest, the robot, camera and ruler, and per
@@ -333,6 +386,13 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
         Some(p) => RulerSpec::load(&dir.join(p))?,
         None => RulerSpec::default(),
     };
+    crate::optics::check_setup(&camera, &ruler).map_err(|problem| OpticsError::Invalid {
+        path: manifest
+            .ruler
+            .as_ref()
+            .map_or_else(|| path.to_path_buf(), |p| dir.join(p)),
+        problem,
+    })?;
     let mut lines = Vec::new();
     for l in &manifest.lines {
         let mut spec = l.clone();

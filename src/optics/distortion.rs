@@ -63,9 +63,11 @@ const DET_GRID: usize = 33;
 #[serde(deny_unknown_fields)]
 pub struct Distortion {
     /// Focal lengths `[fx, fy]` of OpenCV's camera matrix (px).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub focal_px: [f64; 2],
     /// Principal point `[cx, cy]` of OpenCV's camera matrix (px, OpenCV's
     /// convention: the top-left pixel's centre is (0, 0)).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub centre_px: [f64; 2],
     /// Radial coefficient of r² (1).
     pub k1: f64,

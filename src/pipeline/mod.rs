@@ -35,7 +35,7 @@ pub use identification::{
 pub use outputs::steps_csv;
 pub use summary::{
     ExcludedStep, FailedFrame, IgnoredColumn, LineLogCheck, LogVerdict, RunSummary, StageTimes,
-    magnification_sigma_text, summary_text,
+    magnification_sigma_text, problems_text, summary_text,
 };
 
 use crate::campaign::Campaign;

@@ -281,6 +281,22 @@ pub fn summary_text(s: &RunSummary) -> String {
     t
 }
 
+/// What went wrong, for stderr: each failed frame, and how many steps were
+/// excluded (empty when nothing did).
+pub fn problems_text(s: &RunSummary) -> String {
+    let mut t = String::new();
+    for f in &s.frames_failed {
+        t.push_str(&format!("failed: {}: {}\n", f.frame, f.error));
+    }
+    let excluded = s.steps_excluded.len();
+    if excluded > 0 {
+        t.push_str(&format!(
+            "warning: {excluded} steps excluded from the identification (listed in the summary and steps.csv)\n"
+        ));
+    }
+    t
+}
+
 /// Frames, steps, controller logs, magnification and times.
 fn inputs_text(s: &RunSummary) -> String {
     let mut t = format!(

@@ -84,6 +84,28 @@ impl Ctx<'_> {
         if !x.is_finite() {
             return Err(self.err(field, format!("{x} is not a finite number")));
         }
+        // Physically sensible ranges, by the field's unit: no industrial
+        // robot has a link of 20 m, and a gain maps axis degrees to joint
+        // degrees one to one, or through a gearing of a few.
+        let key = field.rsplit('.').next().unwrap_or(field);
+        let key = key.split('[').next().unwrap_or(key);
+        let range = if key.ends_with("_m") {
+            Some((0.0, MAX_LENGTH_M, "m"))
+        } else if key.ends_with("_deg") {
+            Some((0.0, MAX_ANGLE_DEG, "°"))
+        } else if key == "gain" {
+            Some((MIN_GAIN, MAX_GAIN, ""))
+        } else {
+            None
+        };
+        if let Some((lo, hi, unit)) = range
+            && !(lo..=hi).contains(&x.abs())
+        {
+            return Err(self.err(
+                field,
+                format!("{x} is outside the sensible range: |{key}| within {lo}–{hi}{unit}"),
+            ));
+        }
         Ok(x)
     }
 
@@ -119,6 +141,19 @@ impl Ctx<'_> {
         Ok(Some(out))
     }
 }
+
+/// Largest length a robot file may give (m): link lengths, offsets, the
+/// base and the tool.
+pub const MAX_LENGTH_M: f64 = 20.0;
+
+/// Largest angle a robot file may give (deg).
+pub const MAX_ANGLE_DEG: f64 = 360.0;
+
+/// Least and largest |gain| a robot file may give.
+pub const MIN_GAIN: f64 = 0.01;
+
+/// See [`MIN_GAIN`].
+pub const MAX_GAIN: f64 = 100.0;
 
 /// Parses a robot description from TOML text; `path` names the source in
 /// errors.

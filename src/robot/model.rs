@@ -75,8 +75,10 @@ impl Joint {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Base {
     /// Origin of {0} in the world (m).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub xyz_m: [f64; 3],
     /// ZYX Euler angles `[rz, ry, rx]` (rad): `R = Rz·Ry·Rx`.
+    #[serde(deserialize_with = "crate::io::exact")]
     pub zyx_rad: [f64; 3],
 }
 
@@ -109,6 +111,7 @@ pub struct Robot {
     /// Base pose in the world.
     pub base: Base,
     /// EE reference (tool) point in the last frame {n} (m).
+    #[serde(deserialize_with = "crate::io::exact")]
     pub tool_m: [f64; 3],
 }
 

@@ -96,16 +96,27 @@ pub fn frame_name(path: &Path) -> String {
 /// PGM/PPM; the camera's `bit_depth` sets a 16-bit frame's full scale
 /// (see [`Frame`]).
 pub fn load_frame(path: &Path, camera: &Camera) -> Result<Frame, FrameError> {
-    let reader = image::ImageReader::open(path)
-        .map_err(|e| FrameError::Decode(e.to_string()))?
-        .with_guessed_format()
-        .map_err(|e| FrameError::Decode(e.to_string()))?;
+    let decode = |e: image::ImageError| FrameError::Decode(e.to_string());
+    let open = || {
+        image::ImageReader::open(path)
+            .map_err(|e| FrameError::Decode(e.to_string()))?
+            .with_guessed_format()
+            .map_err(|e| FrameError::Decode(e.to_string()))
+    };
+    let reader = open()?;
     if reader.format().is_none() {
         return Err(FrameError::Decode("not an image file".into()));
     }
-    let img = reader
-        .decode()
-        .map_err(|e| FrameError::Decode(e.to_string()))?;
+    // The size from the header, before a pixel is decoded: a small file
+    // may claim 20 000 × 20 000 px (a decompression bomb).
+    let (w, h) = reader.into_dimensions().map_err(decode)?;
+    if [w, h] != camera.size_px {
+        return Err(FrameError::WrongSize {
+            expected: camera.size_px,
+            got: [w, h],
+        });
+    }
+    let img = open()?.decode().map_err(decode)?;
     Frame::from_image(img, camera.bit_depth)
 }
 
@@ -133,6 +144,17 @@ pub enum Outcome {
         /// Why.
         error: FrameError,
     },
+}
+
+/// The frames that failed, in order, with why.
+pub fn failures(results: &[FrameResult]) -> Vec<(&str, &FrameError)> {
+    results
+        .iter()
+        .filter_map(|r| match &r.outcome {
+            Outcome::Failed { error } => Some((r.frame.as_str(), error)),
+            Outcome::Ok { .. } => None,
+        })
+        .collect()
 }
 
 /// Options of a batch.
@@ -172,17 +194,8 @@ pub fn measure_frames(
             let outcome = match img.as_ref() {
                 // The measurement returns errors rather than panicking; should
                 // a defect panic anyway, this frame fails and the batch goes on.
-                Ok(g) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    measure_traced(g, camera, ruler, &mut found)
-                }))
-                .unwrap_or_else(|p| {
-                    let msg = p
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| p.downcast_ref::<String>().cloned())
-                        .unwrap_or_else(|| "panic".to_string());
-                    Err(FrameError::Internal(msg))
-                }),
+                Ok(g) => crate::panics::caught(|| measure_traced(g, camera, ruler, &mut found))
+                    .unwrap_or_else(|msg| Err(FrameError::Internal(msg))),
                 Err(e) => Err(e.clone()),
             };
             if let Some(dir) = &options.overlays {

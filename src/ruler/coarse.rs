@@ -104,16 +104,16 @@ pub fn levels(img: &Frame) -> Levels {
 /// `None` outside the image.
 pub fn sample(img: &Frame, u: f64, v: f64) -> Option<f64> {
     let (x, y) = (u - 0.5, v - 0.5);
-    if !(x >= 0.0 && y >= 0.0) {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    // Compared in floats: a coordinate far outside (a camera of absurd
+    // pixel size) must not wrap when cast (NaN fails every test too).
+    if !(x >= 0.0 && y >= 0.0 && x < w as f64 - 1.0 && y < h as f64 - 1.0) {
         return None;
     }
-    let (i, j) = (x as u32, y as u32);
-    if i + 1 >= img.width() || j + 1 >= img.height() {
-        return None;
-    }
+    let (i, j) = (x as usize, y as usize);
     let (fx, fy) = (x - i as f64, y - j as f64);
-    let (w, raw) = (img.width(), img.dn());
-    let p = |a: u32, b: u32| f64::from(raw[(b * w + a) as usize]);
+    let raw = img.dn();
+    let p = |a: usize, b: usize| raw.get(b * w + a).map_or(0.0, |&v| f64::from(v));
     Some(
         (1.0 - fy) * ((1.0 - fx) * p(i, j) + fx * p(i + 1, j))
             + fy * ((1.0 - fx) * p(i, j + 1) + fx * p(i + 1, j + 1)),
@@ -352,4 +352,31 @@ pub fn marks(ruler: &RulerSpec, profile: &EdgeProfile, rl: &RulerLevels) -> Vec<
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_far_outside_or_nan_is_none_and_inside_is_bilinear() {
+        let img = image::GrayImage::from_fn(20, 10, |x, y| image::Luma([(10 * x + y) as u8]));
+        let f = Frame::from_gray8(&img);
+        // Before: 4.3e9 px cast to u32 saturated, `i + 1` wrapped to 0 and
+        // the index ran out of bounds (a panic).
+        for (u, v) in [
+            (4.3e9, 5.0),
+            (5.0, 4.3e9),
+            (1e300, 1e300),
+            (f64::NAN, 5.0),
+            (-1e300, 5.0),
+            (19.6, 5.0),
+        ] {
+            assert!(sample(&f, u, v).is_none(), "({u}, {v})");
+        }
+        // Pixel centres at +0.5: half-way between (3, 4) and (4, 4) and a
+        // quarter of the way to row 5: 10·3.5 + 4.25.
+        let got = sample(&f, 4.0, 4.75).unwrap();
+        approx::assert_abs_diff_eq!(got, 39.25, epsilon = 1e-12);
+    }
 }

@@ -540,6 +540,7 @@ fn fine(
 fn check_frame(img: &Frame, camera: &Camera, ruler: &RulerSpec) -> Result<(), FrameError> {
     camera.check().map_err(FrameError::Setup)?;
     ruler.check().map_err(FrameError::Setup)?;
+    crate::optics::check_setup(camera, ruler).map_err(FrameError::Setup)?;
     let got = [img.width(), img.height()];
     if got != camera.size_px {
         return Err(FrameError::WrongSize {
