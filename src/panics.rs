@@ -28,13 +28,7 @@ pub fn report(info: &PanicHookInfo<'_>) {
 
 /// A panic's message and place, in one line.
 fn describe(info: &PanicHookInfo<'_>) -> String {
-    let payload = info.payload();
-    let msg = payload
-        .downcast_ref::<&str>()
-        .map(|s| (*s).to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "panic".to_string());
-    let msg = msg.replace('\n', " ");
+    let msg = payload_text(info.payload()).replace('\n', " ");
     match info.location() {
         Some(l) => format!("{msg} (at {}:{})", l.file(), l.line()),
         None => msg,
@@ -48,13 +42,18 @@ pub fn caught<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     let r = std::panic::catch_unwind(AssertUnwindSafe(f));
     CATCHING.with(|c| c.set(was));
     r.map_err(|p| {
-        LAST.with(|l| l.borrow_mut().take()).unwrap_or_else(|| {
-            p.downcast_ref::<&str>()
-                .map(|s| (*s).to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "panic".to_string())
-        })
+        LAST.with(|l| l.borrow_mut().take())
+            .unwrap_or_else(|| payload_text(&*p))
     })
+}
+
+/// A panic payload's message (`panic!` gives a `&str` or a `String`).
+fn payload_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".to_string())
 }
 
 #[cfg(test)]

@@ -378,21 +378,10 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
     let manifest = read_manifest(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let robot = load_manifest_robot(&manifest, dir)?;
-    let camera = match &manifest.camera {
-        Some(p) => Camera::load(&dir.join(p))?,
-        None => Camera::default(),
-    };
-    let ruler = match &manifest.ruler {
-        Some(p) => RulerSpec::load(&dir.join(p))?,
-        None => RulerSpec::default(),
-    };
-    crate::optics::check_setup(&camera, &ruler).map_err(|problem| OpticsError::Invalid {
-        path: manifest
-            .ruler
-            .as_ref()
-            .map_or_else(|| path.to_path_buf(), |p| dir.join(p)),
-        problem,
-    })?;
+    let (camera, ruler) = crate::optics::load_setup(
+        manifest.camera.as_ref().map(|p| dir.join(p)).as_deref(),
+        manifest.ruler.as_ref().map(|p| dir.join(p)).as_deref(),
+    )?;
     let mut lines = Vec::new();
     for l in &manifest.lines {
         let mut spec = l.clone();

@@ -97,26 +97,24 @@ pub fn frame_name(path: &Path) -> String {
 /// (see [`Frame`]).
 pub fn load_frame(path: &Path, camera: &Camera) -> Result<Frame, FrameError> {
     let decode = |e: image::ImageError| FrameError::Decode(e.to_string());
-    let open = || {
-        image::ImageReader::open(path)
-            .map_err(|e| FrameError::Decode(e.to_string()))?
-            .with_guessed_format()
-            .map_err(|e| FrameError::Decode(e.to_string()))
-    };
-    let reader = open()?;
+    let reader = image::ImageReader::open(path)
+        .map_err(|e| FrameError::Decode(e.to_string()))?
+        .with_guessed_format()
+        .map_err(|e| FrameError::Decode(e.to_string()))?;
     if reader.format().is_none() {
         return Err(FrameError::Decode("not an image file".into()));
     }
     // The size from the header, before a pixel is decoded: a small file
     // may claim 20 000 × 20 000 px (a decompression bomb).
-    let (w, h) = reader.into_dimensions().map_err(decode)?;
+    let decoder = reader.into_decoder().map_err(decode)?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if [w, h] != camera.size_px {
         return Err(FrameError::WrongSize {
             expected: camera.size_px,
             got: [w, h],
         });
     }
-    let img = open()?.decode().map_err(decode)?;
+    let img = image::DynamicImage::from_decoder(decoder).map_err(decode)?;
     Frame::from_image(img, camera.bit_depth)
 }
 

@@ -112,12 +112,11 @@ pub fn sample(img: &Frame, u: f64, v: f64) -> Option<f64> {
     }
     let (i, j) = (x as usize, y as usize);
     let (fx, fy) = (x - i as f64, y - j as f64);
-    let raw = img.dn();
-    let p = |a: usize, b: usize| raw.get(b * w + a).map_or(0.0, |&v| f64::from(v));
-    Some(
-        (1.0 - fy) * ((1.0 - fx) * p(i, j) + fx * p(i + 1, j))
-            + fy * ((1.0 - fx) * p(i, j + 1) + fx * p(i + 1, j + 1)),
-    )
+    // The 2 × 2 neighbourhood in one slice: one bounds check.
+    let k = j * w + i;
+    let q = img.dn().get(k..k + w + 2)?;
+    let p = |o: usize| f64::from(q[o]);
+    Some((1.0 - fy) * ((1.0 - fx) * p(0) + fx * p(1)) + fy * ((1.0 - fx) * p(w) + fx * p(w + 1)))
 }
 
 /// The coarse edge: unit normal towards the ruler and offset, in µm. The
@@ -195,7 +194,7 @@ const MIN_MARK_CONTRAST_DN: f64 = 20.0;
 /// A profile along the coarse edge at a few depths: sample `i` lies
 /// `s0_um + i·step_um` along the edge; `None` where too few of its depths
 /// are inside the image.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct EdgeProfile {
     /// Along-edge coordinate `t·p` of the first sample (µm).
     pub s0_um: f64,

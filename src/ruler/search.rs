@@ -131,15 +131,13 @@ struct Gradient {
 type Offset = (f64, f64, [f64; 2]);
 
 /// What the search found: the edge (its normal into the ruler), the levels
-/// along it, the profile inside the ruler and the marks on it.
+/// along it and the marks on the profile inside the ruler.
 pub struct Found {
     /// The coarse edge.
     pub edge: CoarseEdge,
     /// Steel, marks and background along it.
     pub levels: RulerLevels,
-    /// The profile inside the ruler.
-    pub inside: EdgeProfile,
-    /// The marks on that profile.
+    /// The marks along it.
     pub marks: Vec<CoarseMark>,
 }
 
@@ -229,18 +227,17 @@ fn orient(
     };
     let plus = EdgeProfile::inside(img, camera, ce);
     let minus = EdgeProfile::inside(img, camera, &flipped);
-    let side = |edge: &CoarseEdge, inside: EdgeProfile, beyond: &EdgeProfile| {
-        let levels = ruler_levels(&inside, beyond, lv);
-        let marks = marks(ruler, &inside, &levels);
+    let side = |edge: &CoarseEdge, inside: &EdgeProfile, beyond: &EdgeProfile| {
+        let levels = ruler_levels(inside, beyond, lv);
+        let marks = marks(ruler, inside, &levels);
         Found {
             edge: *edge,
             levels,
-            inside,
             marks,
         }
     };
-    let a = side(ce, plus.clone(), &minus);
-    let b = side(&flipped, minus, &plus);
+    let a = side(ce, &plus, &minus);
+    let b = side(&flipped, &minus, &plus);
     let found = match (a.marks.is_empty(), b.marks.is_empty()) {
         (false, true) => a,
         (true, false) => b,
@@ -447,13 +444,13 @@ fn candidate(grads: &[Gradient], n: [f64; 2], camera: &Camera) -> Option<Candida
     let [coarse, fine] = SWEEPS;
     let (n, _) = sweep(grads, n, coarse)?;
     let (mut n, mut score) = sweep(grads, n, fine)?;
-    let mut offset_um = 0.0;
+    let (mut offset_um, mut offs, mut hist) = (0.0, Vec::new(), Vec::new());
     for _ in 0..REFINE_PASSES {
-        let offs = along_normal(grads, n, |g| g.w);
+        along_normal(grads, n, &mut offs);
         if offs.is_empty() {
             return None;
         }
-        let (centre, peak) = offset_peak(&offs, OFFSET_BIN_UM, &mut Vec::new());
+        let (centre, peak) = offset_peak(&offs, OFFSET_BIN_UM, &mut hist);
         (n, offset_um) = principal_line(&offs, centre, n);
         score = peak;
     }
@@ -510,12 +507,7 @@ fn sweep(
     for k in -steps..=steps {
         let a = a0 + (f64::from(k) * step_deg).to_radians();
         let m = [a.cos(), a.sin()];
-        offs.clear();
-        offs.extend(
-            near.iter()
-                .filter(|gr| gr.g[0] * m[0] + gr.g[1] * m[1] > ALONG_NORMAL_COS)
-                .map(|gr| (m[0] * gr.p[0] + m[1] * gr.p[1], gr.w, gr.p)),
-        );
+        along_normal(near.iter().copied(), m, &mut offs);
         if offs.is_empty() {
             continue;
         }
@@ -527,14 +519,21 @@ fn sweep(
     best
 }
 
-/// The gradients along the normal `n`, with their offsets `n·p` and the
-/// weight `weigh` gives them.
-fn along_normal(grads: &[Gradient], n: [f64; 2], weigh: impl Fn(&Gradient) -> f64) -> Vec<Offset> {
-    grads
-        .iter()
-        .filter(|gr| gr.g[0] * n[0] + gr.g[1] * n[1] > ALONG_NORMAL_COS)
-        .map(|gr| (n[0] * gr.p[0] + n[1] * gr.p[1], weigh(gr), gr.p))
-        .collect()
+/// The gradients along the normal `n`, with their offsets `n·p` and
+/// votes, into `out` (a buffer kept between calls).
+#[inline]
+fn along_normal<'a>(
+    grads: impl IntoIterator<Item = &'a Gradient>,
+    n: [f64; 2],
+    out: &mut Vec<Offset>,
+) {
+    out.clear();
+    out.extend(
+        grads
+            .into_iter()
+            .filter(|gr| gr.g[0] * n[0] + gr.g[1] * n[1] > ALONG_NORMAL_COS)
+            .map(|gr| (n[0] * gr.p[0] + n[1] * gr.p[1], gr.w, gr.p)),
+    );
 }
 
 /// The offset (µm) with the most gradient weight, and that weight: the
