@@ -283,6 +283,10 @@ pub struct RunArgs {
     /// the camera's nominal one (it is still reported).
     #[arg(long)]
     pub accept_magnification: bool,
+    /// Gauss-Newton steps the identification may take; a run that has not
+    /// converged by then fails the convergence gate.
+    #[arg(long, value_name = "N", default_value_t = straightedge::pipeline::MAX_ITERATIONS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    pub max_iterations: usize,
     /// The quality gates.
     #[command(flatten)]
     pub gates: GateArgs,

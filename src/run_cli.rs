@@ -23,6 +23,7 @@ pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
         progress: progress(),
         gates: gate_options(&a.gates),
         force: a.gates.force,
+        max_iterations: a.max_iterations,
         ..Default::default()
     };
     // The folder is the run's: a folder in use, holding other files or the
@@ -77,6 +78,7 @@ pub(crate) fn demo(a: &DemoArgs) -> anyhow::Result<ExitCode> {
         free_trends: false,
         json: a.json.clone(),
         accept_magnification: false,
+        max_iterations: pipeline::MAX_ITERATIONS,
         gates: GateArgs {
             min_kept: 100.0 * pipeline::gates::MIN_KEPT_FRACTION,
             ..Default::default()

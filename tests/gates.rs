@@ -167,16 +167,10 @@ fn rank_and_steps_kept_gates_follow_their_options() {
     assert_eq!(out.status.code(), Some(1));
     let s = summary(d, "k");
     assert_eq!(failed_gates(&s), ["steps kept"]);
-    let gate = s["verdict"]["gates"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|g| g["name"] == "steps kept")
-        .unwrap()
-        .clone();
+    let kept = gate(&s, "steps kept");
     assert!(
-        gate["found"].as_str().unwrap().contains("x1 5 of 10"),
-        "{gate}"
+        kept["found"].as_str().unwrap().contains("x1 5 of 10"),
+        "{kept}"
     );
     // 50 % allowed: it passes.
     let out = run(d, "k50", &["--min-kept", "50"]);
@@ -185,22 +179,182 @@ fn rank_and_steps_kept_gates_follow_their_options() {
     assert!(d.join("k50/calibrated_robot.toml").is_file());
 }
 
+/// Overwrites with garbage every frame `k` of every line for which
+/// `spoil(k)` holds.
+fn spoil_frames(d: &std::path::Path, spoil: impl Fn(usize) -> bool) {
+    for line in ["y1", "y2", "x1", "x2", "x3"] {
+        for e in std::fs::read_dir(d.join("c").join(line).join("frames")).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_stem().unwrap().to_str().unwrap().to_string();
+            let k: usize = name.trim_start_matches("frame_").parse().unwrap();
+            if spoil(k) {
+                std::fs::write(&p, b"garbage").unwrap();
+            }
+        }
+    }
+}
+
 #[test]
 fn every_frame_failed_writes_no_calibrated_robot() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     synth(d, "2");
-    for line in ["y1", "y2", "x1", "x2", "x3"] {
-        for e in std::fs::read_dir(d.join("c").join(line).join("frames")).unwrap() {
-            std::fs::write(e.unwrap().path(), b"garbage").unwrap();
-        }
-    }
+    spoil_frames(d, |_| true);
     let out = run(d, "r", &[]);
     assert_eq!(out.status.code(), Some(1));
     assert!(!d.join("r/calibrated_robot.toml").exists());
     assert!(!d.join("r/calibrated_robot.UNVERIFIED.toml").exists());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("no frame was measured"), "{stderr}");
+}
+
+/// The gate named `name` of a summary.
+fn gate(s: &serde_json::Value, name: &str) -> serde_json::Value {
+    s["verdict"]["gates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["name"] == name)
+        .unwrap_or_else(|| panic!("no gate {name}: {s}"))
+        .clone()
+}
+
+/// The χ²/ν of x, y, z rows from the χ² gate's text ("x / y / z rows a / b / c)").
+fn chi2_xyz(g: &serde_json::Value) -> [f64; 3] {
+    let found = g["found"].as_str().unwrap();
+    let tail = &found[found.find("x / y / z rows ").expect("per component") + 15..];
+    let v: Vec<f64> = tail
+        .trim_end_matches(')')
+        .split(" / ")
+        .map(|t| t.parse().unwrap())
+        .collect();
+    [v[0], v[1], v[2]]
+}
+
+/// Edits the campaign's manifest, as text.
+fn edit_manifest(d: &std::path::Path, edit: impl Fn(String) -> String) {
+    let p = d.join("c/manifest.toml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let edited = edit(text.clone());
+    assert_ne!(edited, text, "the edit changed nothing");
+    std::fs::write(p, edited).unwrap();
+}
+
+#[test]
+fn convergence_chi2_and_errors_after_gates_fail_on_their_cases() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth(d, "2");
+    let honest = run(d, "honest", &[]);
+    assert_eq!(honest.status.code(), Some(0));
+    let honest = chi2_xyz(&gate(&summary(d, "honest"), "chi2"));
+    // One Gauss-Newton step only: the convergence gate fails, names the
+    // limit, and nothing calibrated is written.
+    let out = run(d, "one", &["--max-iterations", "1"]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(d, "one");
+    assert!(failed_gates(&s).contains(&"convergence".to_string()));
+    let g = gate(&s, "convergence");
+    assert!(
+        g["found"]
+            .as_str()
+            .unwrap()
+            .contains("iteration limit reached after 1 iteration"),
+        "{g}"
+    );
+    assert!(!d.join("one/calibrated_robot.toml").exists());
+    // The lasers said to be twice as good as they are (σ halved): the z
+    // rows' χ² grows 4-fold (a little less, as the fit now leans on them),
+    // outside the band; the camera's rows hardly move.
+    edit_manifest(d, |t| {
+        t.replace(
+            "model = \"M5L/10\"\n",
+            "model = \"M5L/10\"\nnoise_mm = 0.00025\n",
+        )
+        .replace(
+            "model = \"M52L/2\"\n",
+            "model = \"M52L/2\"\nnoise_mm = 0.0005\n",
+        )
+    });
+    let out = run(d, "sigma", &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(d, "sigma");
+    assert_eq!(failed_gates(&s), ["chi2"]);
+    let claimed = chi2_xyz(&gate(&s, "chi2"));
+    let ratio = claimed[2] / honest[2];
+    assert!(
+        (3.0..=4.05).contains(&ratio),
+        "z χ² {honest:?} → {claimed:?}"
+    );
+    for k in 0..2 {
+        assert!(
+            (claimed[k] / honest[k] - 1.0).abs() < 0.15,
+            "{honest:?} → {claimed:?}"
+        );
+    }
+    assert!(!d.join("sigma/calibrated_robot.toml").exists());
+    // The head described with its image's u axis the wrong way round (a
+    // camera mounted mirrored): x is measured with the wrong sign, the fit
+    // trades z for it, and z comes out worse than before calibration.
+    edit_manifest(d, |t| {
+        t.replace("noise_mm = 0.00025\n", "")
+            .replace("noise_mm = 0.0005\n", "")
+            .replace(
+                "camera_u_axis = [1.0, 0.0, 0.0]",
+                "camera_u_axis = [-1.0, 0.0, 0.0]",
+            )
+    });
+    let out = run(d, "mirrored", &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(d, "mirrored");
+    let failed = failed_gates(&s);
+    assert!(failed.contains(&"errors after".to_string()), "{failed:?}");
+    let g = gate(&s, "errors after");
+    let found = g["found"].as_str().unwrap();
+    assert!(found.starts_with("worse after calibration: z "), "{g}");
+    // The figures on the gate are the summary's own RMS before and after.
+    let (before, after) = (&s["rms_before_um"], &s["rms_after_um"]);
+    assert!(
+        after[2].as_f64().unwrap() > before[2].as_f64().unwrap(),
+        "{before} {after}"
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("gate failed: c/manifest.toml: errors after: worse"),
+        "{stderr}"
+    );
+    assert!(!d.join("mirrored/calibrated_robot.toml").exists());
+}
+
+#[test]
+fn laser_rows_alone_fail_the_camera_gate() {
+    // Every second frame spoilt: every step (a pair of neighbouring frames)
+    // loses its camera rows, while every frame's laser readings stay.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth(d, "2");
+    spoil_frames(d, |k| k.is_multiple_of(2));
+    let out = run(d, "r", &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(d, "r");
+    let failed = failed_gates(&s);
+    assert!(failed.contains(&"camera rows".to_string()), "{failed:?}");
+    assert_eq!(
+        gate(&s, "camera rows")["found"],
+        "0 rows from the frames",
+        "{s}"
+    );
+    // Without camera rows there is nothing to compare across the ruler.
+    let after = gate(&s, "errors after");
+    assert!(
+        after["found"]
+            .as_str()
+            .unwrap()
+            .starts_with("RMS x/y/z — / — / "),
+        "{after}"
+    );
+    assert!(!d.join("r/calibrated_robot.toml").exists());
+    assert!(!d.join("r/calibrated_robot.UNVERIFIED.toml").exists());
 }
 
 /// A factor of the rows `a` (each of `n` unknowns then the right-hand

@@ -117,9 +117,14 @@ pub(super) fn check(i: &GateInputs<'_>, options: &GateOptions) -> Verdict {
             "convergence",
             id.iteration.termination.converged(),
             format!(
-                "{} after {} iterations",
+                "{} after {} iteration{}",
                 id.iteration.termination.describe(),
-                id.iteration.iterations.len()
+                id.iteration.iterations.len(),
+                if id.iteration.iterations.len() == 1 {
+                    ""
+                } else {
+                    "s"
+                }
             ),
             "the iteration converged",
         ),
@@ -320,25 +325,27 @@ fn per_component(c: &ChiSquare) -> String {
 /// standard deviations of the mean square of `n` rows of pure noise,
 /// `3·√(2/n)·σ̄²`. An axis already at the noise can come out a little worse
 /// after a fit that improves the others; more than this is the model
-/// making it worse.
-fn noise_allowance(e: &Evaluation) -> [f64; 3] {
-    std::array::from_fn(|k| {
-        let n = e.noise_rows[k].max(1) as f64;
-        3.0 * (2.0 / n).sqrt() * e.noise_ms_um2[k]
-    })
+/// making it worse. `None` for an axis without rows.
+fn noise_allowance(e: &Evaluation) -> [Option<f64>; 3] {
+    std::array::from_fn(|k| allowance_um2(e.noise_rows[k], e.noise_ms_um2[k]))
 }
 
+/// `3·√(2/n)·σ̄²` for `rows` rows of mean square σ `ms_um2` (µm²); `None`
+/// without rows.
+pub(super) fn allowance_um2(rows: usize, ms_um2: f64) -> Option<f64> {
+    (rows > 0).then(|| 3.0 * (2.0 / rows as f64).sqrt() * ms_um2)
+}
+
+/// "Errors after": per axis with rows (`allowance_um2` not `None`), the
+/// mean square after at most the one before plus the allowance.
 pub(super) fn after_gate(
     before: [f64; 3],
     after: [f64; 3],
-    allowance_um2: [f64; 3],
+    allowance_um2: [Option<f64>; 3],
     what: &str,
 ) -> Gate {
     let worse: Vec<String> = (0..3)
-        .filter(|&k| {
-            let ok = after[k].powi(2) <= before[k].powi(2) + allowance_um2[k];
-            !ok
-        })
+        .filter(|&k| allowance_um2[k].is_some_and(|a| after[k].powi(2) > before[k].powi(2) + a))
         .map(|k| {
             format!(
                 "{} {:.3} → {:.3} µm",
@@ -348,13 +355,23 @@ pub(super) fn after_gate(
             )
         })
         .collect();
+    let figure = |v: &[f64; 3]| {
+        (0..3)
+            .map(|k| match allowance_um2[k] {
+                Some(_) => format!("{:.3}", v[k]),
+                None => "—".into(),
+            })
+            .collect::<Vec<_>>()
+            .join(" / ")
+    };
     gate(
         "errors after",
-        worse.is_empty(),
+        worse.is_empty() && allowance_um2.iter().any(Option::is_some),
         if worse.is_empty() {
             format!(
-                "RMS x/y/z {:.3} / {:.3} / {:.3} → {:.3} / {:.3} / {:.3} µm{what}",
-                before[0], before[1], before[2], after[0], after[1], after[2]
+                "RMS x/y/z {} → {} µm{what}",
+                figure(&before),
+                figure(&after)
             )
         } else {
             format!("worse after calibration{what}: {}", worse.join(", "))

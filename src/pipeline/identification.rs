@@ -46,13 +46,14 @@ pub struct Identified {
 }
 
 /// The iteration settings of a campaign identification.
+/// At most [`MAX_ITERATIONS`](super::MAX_ITERATIONS) steps.
 pub fn iterate_options(rule: &RankRule, set: &ParamSet) -> IterateOptions {
     IterateOptions {
         rank_rule: rule.clone(),
         scaling: ColumnScaling::Given(typical_errors(set)),
         fit_tolerance: 0.0,
         step_tolerance: 1e-11,
-        max_iterations: 10,
+        max_iterations: super::MAX_ITERATIONS,
         divergence_factor: 1e3,
     }
 }
@@ -142,7 +143,10 @@ pub(super) fn identify(
         },
         series: &fused.series,
     };
-    let iopts = iterate_options(&options.rank_rule, &set);
+    let iopts = IterateOptions {
+        max_iterations: options.max_iterations,
+        ..iterate_options(&options.rank_rule, &set)
+    };
     let report = iterate(&vec![0.0; set.len()], |d| problem.factor(d), &iopts)?;
     let factor = problem.factor(&report.estimate)?;
     let names = set.names();

@@ -132,7 +132,14 @@ pub struct RunOptions {
     /// Write the calibrated robot even when a gate failed, as
     /// [`UNVERIFIED_FILE`] with the failed gates in its header.
     pub force: bool,
+    /// Gauss-Newton steps the identification may take before it gives up
+    /// (the convergence gate then fails).
+    pub max_iterations: usize,
 }
+
+/// Steps the identification takes at most by default: a campaign whose
+/// errors are within the linearisation converges in 3 to 5.
+pub const MAX_ITERATIONS: usize = 10;
 
 impl Default for RunOptions {
     fn default() -> Self {
@@ -143,6 +150,7 @@ impl Default for RunOptions {
             free_trends: false,
             gates: gates::GateOptions::default(),
             force: false,
+            max_iterations: MAX_ITERATIONS,
         }
     }
 }

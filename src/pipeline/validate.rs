@@ -349,7 +349,7 @@ fn validation_gates(
         gates::after_gate(
             v.rms_nominal_um,
             v.rms_calibrated_um,
-            std::array::from_fn(|k| 3.0 * (2.0 / rows[k].max(1) as f64).sqrt() * noise_ms[k]),
+            std::array::from_fn(|k| gates::allowance_um2(rows[k], noise_ms[k])),
             " (calibrated against nominal)",
         ),
     ];
