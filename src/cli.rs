@@ -276,6 +276,12 @@ pub struct RunArgs {
     /// and in z (the flat's slope) free, as well as its offsets.
     #[arg(long)]
     pub free_trends: bool,
+    /// Identify beside the robot: `head` (camera point, optical axis,
+    /// image rotation, lasers' spot and zero, magnification), `cell` (each
+    /// line's ruler yaw and flat slope, as --free-trends), or head unknowns
+    /// by name (camera_x, axis_y, ...), comma-separated.
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub free: Vec<String>,
     /// Also write the summary as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -360,6 +366,10 @@ pub struct ObserveArgs {
     /// `run --free-trends`.
     #[arg(long)]
     pub free_trends: bool,
+    /// Judge the head's (and the cell's) unknowns beside the robot's, as
+    /// `run --free`: `head`, `cell`, or head unknowns by name.
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub free: Vec<String>,
     /// Also write the report as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,

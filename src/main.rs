@@ -184,10 +184,12 @@ fn synth_campaign(out: &Path, seed: u64, name: DesignName) -> anyhow::Result<Exi
 }
 
 fn observe(a: &ObserveArgs) -> anyhow::Result<ExitCode> {
+    let (head, cell) = straightedge::pipeline::parse_free(&a.free).map_err(usage)?;
     let options = judge::ObserveOptions {
         graduation_sigma_um: a.graduation_um,
         rows: a.rows,
-        free_trends: a.free_trends,
+        free_trends: a.free_trends || cell,
+        head,
     };
     let report = match (&a.manifest, &a.plan) {
         (Some(m), _) => judge::from_manifest(m, &options).map_err(usage)?,

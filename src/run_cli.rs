@@ -17,9 +17,11 @@ pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
             .and_then(|()| check_not_inside(j, &a.out))
             .map_err(usage)?;
     }
+    let (head, cell) = pipeline::parse_free(&a.free).map_err(usage)?;
     let options = pipeline::RunOptions {
         overlays: a.overlays,
-        free_trends: a.free_trends,
+        free_trends: a.free_trends || cell,
+        head,
         progress: progress(),
         gates: gate_options(&a.gates),
         force: a.gates.force,
@@ -76,6 +78,7 @@ pub(crate) fn demo(a: &DemoArgs) -> anyhow::Result<ExitCode> {
         out: a.out.join("results"),
         overlays: false,
         free_trends: false,
+        free: Vec::new(),
         json: a.json.clone(),
         accept_magnification: false,
         max_iterations: pipeline::MAX_ITERATIONS,

@@ -38,6 +38,7 @@ fn direction_errors(
             nominal: &c.robot,
             set: &set,
             points_m: straightedge::pipeline::head_points(c),
+            head: Vec::new(),
         },
         series: &r.series,
     };
@@ -472,6 +473,7 @@ fn observe_the_paper_design_against_a_richer_one() {
         graduation_sigma_um,
         rows,
         free_trends: false,
+        head: Vec::new(),
     };
     use straightedge::design::{paper_design, rich_design};
     let paper = from_design(&paper_design(), &opts(0.0, Rows::All)).unwrap();
@@ -800,6 +802,7 @@ fn model_vs_actual_um(
             nominal: model,
             set: &set,
             points_m: points,
+            head: Vec::new(),
         },
         series: &series,
     };

@@ -4,25 +4,10 @@
 
 mod common;
 
-use common::straightedge;
+use common::{straightedge, synth_short as synth};
 use straightedge::identify::{
     ColumnScaling, DETERMINED_ALONE, RankRule, TriangularFactor, identifiability,
 };
-
-fn synth(dir: &std::path::Path, seed: &str) {
-    let out = straightedge()
-        .current_dir(dir)
-        .args([
-            "synth", "campaign", "--out", "c", "--seed", seed, "--design", "short",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 fn run(dir: &std::path::Path, to: &str, extra: &[&str]) -> std::process::Output {
     straightedge()

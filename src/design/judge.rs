@@ -173,7 +173,7 @@ impl Rows {
 }
 
 /// How `observe` judges a design.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ObserveOptions {
     /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read with
     /// its calibration certificate.
@@ -183,6 +183,11 @@ pub struct ObserveOptions {
     /// Each line's drift across the ruler and in z free too (the ruler's
     /// yaw on the plate, the flat's slope), as `run --free-trends`.
     pub free_trends: bool,
+    /// The head's unknowns judged beside the robot's, as `run --free`
+    /// (the frames' image parts are not known before a campaign, so the
+    /// magnification's column is zero here).
+    #[serde(default)]
+    pub head: Vec<crate::identify::head::HeadParam>,
 }
 
 /// The components whose drift along a line along `axis` is free.
@@ -207,6 +212,7 @@ fn rows_for(points: usize, rows: Rows, axis: Axis) -> Vec<RelativeRow> {
     .into_iter()
     .filter(|r| rows.keep(axis, r.1))
     .map(|(point, component, sigma_m)| RelativeRow {
+        image_m: 0.0,
         point,
         component,
         measured_m: 0.0,
@@ -227,10 +233,11 @@ fn analyse(
             nominal: robot,
             set: &set,
             points_m: points.to_vec(),
+            head: Vec::new(),
         },
         steps,
     };
-    judge(&problem.factor(&vec![0.0; set.len()])?, &set)
+    judge(&problem.factor(&vec![0.0; set.len()])?, &set, &[])
 }
 
 /// One line of a design: its axis, its plate's axes (base frame) and the
@@ -275,6 +282,7 @@ fn analyse_lines(
                         .into_iter()
                         .filter(|r| rows.keep(*axis, r.1))
                         .map(|(point, component, sigma_m)| SeriesRow {
+                            image_m: 0.0,
                             point,
                             component,
                             measured_m: 0.0,
@@ -289,7 +297,7 @@ fn analyse_lines(
             }
         })
         .collect();
-    analyse_series(robot, points, &series)
+    analyse_series(robot, points, &series, &options.head)
 }
 
 /// A design's report at the measurement noise and in exact arithmetic.
@@ -300,14 +308,21 @@ type Judged = (
 
 /// Both judgments of one factor: at the noise (typical-error columns,
 /// the noise rule) and in exact arithmetic (unit-norm columns, cut 1e-6).
-fn judge(f: &crate::identify::TriangularFactor, set: &ParamSet) -> Result<Judged, IdentifyError> {
-    let names = set.names();
+fn judge(
+    f: &crate::identify::TriangularFactor,
+    set: &ParamSet,
+    head: &[crate::identify::head::HeadParam],
+) -> Result<Judged, IdentifyError> {
+    let mut names = set.names();
+    names.extend(head.iter().map(|p| p.name().to_string()));
+    let mut typical = typical_errors(set);
+    typical.extend(head.iter().map(|p| p.typical()));
     Ok((
         identifiability(
             f,
             &names,
             &NOISE_RULE,
-            &ColumnScaling::Given(typical_errors(set)),
+            &ColumnScaling::Given(typical),
             Some(1.0),
         )?,
         identifiability(
@@ -448,6 +463,7 @@ fn analyse_series(
     robot: &Robot,
     points: &[Vector3<f64>],
     series: &[Series],
+    head: &[crate::identify::head::HeadParam],
 ) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
     let problem = SeriesProblem {
@@ -455,10 +471,12 @@ fn analyse_series(
             nominal: robot,
             set: &set,
             points_m: points.to_vec(),
+            head: head.to_vec(),
         },
         series,
     };
-    judge(&problem.factor(&vec![0.0; set.len()])?, &set)
+    let unknowns = problem.model.unknowns();
+    judge(&problem.factor(&vec![0.0; unknowns])?, &set, head)
 }
 
 fn report(
@@ -473,7 +491,7 @@ fn report(
     let (random, random_exact) = random_pairs(robot, points, rows)?;
     let judge_reach = |max_tilt_deg: f64| -> Result<Judged, ObserveError> {
         let reach = reachable_series(robot, points, max_tilt_deg, options)?;
-        Ok(analyse_series(robot, points, &reach)?)
+        Ok(analyse_series(robot, points, &reach, &options.head)?)
     };
     let (reach, reach_exact) = judge_reach(MAX_TILT_DEG)?;
     let reachable_rank = [reach.rank, reach_exact.rank];

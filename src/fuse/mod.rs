@@ -51,6 +51,10 @@ pub struct StepRecord {
     pub error_um: [Option<f64>; 3],
     /// 1σ of the measured move (µm).
     pub sigma_um: [Option<f64>; 3],
+    /// The part of `measured_um`'s x and y read off the images (µm): what
+    /// scales with the magnification.
+    #[serde(default)]
+    pub image_um: [Option<f64>; 2],
     /// Graduations passed (N).
     pub graduations: Option<i64>,
     /// Why the step (or a component) is not used; empty when all is used.
@@ -277,6 +281,7 @@ fn fuse_steps(
             computed_um: [0.0; 3],
             error_um: [None; 3],
             sigma_um: [None; 3],
+            image_um: [None; 2],
             graduations: None,
             excluded: Vec::new(),
             q_rad: [qa.clone(), qb.clone()],
@@ -316,6 +321,8 @@ fn fuse_steps(
                         } else {
                             let across = -(cb[1] - ca[1]);
                             let moved = t_b * along + n_b * across;
+                            let image = t_b * g + n_b * across;
+                            rec.image_um = [Some(image.x), Some(image.y)];
                             let s_along = sa[0].hypot(sb[0]);
                             let s_across = sa[1].hypot(sb[1]);
                             // Component sigmas: the ruler axes are plate axes.
@@ -412,6 +419,7 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
                         component: *comp,
                         measured_m: r.measured_um[c]? * 1e-6,
                         sigma_m: r.sigma_um[c]? * 1e-6,
+                        image_m: r.image_um.get(c).copied().flatten().unwrap_or(0.0) * 1e-6,
                     })
                 })
                 .collect(),
@@ -485,6 +493,8 @@ fn line_series(
         let along = j as f64 * pitch_um - c[0];
         let across = -c[1];
         let p = (t_b * along + n_b * across) * 1e-6;
+        // The image's share: what the magnification scales.
+        let image = (t_b * -c[0] + n_b * across) * 1e-6;
         let (sx, sy) = if t_b.x.abs() > 0.5 {
             (s[0], s[1])
         } else {
@@ -498,12 +508,14 @@ fn line_series(
                     component: Component::X,
                     measured_m: p.x,
                     sigma_m: sx * 1e-6,
+                    image_m: image.x,
                 },
                 SeriesRow {
                     point: 0,
                     component: Component::Y,
                     measured_m: p.y,
                     sigma_m: sy * 1e-6,
+                    image_m: image.y,
                 },
             ],
         });
@@ -522,6 +534,7 @@ fn line_series(
                     component: Component::Z,
                     measured_m: (*z)? * 1e-3,
                     sigma_m: sigma_mean_m,
+                    image_m: 0.0,
                 }],
             })
         })

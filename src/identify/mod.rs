@@ -3,11 +3,13 @@
 //! that answers §8.1's "how do we know which of the parameters have been
 //! accurately identified?".
 
+pub mod head;
 pub mod identifiability;
 pub mod iterate;
 pub mod points;
 pub mod qr;
 pub mod relative;
+pub mod series;
 pub mod solve;
 
 pub use identifiability::{
@@ -89,6 +91,14 @@ pub enum IdentifyError {
     /// An iteration budget of zero.
     #[error("max_iterations must be at least 1")]
     NoIterations,
+    /// An unknown vector of the wrong length.
+    #[error("{got} values for {expected} unknowns")]
+    UnknownCount {
+        /// Unknowns.
+        expected: usize,
+        /// Values.
+        got: usize,
+    },
     /// Names that do not match the unknowns.
     #[error("{got} parameter names for {expected} unknowns")]
     NameCount {

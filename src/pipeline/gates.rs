@@ -395,6 +395,7 @@ pub(super) fn judge_run(
                 graduation_sigma_um: 0.0,
                 rows: crate::design::Rows::All,
                 free_trends: options.free_trends,
+                head: options.head.clone(),
             };
             crate::design::judge::predicted_rank(campaign, &o).map_err(|e| e.to_string())
         }

@@ -9,6 +9,7 @@ use super::fusion::Fused;
 use super::{RunError, RunOptions};
 use crate::campaign::Campaign;
 use crate::fuse::StepRecord;
+use crate::identify::head::HeadParam;
 use crate::identify::relative::{ChiSquare, HeadModel, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
@@ -32,6 +33,10 @@ pub struct IdentifiedParameter {
     pub identifiability: f64,
     /// Determined alone.
     pub identifiable: bool,
+    /// The unit of `nominal`, `error` and `sigma`: `m`, `rad`, or `1` (a
+    /// gain, or the magnification's factor).
+    #[serde(default)]
+    pub unit: String,
 }
 
 /// Everything `identified.json` holds.
@@ -71,15 +76,27 @@ pub fn residuals_um(
     points: &[Vector3<f64>],
     steps: &[RelativeStep],
 ) -> Result<Vec<[Option<f64>; 3]>, IdentifyError> {
+    let model = HeadModel {
+        nominal: robot,
+        set,
+        points_m: points.to_vec(),
+        head: Vec::new(),
+    };
+    residuals_at_um(&model, &vec![0.0; set.len()], steps)
+}
+
+/// Residuals measured − predicted per step at nominal + `delta` (the
+/// robot's unknowns, then the head's), x, y, z (µm).
+pub fn residuals_at_um(
+    model: &HeadModel<'_>,
+    delta: &[f64],
+    steps: &[RelativeStep],
+) -> Result<Vec<[Option<f64>; 3]>, IdentifyError> {
     let problem = RelativeProblem {
-        model: HeadModel {
-            nominal: robot,
-            set,
-            points_m: points.to_vec(),
-        },
+        model: model.clone(),
         steps,
     };
-    let pred = problem.predicted(robot)?;
+    let pred = problem.predicted_at(delta)?;
     let mut out = Vec::new();
     let mut i = 0;
     for s in steps {
@@ -105,6 +122,27 @@ pub(super) struct Identification {
     pub points: Vec<Vector3<f64>>,
     /// Rows of the identification.
     pub rows: usize,
+    /// The head's unknowns identified beside the robot's (their columns
+    /// follow `set`'s).
+    pub head: Vec<HeadParam>,
+}
+
+impl Identification {
+    /// The model the identification corrected: the nominal robot, its
+    /// parameters, the head's points and unknowns.
+    pub fn model<'a>(&'a self, nominal: &'a Robot) -> HeadModel<'a> {
+        HeadModel {
+            nominal,
+            set: &self.set,
+            points_m: self.points.clone(),
+            head: self.head.clone(),
+        }
+    }
+
+    /// The estimate: the robot's errors, then the head's.
+    pub fn estimate(&self) -> &[f64] {
+        &self.identified.iteration.estimate
+    }
 }
 
 /// Identifies the geometric DH errors from the frames' series (offsets,
@@ -140,16 +178,22 @@ pub(super) fn identify(
             nominal: &campaign.robot,
             set: &set,
             points_m: points.clone(),
+            head: options.head.clone(),
         },
         series: &fused.series,
     };
+    let mut scaling = typical_errors(&set);
+    scaling.extend(options.head.iter().map(|p| p.typical()));
     let iopts = IterateOptions {
         max_iterations: options.max_iterations,
+        scaling: ColumnScaling::Given(scaling),
         ..iterate_options(&options.rank_rule, &set)
     };
-    let report = iterate(&vec![0.0; set.len()], |d| problem.factor(d), &iopts)?;
+    let unknowns = problem.model.unknowns();
+    let report = iterate(&vec![0.0; unknowns], |d| problem.factor(d), &iopts)?;
     let factor = problem.factor(&report.estimate)?;
-    let names = set.names();
+    let mut names = set.names();
+    names.extend(options.head.iter().map(|p| p.name().to_string()));
     let ident = identifiability(
         &factor,
         &names,
@@ -158,20 +202,12 @@ pub(super) fn identify(
         Some(1.0),
     )?;
     let calibrated = problem.robot_at(&report.estimate)?;
-    let nominal_values = campaign.robot.values(&set).map_err(IdentifyError::from)?;
-    let parameters = names
-        .iter()
-        .zip(nominal_values.iter().zip(&report.estimate))
-        .zip(&ident.per_parameter)
-        .map(|((name, (nominal, error)), p)| IdentifiedParameter {
-            name: name.clone(),
-            nominal: *nominal,
-            error: *error,
-            sigma: p.std,
-            identifiability: p.identifiability,
-            identifiable: p.identifiable,
-        })
-        .collect();
+    let parameters = identified_parameters(
+        campaign,
+        (&set, &options.head, &points),
+        (&names, &report.estimate),
+        &ident,
+    )?;
     Ok(Identification {
         identified: Identified {
             parameters,
@@ -182,7 +218,77 @@ pub(super) fn identify(
         rows: factor.rows(),
         set,
         points,
+        head: options.head.clone(),
     })
+}
+
+/// Every unknown's name, described value, identified error, σ,
+/// identifiability and unit.
+fn identified_parameters(
+    campaign: &Campaign,
+    (set, head, points): (&ParamSet, &[HeadParam], &[Vector3<f64>]),
+    (names, estimate): (&[String], &[f64]),
+    ident: &Identifiability,
+) -> Result<Vec<IdentifiedParameter>, IdentifyError> {
+    let mut nominal_values = campaign.robot.values(set)?;
+    nominal_values.extend(head.iter().map(|p| head_nominal(*p, points)));
+    Ok(names
+        .iter()
+        .zip(nominal_values.iter().zip(estimate))
+        .zip(&ident.per_parameter)
+        .zip(units(set, head))
+        .map(
+            |(((name, (nominal, error)), p), unit)| IdentifiedParameter {
+                name: name.clone(),
+                nominal: *nominal,
+                error: *error,
+                sigma: p.std,
+                identifiability: p.identifiability,
+                identifiable: p.identifiable,
+                unit: unit.into(),
+            },
+        )
+        .collect())
+}
+
+/// The unit of every unknown, the robot's then the head's: `m`, `rad` or
+/// `1`.
+fn units(set: &ParamSet, head: &[HeadParam]) -> Vec<&'static str> {
+    let robot = set.ids().iter().map(|id| {
+        if id.kind.is_length() {
+            "m"
+        } else if id.kind == crate::robot::ParamKind::Gain {
+            "1"
+        } else {
+            "rad"
+        }
+    });
+    let head = head.iter().map(|p| match p.unit() {
+        crate::identify::head::HeadUnit::Length => "m",
+        crate::identify::head::HeadUnit::Angle => "rad",
+        crate::identify::head::HeadUnit::Ratio => "1",
+    });
+    robot.chain(head).collect()
+}
+
+/// The described value of a head unknown (m, rad; the magnification's
+/// factor on the measured one, 1).
+fn head_nominal(p: HeadParam, points: &[Vector3<f64>]) -> f64 {
+    let (camera, laser) = (
+        points.first().copied().unwrap_or_default(),
+        points.get(1).copied().unwrap_or_default(),
+    );
+    match p {
+        HeadParam::CameraX => camera.x,
+        HeadParam::CameraY => camera.y,
+        HeadParam::CameraZ => camera.z,
+        HeadParam::LaserX => laser.x,
+        HeadParam::LaserY => laser.y,
+        HeadParam::Magnification => 1.0,
+        HeadParam::AxisX | HeadParam::AxisY | HeadParam::ImageRotation | HeadParam::LaserZero => {
+            0.0
+        }
+    }
 }
 
 /// One used step's relative errors (µm), x, y, z; `None` where the
@@ -269,7 +375,8 @@ pub(super) fn evaluate(
     let used: Vec<_> = fused.steps.iter().filter(|s| s.used()).collect();
     // One residual per used step, in the same order (relative_steps keeps
     // the used steps in order).
-    let after = residuals_um(&id.calibrated, &id.set, &id.points, &fused.relative)?;
+    let model = id.model(&campaign.robot);
+    let after = residuals_at_um(&model, id.estimate(), &fused.relative)?;
     let lines = campaign
         .lines
         .iter()
@@ -292,26 +399,24 @@ pub(super) fn evaluate(
     // residuals with each line's offsets and drift removed say how well it
     // fits.
     let problem = SeriesProblem {
-        model: HeadModel {
-            nominal: &campaign.robot,
-            set: &id.set,
-            points_m: id.points.clone(),
-        },
+        model,
         series: &fused.series,
     };
-    let chi_square = problem.chi_square(&id.calibrated)?;
-    let frames_rms = |robot: &Robot| -> Result<[f64; 3], IdentifyError> {
-        Ok(rms3(problem.residuals(robot)?.into_iter().map(|(c, x)| {
-            let mut v = [None; 3];
-            v[c.index()] = Some(x * 1e6);
-            v
-        })))
+    let chi_square = problem.chi_square_at(id.estimate())?;
+    let frames_rms = |delta: &[f64]| -> Result<[f64; 3], IdentifyError> {
+        Ok(rms3(problem.residuals_at(delta)?.into_iter().map(
+            |(c, x)| {
+                let mut v = [None; 3];
+                v[c.index()] = Some(x * 1e6);
+                v
+            },
+        )))
     };
     let noise = noise_ms(fused, &used, free_trends);
     let (rms_before_frames_um, rms_after_frames_um) = if free_trends {
         (
-            Some(frames_rms(&campaign.robot)?),
-            Some(frames_rms(&id.calibrated)?),
+            Some(frames_rms(&vec![0.0; id.estimate().len()])?),
+            Some(frames_rms(id.estimate())?),
         )
     } else {
         (None, None)

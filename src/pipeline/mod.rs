@@ -41,7 +41,7 @@ use std::time::Instant;
 
 pub use identification::{
     Identified, IdentifiedParameter, LineErrors, StepErrors, head_points, iterate_options,
-    residuals_um,
+    residuals_at_um, residuals_um,
 };
 pub use outputs::{dh_csv, steps_csv};
 pub use summary::{
@@ -135,6 +135,28 @@ pub struct RunOptions {
     /// Gauss-Newton steps the identification may take before it gives up
     /// (the convergence gate then fails).
     pub max_iterations: usize,
+    /// The head's unknowns identified beside the robot's (none: the head as
+    /// the manifest describes it).
+    pub head: Vec<crate::identify::head::HeadParam>,
+}
+
+/// What `--free` frees beside the robot's parameters: `head` (every head
+/// unknown), `cell` (each line's ruler yaw and flat slope, as
+/// [`RunOptions::free_trends`]) or head unknowns by name. Returns the head's
+/// unknowns and whether the cell's are free; the message names what is
+/// not one of them.
+pub fn parse_free(
+    items: &[String],
+) -> Result<(Vec<crate::identify::head::HeadParam>, bool), String> {
+    let cell = items.iter().any(|i| i == "cell");
+    let head: Vec<&str> = items
+        .iter()
+        .map(String::as_str)
+        .filter(|i| *i != "cell")
+        .collect();
+    crate::identify::head::parse_head(&head)
+        .map(|h| (h, cell))
+        .map_err(|e| format!("--free: {e}, or cell"))
 }
 
 /// Steps the identification takes at most by default: a campaign whose
@@ -151,6 +173,7 @@ impl Default for RunOptions {
             gates: gates::GateOptions::default(),
             force: false,
             max_iterations: MAX_ITERATIONS,
+            head: Vec::new(),
         }
     }
 }

@@ -102,7 +102,9 @@ pub(super) fn write_exports(
     id: &Identification,
 ) -> Result<Exports, WriteError> {
     let csv_path = out.join("calibrated_dh.csv");
-    let csv = dh_csv(&id.identified.parameters).map_err(|e| WriteError {
+    // The robot's parameters only: the head's are not the robot's.
+    let robot: Vec<IdentifiedParameter> = id.identified.parameters[..id.set.len()].to_vec();
+    let csv = dh_csv(&robot).map_err(|e| WriteError {
         path: csv_path.clone(),
         source: std::io::Error::other(e),
     })?;
@@ -224,6 +226,7 @@ mod tests {
             sigma: 2e-6,
             identifiability: if identifiable { 1.0 } else { 0.5 },
             identifiable,
+            unit: String::new(),
         }
     }
 

@@ -237,7 +237,7 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
         free_trends: o.free_trends,
         rows: o.identification.rows,
         rank: id.identifiability.rank,
-        unknowns: o.identification.set.len(),
+        unknowns: o.identification.set.len() + o.identification.head.len(),
         termination: id.iteration.termination,
         iterations: id.iteration.iterations.len(),
         rms_before_um: o.evaluation.rms_before_um,

@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::identification::Identification;
+use crate::identify::head::{HeadParam, HeadUnit, TYPICAL_MAGNIFICATION};
 use crate::identify::relative::{TYPICAL_ANGLE_RAD, TYPICAL_LENGTH_M, typical_errors_text};
 use crate::identify::{Combination, DETERMINED_ALONE};
 use crate::robot::{ParamKind, Robot};
@@ -68,44 +69,77 @@ impl Trust {
     }
 }
 
-/// The value and σ of a combination given on the parameters in typical
-/// errors, in µm, µrad or typical errors.
-fn combination_value(c: &Combination, estimate: &[f64], lengths: &[bool]) -> (f64, f64, String) {
-    let scale = |j: usize| {
-        if lengths[j] {
-            TYPICAL_LENGTH_M
-        } else {
-            TYPICAL_ANGLE_RAD
+/// What an unknown of the identification is measured in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Unit {
+    Length,
+    Angle,
+    Ratio,
+}
+
+impl Unit {
+    fn typical(self) -> f64 {
+        match self {
+            Unit::Length => TYPICAL_LENGTH_M,
+            Unit::Angle => TYPICAL_ANGLE_RAD,
+            Unit::Ratio => TYPICAL_MAGNIFICATION,
         }
-    };
+    }
+}
+
+/// The unit of every unknown: the robot's, then the head's.
+fn units(id: &Identification) -> Vec<Unit> {
+    let robot = id.set.ids().iter().map(|i| {
+        if i.kind.is_length() {
+            Unit::Length
+        } else {
+            Unit::Angle
+        }
+    });
+    let head = id.head.iter().map(|p| match p.unit() {
+        HeadUnit::Length => Unit::Length,
+        HeadUnit::Angle => Unit::Angle,
+        HeadUnit::Ratio => Unit::Ratio,
+    });
+    robot.chain(head).collect()
+}
+
+/// The value and σ of a combination given on the parameters in typical
+/// errors, in µm, µrad, ppm or typical errors.
+fn combination_value(c: &Combination, estimate: &[f64], units: &[Unit]) -> (f64, f64, String) {
     let value: f64 = c
         .coefficients
         .iter()
         .enumerate()
-        .map(|(j, k)| k * estimate[j] / scale(j))
+        .map(|(j, k)| k * estimate[j] / units[j].typical())
         .sum();
     let sigma = c.std.unwrap_or(f64::NAN);
-    let used: Vec<usize> = (0..c.coefficients.len())
+    let used: Vec<Unit> = (0..c.coefficients.len())
         .filter(|&j| c.coefficients[j].abs() >= 0.005)
+        .map(|j| units[j])
         .collect();
-    if used.iter().all(|&j| lengths[j]) {
-        (
-            value * TYPICAL_LENGTH_M * 1e6,
-            sigma * TYPICAL_LENGTH_M * 1e6,
-            "µm".into(),
-        )
-    } else if used.iter().all(|&j| !lengths[j]) {
-        (
-            value * TYPICAL_ANGLE_RAD * 1e6,
-            sigma * TYPICAL_ANGLE_RAD * 1e6,
-            "µrad".into(),
-        )
-    } else {
-        (
+    let unit = used
+        .first()
+        .copied()
+        .filter(|u| used.iter().all(|v| v == u));
+    match unit {
+        Some(u) => {
+            let (per, name) = match u {
+                Unit::Length => (1e6, "µm"),
+                Unit::Angle => (1e6, "µrad"),
+                Unit::Ratio => (1e6, "ppm"),
+            };
+            (
+                value * u.typical() * per,
+                sigma * u.typical() * per,
+                name.into(),
+            )
+        }
+        None => (
             value,
             sigma,
             format!("typical errors ({})", typical_errors_text()),
-        )
+        ),
     }
 }
 
@@ -116,6 +150,17 @@ fn why_not(c: &Combination, id: &Identification, robot: &Robot) -> String {
     let big: Vec<usize> = (0..c.coefficients.len())
         .filter(|&j| c.coefficients[j].abs() >= 0.1)
         .collect();
+    let head: Vec<HeadParam> = big
+        .iter()
+        .filter_map(|&j| {
+            j.checked_sub(ids.len())
+                .and_then(|h| id.head.get(h))
+                .copied()
+        })
+        .collect();
+    if !head.is_empty() {
+        return head_why(&head, big.len() - head.len());
+    }
     let joints: Vec<usize> = big.iter().map(|&j| ids[j].joint).collect();
     let kinds: Vec<ParamKind> = big.iter().map(|&j| ids[j].kind).collect();
     let n = robot.dof();
@@ -140,33 +185,82 @@ fn why_not(c: &Combination, id: &Identification, robot: &Robot) -> String {
     if joints.iter().all(|&j| j == 1) && kinds.contains(&ParamKind::Phi) {
         return "a turn about axis 1: it turns every move like a ruler yawed on the plate, which each line's free drift (--free-trends) takes up".into();
     }
-    "the campaign's moves do not excite it: other lines, heights, yaws or the other wrist may (see `observe`)".into()
+    NOT_EXCITED.into()
+}
+
+const NOT_EXCITED: &str = "the campaign's moves do not excite it: other lines, heights, yaws or the other wrist may (see `observe`)";
+
+/// Why a direction holding head unknowns (and `robot` of the robot's) is
+/// not determined.
+fn head_why(head: &[HeadParam], robot: usize) -> String {
+    if let [p] = head
+        && robot == 0
+        && let Some(why) = p.never_seen()
+    {
+        return format!("head: {why}");
+    }
+    let names = head.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ");
+    if robot > 0 {
+        return format!(
+            "head and robot confounded: {names} and the robot's parameters move the measured points alike in these poses; the head procedure's moves (turns about A6, two heights) separate them"
+        );
+    }
+    if head
+        .iter()
+        .all(|p| matches!(p, HeadParam::LaserX | HeadParam::LaserY))
+    {
+        return "head: the beams are square to the flat in every view, so the lasers' spots along it change no height".into();
+    }
+    if head.iter().all(|p| {
+        matches!(
+            p,
+            HeadParam::CameraX | HeadParam::CameraY | HeadParam::CameraZ
+        )
+    }) {
+        return "head: the head keeps its orientation along each line, so a shifted camera point moves every frame of a line alike, which the line's offset takes; turns about A6 or yaw swings within a line show it".into();
+    }
+    if head == [HeadParam::Magnification] {
+        return "head: the mark and the edge sit at nearly the same place in every image, so a scale error reads nearly alike in every frame; frames with the mark far from the image centre show it".into();
+    }
+    if head
+        .iter()
+        .all(|p| matches!(p, HeadParam::AxisX | HeadParam::AxisY))
+    {
+        return "head: the camera point stays at one height over the ruler, so a tilted optical axis moves every frame's point alike; frames at two heights show it".into();
+    }
+    format!("head: {names} — {NOT_EXCITED}")
 }
 
 /// What the identification determines.
 pub(super) fn trust(id: &Identification, robot: &Robot) -> Trust {
     let ident = &id.identified.identifiability;
-    let ids = id.set.ids();
-    let lengths: Vec<bool> = ids.iter().map(|i| i.kind.is_length()).collect();
+    let units = units(id);
     let estimate = &id.identified.iteration.estimate;
     let alone = id
         .identified
         .parameters
         .iter()
-        .zip(&lengths)
+        .zip(&units)
         .filter(|(p, _)| p.identifiable)
-        .map(|(p, &length)| Determined {
-            name: p.name.clone(),
-            value: p.error * 1e3,
-            sigma: p.sigma * 1e3,
-            unit: if length { "mm" } else { "mrad" }.into(),
+        .map(|(p, unit)| {
+            let (per, unit) = match unit {
+                Unit::Length => (1e3, "mm"),
+                Unit::Angle => (1e3, "mrad"),
+                Unit::Ratio => (1e6, "ppm"),
+            };
+            Determined {
+                name: p.name.clone(),
+                value: p.error * per,
+                sigma: p.sigma * per,
+                unit: unit.into(),
+            }
         })
         .collect();
     let combinations = ident
         .determined_combinations
         .iter()
         .map(|c| {
-            let (value, sigma, unit) = combination_value(c, estimate, &lengths);
+            let (value, sigma, unit) = combination_value(c, estimate, &units);
             Determined {
                 name: c.text.clone(),
                 value,

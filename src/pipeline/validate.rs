@@ -335,6 +335,7 @@ fn validation_gates(
             nominal: &c.robot,
             set,
             points_m: identification::head_points(c),
+            head: Vec::new(),
         },
         series: &fused.series,
     };

@@ -386,17 +386,22 @@ fn parameters_section(parameters: &[IdentifiedParameter]) -> String {
         "<h2>Parameters</h2><table><tr><th>parameter</th><th>nominal</th><th>identified error</th><th>σ (1σ)</th><th>identifiability (determined alone ≥ 0.999)</th></tr>",
     );
     for p in parameters {
-        let length =
-            p.name.starts_with('a') && !p.name.starts_with("alpha") || p.name.starts_with('d');
-        let (unit, nominal) = if length {
-            ("mm", format!("{:.3} mm", p.nominal * 1e3))
+        // Files from before the unit was written: the names say it.
+        let length = p.unit == "m"
+            || p.unit.is_empty()
+                && (p.name.starts_with('a') && !p.name.starts_with("alpha")
+                    || p.name.starts_with('d'));
+        let (unit, per, nominal) = if length {
+            ("mm", 1e3, format!("{:.3} mm", p.nominal * 1e3))
+        } else if p.unit == "1" {
+            ("ppm", 1e6, format!("{:.6}", p.nominal))
         } else {
-            ("mrad", format!("{:.4}°", p.nominal.to_degrees()))
+            ("mrad", 1e3, format!("{:.4}°", p.nominal.to_degrees()))
         };
         let (value, sigma) = if p.identifiable {
             (
-                format!("{:+.5} {unit}", p.error * 1e3),
-                format!("{:.5} {unit}", p.sigma * 1e3),
+                format!("{:+.5} {unit}", p.error * per),
+                format!("{:.5} {unit}", p.sigma * per),
             )
         } else {
             (

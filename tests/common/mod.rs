@@ -177,3 +177,15 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     }
     !c
 }
+
+/// `synth campaign --design short --seed SEED --out c` in `dir`.
+pub fn synth_short(dir: &std::path::Path, seed: &str) {
+    let out = straightedge()
+        .current_dir(dir)
+        .args([
+            "synth", "campaign", "--out", "c", "--seed", seed, "--design", "short",
+        ])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+}

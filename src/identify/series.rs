@@ -1,0 +1,508 @@
+//! Identification from series of frames: each line's frames measured
+//! against one unknown offset per point and component (where its ruler and
+//! flat lie), the offsets (and, where free, the drifts) eliminated.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::IdentifyError;
+use super::head::{HeadDelta, head_columns};
+use super::qr::{TriangularFactor, fold_in_parts};
+use super::relative::{HeadModel, PARTS, RelativeRow, base_axes, check_rows};
+use crate::robot::jacobian::position_columns;
+use crate::robot::{Component, Frames, Robot};
+
+/// One measured component of a point's position in one frame (up to an
+/// offset shared by the frames of its series): the same fields as a
+/// relative row, `measured_m` being the coordinate rather than a move.
+pub type SeriesRow = RelativeRow;
+
+/// One frame of a series: the configuration and what was measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeriesFrame {
+    /// Controller joint values ψ (rad).
+    pub q_rad: Vec<f64>,
+    /// The measured components.
+    pub rows: Vec<SeriesRow>,
+}
+
+/// Frames whose coordinates are measured against one unknown offset per
+/// (point, component): a line of the campaign, whose ruler and flat stand
+/// wherever they were laid. Every frame's error is its own; the steps'
+/// errors are not (two steps share a frame), which is why the
+/// identification uses the frames, with the offsets eliminated, rather than
+/// the steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Series {
+    /// The frames.
+    pub frames: Vec<SeriesFrame>,
+    /// Measurement axes of the rows' components (as for a step).
+    #[serde(default = "base_axes")]
+    pub axes: Matrix3<f64>,
+    /// Components whose straight-line drift along the line is free too,
+    /// eliminated with the offset: across the ruler its yaw on the plate,
+    /// in z the flat's slope along the line — neither is known to the
+    /// microradian. Empty: offsets only.
+    #[serde(default)]
+    pub trends: Vec<Component>,
+    /// The measurement axis the line runs along: the drift's regressor is
+    /// each row's own point along it, from the nominal model.
+    #[serde(default = "along_x")]
+    pub along: Component,
+}
+
+fn along_x() -> Component {
+    Component::X
+}
+
+/// An identification from series of frames: per series and component the
+/// rows are `(y_k − ȳ) − (p_k − p̄)` and `J_k − J̄`, weighted by `1/σ_k`,
+/// the means weighted by `1/σ²` — least squares with the offset solved
+/// for, exactly.
+#[derive(Clone, Debug)]
+pub struct SeriesProblem<'a> {
+    /// The model, its unknowns and the measured points.
+    pub model: HeadModel<'a>,
+    /// The series.
+    pub series: &'a [Series],
+}
+
+/// One (point, component) group of a series, with its weighted means
+/// eliminated: rows of `[J | Δx]` (unweighted) and their σ.
+struct Group {
+    component: Component,
+    jac: Vec<Vec<f64>>,
+    dx: Vec<f64>,
+    sigma: Vec<f64>,
+    along: Vec<f64>,
+    /// Unknowns eliminated from the group: its offset, and its drift when
+    /// one was removed.
+    eliminated: usize,
+}
+
+/// The frames' weighted residuals, summed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ChiSquare {
+    /// Σ (residual / σ)² over the rows (dimensionless).
+    pub chi2: f64,
+    /// Rows that entered it.
+    pub rows: usize,
+    /// Per-line unknowns eliminated before it (offsets, drifts).
+    pub eliminated: usize,
+    /// `chi2` of the x, y and z rows.
+    pub chi2_xyz: [f64; 3],
+    /// `rows` of x, y and z.
+    pub rows_xyz: [usize; 3],
+    /// `eliminated` of x, y and z.
+    pub eliminated_xyz: [usize; 3],
+}
+
+/// Removes from a group's rows (means already removed) their weighted
+/// least-squares slope against the rows' positions along the line. With
+/// all at one place there is no slope to tell from the offset and nothing
+/// is removed.
+fn remove_trend(g: &mut Group, w: &[f64]) {
+    g.eliminated += 1;
+    let sw: f64 = w.iter().sum();
+    let mean = g.along.iter().zip(w).map(|(t, w)| t * w).sum::<f64>() / sw;
+    let t: Vec<f64> = g.along.iter().map(|a| a - mean).collect();
+    let stt: f64 = t.iter().zip(w).map(|(t, w)| w * t * t).sum();
+    let spread = t.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+    if !(stt > 0.0 && spread > 1e-9) {
+        g.eliminated -= 1;
+        return;
+    }
+    let slope = |x: &mut dyn Iterator<Item = f64>| -> f64 {
+        x.zip(&t).zip(w).map(|((x, t), w)| w * t * x).sum::<f64>() / stt
+    };
+    let b = slope(&mut g.dx.iter().copied());
+    for (x, tk) in g.dx.iter_mut().zip(&t) {
+        *x -= b * tk;
+    }
+    let n = g.jac.first().map_or(0, |r| r.len());
+    for col in 0..n {
+        let b = slope(&mut g.jac.iter().map(|r| r[col]));
+        for (r, tk) in g.jac.iter_mut().zip(&t) {
+            r[col] -= b * tk;
+        }
+    }
+}
+
+impl SeriesProblem<'_> {
+    fn check(&self) -> Result<(), IdentifyError> {
+        for (index, s) in self.series.iter().enumerate() {
+            for f in &s.frames {
+                check_rows(index, self.model.points_m.len(), &f.rows)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The robot at nominal + `delta`.
+    pub fn robot_at(&self, delta: &[f64]) -> Result<Robot, IdentifyError> {
+        self.model.robot_at(delta)
+    }
+
+    /// The groups of series `index` for `robot`, offsets eliminated.
+    fn groups(
+        &self,
+        (robot, head): (&Robot, &HeadDelta),
+        index: usize,
+    ) -> Result<Vec<Group>, IdentifyError> {
+        let s = &self.series[index];
+        let kin = robot.kinematics();
+        let dof = robot.dof();
+        let n = self.model.set.len();
+        let m = self.model.unknowns();
+        let points: Vec<Vector3<f64>> = (self.model.points_m.iter().enumerate())
+            .map(|(i, p)| head.point(i, p))
+            .collect();
+        // The camera point's height at the series' first frame: where the
+        // ruler was focused, from which the tilted axis' shift grows.
+        let mut focus: Option<f64> = None;
+        let mut frames = Frames::default();
+        // The drift's regressor comes from the nominal model, so that it
+        // does not move with the parameters being solved for.
+        let nominal_kin = self.model.nominal.kinematics();
+        let mut nominal = Frames::default();
+        // (point, component) → raw rows (J, y − p, σ).
+        let mut raw: Vec<((usize, usize), Group)> = Vec::new();
+        for f in &s.frames {
+            kin.frames_into(&f.q_rad, &mut frames)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            if !s.trends.is_empty() {
+                nominal_kin
+                    .frames_into(&f.q_rad, &mut nominal)
+                    .map_err(|source| IdentifyError::Measurement { index, source })?;
+            }
+            let flange = &frames.frames[dof];
+            let height = points
+                .first()
+                .map_or(0.0, |c| s.axes.tr_mul(&flange.point(c)).z);
+            let h_m = height - *focus.get_or_insert(height);
+            for (pi, p) in points.iter().enumerate() {
+                if !f.rows.iter().any(|r| r.point == pi) {
+                    continue;
+                }
+                let pos = s.axes.tr_mul(&flange.point(p));
+                let along = if s.trends.is_empty() {
+                    0.0
+                } else {
+                    // The described point: the regressor stays put.
+                    let p = &self.model.points_m[pi];
+                    s.axes.tr_mul(&nominal.frames[dof].point(p))[s.along.index()]
+                };
+                let mut cols = vec![Vector3::zeros(); n];
+                position_columns(robot, &frames, p, self.model.set, |col, v: Vector3<f64>| {
+                    cols[col] = s.axes.tr_mul(&v);
+                });
+                for r in f.rows.iter().filter(|r| r.point == pi) {
+                    let c = r.component.index();
+                    let key = (pi, c);
+                    let g = match raw.iter().position(|(k, _)| *k == key) {
+                        Some(i) => &mut raw[i].1,
+                        None => {
+                            raw.push((
+                                key,
+                                Group {
+                                    component: r.component,
+                                    jac: Vec::new(),
+                                    dx: Vec::new(),
+                                    sigma: Vec::new(),
+                                    along: Vec::new(),
+                                    eliminated: 1,
+                                },
+                            ));
+                            let last = raw.len() - 1;
+                            &mut raw[last].1
+                        }
+                    };
+                    let mut jr: Vec<f64> = cols.iter().map(|v| v[c]).collect();
+                    jr.resize(m, 0.0);
+                    let row = (pi, r.component, r.image_m);
+                    head_columns(&self.model.head, row, &flange.r, &s.axes, h_m, &mut jr[n..]);
+                    g.jac.push(jr);
+                    g.dx.push(r.measured_m - pos[c] - head.extra(row, &flange.r, &s.axes, h_m));
+                    g.sigma.push(r.sigma_m);
+                    g.along.push(along);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (_, mut g) in raw {
+            // A single frame says nothing once its offset is free, nor two
+            // once their drift is free too.
+            let free_drift = s.trends.contains(&g.component);
+            if g.dx.len() < 2 || (free_drift && g.dx.len() < 3) {
+                continue;
+            }
+            let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
+            let sw: f64 = w.iter().sum();
+            let mean_dx = g.dx.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / sw;
+            for x in &mut g.dx {
+                *x -= mean_dx;
+            }
+            for col in 0..m {
+                let mean = g.jac.iter().zip(&w).map(|(r, w)| r[col] * w).sum::<f64>() / sw;
+                for r in &mut g.jac {
+                    r[col] -= mean;
+                }
+            }
+            if free_drift {
+                remove_trend(&mut g, &w);
+            }
+            out.push(g);
+        }
+        Ok(out)
+    }
+
+    /// Rows after eliminating the offsets.
+    pub fn rows(&self) -> usize {
+        self.series
+            .iter()
+            .map(|s| s.frames.iter().map(|f| f.rows.len()).sum::<usize>())
+            .sum()
+    }
+
+    /// The folded factor of `[J | Δx]` at nominal + `delta` (the robot's
+    /// unknowns, then the head's).
+    pub fn factor(&self, delta: &[f64]) -> Result<TriangularFactor, IdentifyError> {
+        self.check()?;
+        let robot = self.model.robot_for_rows(self.rows(), delta)?;
+        let head = self.model.head_at(delta);
+        let m = self.model.unknowns();
+        let indices: Vec<usize> = (0..self.series.len()).collect();
+        fold_in_parts(m, &indices, PARTS, 1, |idx, _, block| {
+            let groups = self.groups((&robot, &head), idx[0])?;
+            let k: usize = groups.iter().map(|g| g.dx.len()).sum();
+            block.clear();
+            block.resize(k * (m + 1), 0.0);
+            let mut row = 0;
+            for g in &groups {
+                for ((jr, dx), s) in g.jac.iter().zip(&g.dx).zip(&g.sigma) {
+                    for (col, v) in jr.iter().enumerate() {
+                        block[col * k + row] = v / s;
+                    }
+                    block[m * k + row] = dx / s;
+                    row += 1;
+                }
+            }
+            Ok(k)
+        })
+    }
+
+    /// The weighted residuals' χ² for `robot` (the head as described)
+    /// after eliminating the offsets (and drifts where free), with the rows
+    /// and the unknowns eliminated: `χ²/(rows − eliminated − rank)` is 1
+    /// on average when the rows' σ are right and the model fits.
+    pub fn chi_square(&self, robot: &Robot) -> Result<ChiSquare, IdentifyError> {
+        self.chi_square_with(robot, &HeadDelta::default())
+    }
+
+    /// [`Self::chi_square`] at nominal + `delta` (robot and head unknowns).
+    pub fn chi_square_at(&self, delta: &[f64]) -> Result<ChiSquare, IdentifyError> {
+        self.chi_square_with(&self.model.robot_at(delta)?, &self.model.head_at(delta))
+    }
+
+    fn chi_square_with(&self, robot: &Robot, head: &HeadDelta) -> Result<ChiSquare, IdentifyError> {
+        self.check()?;
+        let mut c = ChiSquare::default();
+        for i in 0..self.series.len() {
+            for g in self.groups((robot, head), i)? {
+                let k = g.component.index();
+                let chi2 =
+                    g.dx.iter()
+                        .zip(&g.sigma)
+                        .map(|(x, s)| (x / s).powi(2))
+                        .sum::<f64>();
+                c.chi2 += chi2;
+                c.chi2_xyz[k] += chi2;
+                c.rows += g.dx.len();
+                c.rows_xyz[k] += g.dx.len();
+                c.eliminated += g.eliminated;
+                c.eliminated_xyz[k] += g.eliminated;
+            }
+        }
+        Ok(c)
+    }
+
+    /// Residuals of every row after eliminating the offsets, for `robot`
+    /// (the head as described; m, unweighted), by series then (point,
+    /// component) group, with the component of each.
+    pub fn residuals(&self, robot: &Robot) -> Result<Vec<(Component, f64)>, IdentifyError> {
+        self.residuals_with(robot, &HeadDelta::default())
+    }
+
+    /// [`Self::residuals`] at nominal + `delta` (robot and head unknowns).
+    pub fn residuals_at(&self, delta: &[f64]) -> Result<Vec<(Component, f64)>, IdentifyError> {
+        self.residuals_with(&self.model.robot_at(delta)?, &self.model.head_at(delta))
+    }
+
+    fn residuals_with(
+        &self,
+        robot: &Robot,
+        head: &HeadDelta,
+    ) -> Result<Vec<(Component, f64)>, IdentifyError> {
+        self.check()?;
+        let mut out = Vec::new();
+        for i in 0..self.series.len() {
+            for g in self.groups((robot, head), i)? {
+                out.extend(g.dx.iter().map(|x| (g.component, *x)));
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::ParamSet;
+    use crate::robot::preset::kr15_2;
+
+    #[test]
+    fn series_in_rotated_axes_match_finite_differences() {
+        // Frames of an inclined plate: rows along its axes, offsets (and,
+        // the second time, the y and z drift along the line) eliminated.
+        // Residuals against the points' positions computed here, and the
+        // factor's normal matrix against central differences of the
+        // residuals.
+        use crate::robot::frame::{rot_x, rot_y};
+        let robot = kr15_2();
+        let set = ParamSet::geometric(&robot);
+        let axes = rot_x(0.26) * rot_y(-0.1);
+        let qs: Vec<Vec<f64>> = (0..5)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                vec![0.1 + t, -1.0 + 0.5 * t, 0.5 - t, 0.2 * t, 0.8 + t, 0.3 - t]
+            })
+            .collect();
+        let points = vec![Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
+        // Image parts that differ from frame to frame, so that the
+        // magnification's column is not a constant.
+        let row = |point, component, k: usize| SeriesRow {
+            point,
+            component,
+            measured_m: 0.0,
+            sigma_m: 1.0,
+            image_m: if point == 0 {
+                1e-4 * (k as f64 - 1.5) * (1.0 + component.index() as f64)
+            } else {
+                0.0
+            },
+        };
+        for trends in [vec![], vec![Component::Y, Component::Z]] {
+            let series = vec![Series {
+                frames: qs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, q)| SeriesFrame {
+                        q_rad: q.clone(),
+                        rows: vec![
+                            row(0, Component::X, k),
+                            row(0, Component::Y, k),
+                            row(1, Component::Z, k),
+                        ],
+                    })
+                    .collect(),
+                axes,
+                trends: trends.clone(),
+                along: Component::X,
+            }];
+            check_series(&robot, &set, &points, &series, &qs);
+        }
+    }
+
+    /// Residuals of `series` (all rows measured 0, σ 1) against −(p − fit),
+    /// the fit a mean or a line in the row's own point's plate x computed
+    /// here, and the factor's normal matrix against finite differences.
+    fn check_series(
+        robot: &Robot,
+        set: &ParamSet,
+        points: &[Vector3<f64>],
+        series: &[Series],
+        qs: &[Vec<f64>],
+    ) {
+        let problem = SeriesProblem {
+            model: HeadModel {
+                nominal: robot,
+                set,
+                points_m: points.to_vec(),
+                // Every head unknown beside the robot's.
+                head: crate::identify::head::HeadParam::ALL.to_vec(),
+            },
+            series,
+        };
+        let axes = series[0].axes;
+        let res = problem.residuals(robot).unwrap();
+        let plate = |q: &[f64], p: usize| axes.tr_mul(&robot.point(q, &points[p]).unwrap());
+        let mut expect = Vec::new();
+        for (p, c, comp) in [
+            (0, 0, Component::X),
+            (0, 1, Component::Y),
+            (1, 2, Component::Z),
+        ] {
+            let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[c]).collect();
+            let along: Vec<f64> = qs.iter().map(|q| plate(q, p)[0]).collect();
+            let along = &along[..];
+            let n = v.len() as f64;
+            let (mv, ma) = (v.iter().sum::<f64>() / n, along.iter().sum::<f64>() / n);
+            let slope = if series[0].trends.contains(&comp) {
+                let sxy: f64 = v.iter().zip(along).map(|(v, a)| (v - mv) * (a - ma)).sum();
+                let sxx: f64 = along.iter().map(|a| (a - ma).powi(2)).sum();
+                sxy / sxx
+            } else {
+                0.0
+            };
+            expect.extend(
+                v.iter()
+                    .zip(along)
+                    .map(|(x, a)| -(x - mv - slope * (a - ma))),
+            );
+        }
+        assert_eq!(res.len(), expect.len());
+        for (r, e) in res.iter().zip(&expect) {
+            assert!((r.1 - e).abs() < 1e-13, "{} vs {e}", r.1);
+        }
+        // Normal matrix: RᵀR against JᵀJ from central differences.
+        let n = set.len();
+        let h = 1e-6;
+        let m = problem.model.unknowns();
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(res.len(), m);
+        for col in 0..m {
+            let mut d = vec![0.0; m];
+            d[col] = h;
+            let plus = problem.residuals_at(&d).unwrap();
+            d[col] = -h;
+            let minus = problem.residuals_at(&d).unwrap();
+            for r in 0..res.len() {
+                jac[(r, col)] = (plus[r].1 - minus[r].1) / (2.0 * h);
+            }
+        }
+        let fd = jac.transpose() * &jac;
+        let rm = problem.factor(&vec![0.0; m]).unwrap().r_matrix();
+        let r = rm.view((0, 0), (m, m));
+        let normal = r.transpose() * r;
+        // Entry by entry against the columns' own sizes (the head's columns
+        // are orders of magnitude apart from the robot's), above the finite
+        // differences' round-off (1e-11 on a column that is zero).
+        let scale = fd.abs().max();
+        let mut diff = 0.0f64;
+        for i in 0..m {
+            for j in 0..m {
+                let size = (fd[(i, i)] * fd[(j, j)]).sqrt() + 1e-3 * scale;
+                diff = diff.max((normal[(i, j)] - fd[(i, j)]).abs() / size);
+            }
+        }
+        assert!(
+            diff < 1e-6,
+            "normal matrices differ by {diff:e} of the entries' sizes"
+        );
+        // Every head column but the image's rotation and the lasers' zero
+        // (a constant, taken by the offset) is seen.
+        for (j, p) in problem.model.head.iter().enumerate() {
+            let seen = fd[(n + j, n + j)] > 1e-18 * scale;
+            assert_eq!(seen, p.never_seen().is_none(), "{}", p.name());
+        }
+    }
+}
