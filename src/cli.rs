@@ -8,7 +8,9 @@ use clap::{Args, Parser, Subcommand};
 
 use straightedge::design::{DesignName, Rows};
 use straightedge::optics::{Camera, Distortion, RulerSpec, check_setup};
+use straightedge::synth::campaign::SynthOptions;
 use straightedge::synth::frame_set::FrameSetOptions;
+use straightedge::synth::head::{HeadErrors, MAX_ANGLE_ERROR_MRAD, MAX_LENGTH_ERROR_UM};
 use straightedge::synth::ruler::PsfKind;
 use straightedge::synth::ruler::SceneRanges;
 
@@ -419,25 +421,93 @@ pub enum Synth {
     /// A synthetic campaign: frames, lasers, controller logs, manifest,
     /// truth.json, for a KR-15/2 with the paper's assigned DH errors.
     #[command(
-        after_help = "Example:\n  straightedge synth campaign --out campaign/ --seed 1 --design paper"
+        after_help = "Examples:\n  straightedge synth campaign --out campaign/ --seed 1 --design paper\n  \
+        straightedge synth campaign --out bent/ --design short --head-error-um 100 --head-error-mrad 1"
     )]
-    Campaign {
-        /// Output folder (created).
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
-        /// Seed of every random number.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Built-in design.
-        #[arg(long, value_enum, default_value_t = DesignName::Paper)]
-        design: DesignName,
-    },
+    Campaign(SynthCampaignArgs),
     /// Synthetic ruler frames (PNG) and their truth (truth.json).
     #[command(
         after_help = "Examples:\n  straightedge synth ruler --out frames/ --count 20 --seed 1 --blur-px 0.8,1.5\n  \
         straightedge synth ruler --out lens/ --count 48 --offset-px 200 --k1 -0.0017"
     )]
     Ruler(SynthRulerArgs),
+}
+
+/// `synth campaign`.
+#[derive(Args)]
+pub struct SynthCampaignArgs {
+    /// Output folder (created).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Seed of every random number.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Built-in design.
+    #[arg(long, value_enum, default_value_t = DesignName::Paper)]
+    pub design: DesignName,
+    /// The head as built differs from the manifest's in every length by
+    /// ±U µm: camera point x, y, z, each laser spot's x, y, each laser's
+    /// zero. The signs come from the seed, from a stream of their own:
+    /// the laser noise and the frames' noise are those of the same seed
+    /// without head errors. 0: the exact head.
+    #[arg(long, value_name = "U", default_value_t = 0.0, value_parser = head_length)]
+    pub head_error_um: f64,
+    /// The head as built differs in every angle by ±R mrad: the optical
+    /// axis' x and y components on the flange, the image's rotation about
+    /// it. Signs as for --head-error-um.
+    #[arg(long, value_name = "R", default_value_t = 0.0, value_parser = head_angle)]
+    pub head_error_mrad: f64,
+    /// Each ruler's yaw on its plate (µrad, about the plate's normal; the
+    /// sign alternates from line to line).
+    #[arg(long, value_name = "Y", default_value_t = 0.0, allow_hyphen_values = true, value_parser = microradians)]
+    pub ruler_yaw_urad: f64,
+    /// Each flat's slope along its line (µrad; the sign alternates,
+    /// opposite to the ruler's).
+    #[arg(long, value_name = "S", default_value_t = 0.0, allow_hyphen_values = true, value_parser = microradians)]
+    pub flat_slope_urad: f64,
+}
+
+impl SynthCampaignArgs {
+    /// The campaign asked for.
+    pub fn options(&self) -> SynthOptions {
+        let lasers = straightedge::design::default_head().lasers.len();
+        let (u, r) = (self.head_error_um, self.head_error_mrad);
+        SynthOptions {
+            seed: self.seed,
+            ruler_yaw_urad: self.ruler_yaw_urad,
+            flat_slope_urad: self.flat_slope_urad,
+            head_errors: if u == 0.0 && r == 0.0 {
+                HeadErrors::default()
+            } else {
+                HeadErrors::seeded(self.seed, lasers, u, r)
+            },
+            ..Default::default()
+        }
+    }
+}
+
+/// A magnitude 0 … `max`.
+fn magnitude(s: &str, max: f64, unit: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=max).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}` must be a number 0 … {max} {unit}")),
+    }
+}
+
+fn head_length(s: &str) -> Result<f64, String> {
+    magnitude(s, MAX_LENGTH_ERROR_UM, "µm")
+}
+
+fn head_angle(s: &str) -> Result<f64, String> {
+    magnitude(s, MAX_ANGLE_ERROR_MRAD, "mrad")
+}
+
+/// A ruler's yaw or a flat's slope: within ±0.1 rad.
+fn microradians(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (-1e5..=1e5).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}` must be a number within ±100000 µrad")),
+    }
 }
 
 /// `synth ruler`.

@@ -163,14 +163,14 @@ fn camera_calibrate(a: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     Ok(exit_code(run.skipped.len()))
 }
 
-fn synth_campaign(out: &Path, seed: u64, name: DesignName) -> anyhow::Result<ExitCode> {
+fn synth_campaign(
+    out: &Path,
+    options: &SynthOptions,
+    name: DesignName,
+) -> anyhow::Result<ExitCode> {
     let d = name.design();
     let t0 = std::time::Instant::now();
-    let options = SynthOptions {
-        seed,
-        ..Default::default()
-    };
-    let truth = synthesize(out, &d, &options)?;
+    let truth = synthesize(out, &d, options)?;
     say!(
         "wrote campaign `{}` to {}: {} lines, {} steps (largest defocus {:.0} µm) in {:.2} s\n",
         d.name,
@@ -212,8 +212,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             what: Simulate::Paper { json },
         } => simulate_paper(json.as_deref()),
         Command::Synth {
-            what: Synth::Campaign { out, seed, design },
-        } => synth_campaign(&out, seed, design),
+            what: Synth::Campaign(a),
+        } => synth_campaign(&a.out, &a.options(), a.design),
         Command::Synth {
             what: Synth::Ruler(a),
         } => synth_ruler(&a),

@@ -72,7 +72,11 @@ pub(crate) fn gate_options(a: &GateArgs) -> pipeline::gates::GateOptions {
 
 pub(crate) fn demo(a: &DemoArgs) -> anyhow::Result<ExitCode> {
     let campaign_dir = a.out.join("campaign");
-    synth_campaign(&campaign_dir, 1, a.design)?;
+    let options = straightedge::synth::campaign::SynthOptions {
+        seed: 1,
+        ..Default::default()
+    };
+    synth_campaign(&campaign_dir, &options, a.design)?;
     run_campaign(&RunArgs {
         manifest: campaign_dir.join("manifest.toml"),
         out: a.out.join("results"),

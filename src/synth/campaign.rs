@@ -1,7 +1,9 @@
 //! Synthetic campaigns: a KR-15/2 with assigned DH errors steps along ruled
 //! straight edges; every frame is rendered from the actual camera pose
 //! relative to the ruler, the lasers read the actual heights with noise,
-//! and the controller logs what its nominal model computes.
+//! and the controller logs what its nominal model computes. The head that
+//! carries the camera and the lasers may differ from the manifest's
+//! ([`crate::synth::head`]).
 //!
 //! Commanded poses come from the design (`LIN_REL` steps at constant tool
 //! orientation); the joint values from nominal inverse kinematics, each
@@ -23,7 +25,9 @@ use crate::io::write_atomic;
 use crate::optics::{Camera, RulerSpec};
 use crate::robot::frame::Frame;
 use crate::robot::{ParamSet, Robot};
+use crate::synth::head::{ActualHead, CameraAxes, HeadErrors, imaged_point};
 use crate::synth::ruler::{Psf, RulerScene, render};
+pub use crate::synth::truth::{CampaignTruth, LineTruth, TrueStep};
 
 /// The robot with `errors` (in the order of `set`) added.
 pub fn actual_robot(nominal: &Robot, set: &ParamSet, errors: &[f64]) -> Option<Robot> {
@@ -66,19 +70,23 @@ pub struct RulerPlacement {
 
 impl RulerPlacement {
     /// What the camera at `pose` (actual camera point and flange rotation)
-    /// with image axes `u_f`, `v_f` (flange frame) sees, for a camera of
-    /// `camera` (true magnification).
-    pub fn view(
-        &self,
-        pose: &Frame,
-        u_f: &Vector3<f64>,
-        v_f: &Vector3<f64>,
-        camera: &Camera,
-    ) -> View {
-        let u = pose.r * u_f;
-        let v = pose.r * v_f;
+    /// with `axes` (flange frame) sees, for a camera of `camera` (true
+    /// magnification): the ruler around the point where its optical axis
+    /// meets the ruler's plane, projected along the axis onto the image's
+    /// u and v (which are perpendicular to it, so the camera point itself
+    /// may stand for that point in the projection). `None` when the axis
+    /// runs along the plane.
+    pub fn view(&self, pose: &Frame, axes: &CameraAxes, camera: &Camera) -> Option<View> {
+        let u = pose.r * axes.u_f;
+        let v = pose.r * axes.v_f;
         let rel = pose.p - self.origin_m;
-        let j = (rel.dot(&self.along) / self.pitch_m).round() as i64;
+        let seen = imaged_point(
+            &pose.p,
+            &(pose.r * axes.axis_f),
+            &self.origin_m,
+            &self.normal,
+        )?;
+        let j = ((seen - self.origin_m).dot(&self.along) / self.pitch_m).round() as i64;
         let foot = self.origin_m + self.along * (j as f64 * self.pitch_m);
         let d = foot - pose.p;
         let [pw, ph] = camera.pixel_um();
@@ -101,7 +109,7 @@ impl RulerPlacement {
             n[0] * b_img[0] + n[1] * b_img[1],
             t[0] * b_img[0] + t[1] * b_img[1],
         );
-        View {
+        Some(View {
             graduation: j,
             intersection_px: [x_um / pw, y_um / ph],
             angle_deg: t[1].atan2(t[0]).to_degrees(),
@@ -111,22 +119,15 @@ impl RulerPlacement {
                 into_scale: bn.hypot(bt),
                 skew_deg: bt.atan2(bn).to_degrees(),
             },
-        }
+        })
     }
 
     /// The scene's mark number for graduation `j` seen in a view whose
     /// edge direction is `angle_deg`: the scene numbers marks along its t,
     /// which is the ruler's direction or its opposite.
-    pub fn scene_index(
-        &self,
-        j: i64,
-        pose: &Frame,
-        u_f: &Vector3<f64>,
-        v_f: &Vector3<f64>,
-        angle_deg: f64,
-    ) -> i64 {
-        let u = pose.r * u_f;
-        let v = pose.r * v_f;
+    pub fn scene_index(&self, j: i64, pose: &Frame, axes: &CameraAxes, angle_deg: f64) -> i64 {
+        let u = pose.r * axes.u_f;
+        let v = pose.r * axes.v_f;
         let a = [u.dot(&self.along), v.dot(&self.along)];
         let t = [angle_deg.to_radians().cos(), angle_deg.to_radians().sin()];
         if a[0] * t[0] + a[1] * t[1] >= 0.0 {
@@ -167,6 +168,11 @@ pub struct SynthOptions {
     /// to the head's camera point.
     #[serde(default)]
     pub robot: Option<crate::robot::Robot>,
+    /// How the head that takes the frames and readings differs from the
+    /// manifest's (the built-in head); none by default. The controller
+    /// knows nothing of it.
+    #[serde(default)]
+    pub head_errors: HeadErrors,
 }
 
 impl Default for SynthOptions {
@@ -181,38 +187,9 @@ impl Default for SynthOptions {
             ruler_yaw_urad: 0.0,
             flat_slope_urad: 0.0,
             robot: None,
+            head_errors: HeadErrors::default(),
         }
     }
-}
-
-/// The truth of one step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrueStep {
-    /// Line name.
-    pub line: String,
-    /// Step number k (frames k → k+1).
-    pub step: usize,
-    /// Actual minus nominal move: x, y of the camera point, z of the laser
-    /// point, in the plate's axes (µm).
-    pub error_um: [f64; 3],
-}
-
-/// What `truth.json` holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CampaignTruth {
-    /// The design.
-    pub design: Design,
-    /// Parameter names, in the order of `errors`.
-    pub parameters: Vec<String>,
-    /// The assigned errors (rad, m).
-    pub errors: Vec<f64>,
-    /// The lens's true magnification.
-    pub true_magnification: f64,
-    /// Per step.
-    pub steps: Vec<TrueStep>,
-    /// Largest height error of the camera point against the ruler plane
-    /// (µm): the defocus the frames carry.
-    pub max_defocus_um: f64,
 }
 
 /// Why a synthetic campaign could not be made.
@@ -263,6 +240,11 @@ pub fn synthesize(
         true_magnification: options.true_magnification,
         steps: Vec::new(),
         max_defocus_um: 0.0,
+        head_errors: options.head_errors.clone(),
+        actual_head: Some(cell.actual_head.head.clone()),
+        ruler_yaw_urad: options.ruler_yaw_urad,
+        flat_slope_urad: options.flat_slope_urad,
+        lines: Vec::new(),
     };
     let mut lines = Vec::with_capacity(design.lines.len());
     for (li, line) in design.lines.iter().enumerate() {
@@ -287,20 +269,25 @@ fn options_error(e: impl std::fmt::Display) -> SynthError {
 }
 
 /// The cell every line is synthesised in: the nominal and the actual
-/// robot, the head, the ruler and the true camera.
+/// robot, the manifest's and the actual head, the ruler and the true
+/// camera.
 struct Cell {
     nominal: Robot,
     actual: Robot,
     set: ParamSet,
     head: Head,
+    actual_head: ActualHead,
     ruler: RulerSpec,
     camera: Camera,
-    /// Image u and v axes (flange frame).
-    u_f: Vector3<f64>,
-    v_f: Vector3<f64>,
-    /// Camera point and mean laser point (flange frame, m).
+    /// The manifest head's camera axes (flange frame).
+    axes: CameraAxes,
+    /// The manifest head's camera point and mean laser point (flange
+    /// frame, m).
     cam_pt: Vector3<f64>,
     las_pt: Vector3<f64>,
+    /// The actual head's camera point and mean laser spot (flange frame, m).
+    actual_cam_pt: Vector3<f64>,
+    actual_las_pt: Vector3<f64>,
 }
 
 impl Cell {
@@ -322,15 +309,22 @@ impl Cell {
         }
         let actual = actual_robot(&nominal, &set, &options.errors)
             .ok_or_else(|| SynthError::Options("errors make the robot non-finite".into()))?;
+        let actual_head =
+            ActualHead::new(&head, &options.head_errors).map_err(SynthError::Options)?;
+        if head.lasers.len() != 2 {
+            return Err(SynthError::Options("the head needs two lasers".into()));
+        }
         Ok(Cell {
-            u_f: Vector3::from(head.camera_u_axis),
-            v_f: Vector3::from(head.camera_v_axis),
+            axes: CameraAxes::of_head(&head),
             cam_pt: head.camera_point_m(),
             las_pt: head.laser_point_m(),
+            actual_cam_pt: actual_head.head.camera_point_m(),
+            actual_las_pt: actual_head.head.laser_point_m(),
             nominal,
             actual,
             set,
             head,
+            actual_head,
             ruler: RulerSpec::default(),
             camera: Camera {
                 magnification: options.true_magnification,
@@ -357,6 +351,21 @@ struct Laid {
     /// A point of the flat under the lasers and its normal (base, m).
     flat_m: Vector3<f64>,
     flat_normal: Vector3<f64>,
+    /// The ruler's yaw and the flat's slope applied (µrad).
+    truth: LineTruth,
+}
+
+/// What a step's truth needs of one frame (base, m; readings mm).
+struct FramePoints {
+    /// The manifest head's camera and mean laser points on the actual
+    /// robot, then on the nominal model.
+    points: [Vector3<f64>; 4],
+    /// The points the actual and the manifest's camera image, on the
+    /// actual robot.
+    imaged: [Vector3<f64>; 2],
+    /// The noise-free mean laser reading of the actual and of the
+    /// manifest's head, on the actual robot.
+    reading_mm: [f64; 2],
 }
 
 /// What one frame records, and the points its step's truth needs.
@@ -364,9 +373,7 @@ struct FrameRecord {
     scene: RulerScene,
     volts: [f64; 2],
     log: ControllerRow,
-    /// Actual camera and laser points, nominal camera and laser points
-    /// (base, m).
-    points: [Vector3<f64>; 4],
+    points: FramePoints,
     defocus_um: f64,
 }
 
@@ -395,20 +402,21 @@ impl LineContext<'_> {
         let frames_dir = dir.join("frames");
         crate::io::create_dir_all(&frames_dir)?;
         let laid = self.lay(&qs[0])?;
+        truth.lines.push(laid.truth.clone());
         let mut scenes = Vec::with_capacity(qs.len());
         let mut laser_csv = String::from("frame,v1,v2\n");
         let mut log = Vec::with_capacity(qs.len());
-        let mut prev: Option<[Vector3<f64>; 4]> = None;
+        let mut prev: Option<FramePoints> = None;
         for (k, q) in qs.iter().enumerate() {
             let name = format!("frame_{k:04}.png");
             let f = self.frame(&laid, &name, k, q, rng)?;
             truth.max_defocus_um = truth.max_defocus_um.max(f.defocus_um);
             laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", f.volts[0], f.volts[1]));
             log.push(f.log);
-            if let Some(p) = prev {
+            if let Some(p) = &prev {
                 truth
                     .steps
-                    .push(self.true_step(&laid.plate, k - 1, &p, &f.points));
+                    .push(self.true_step(&laid.plate, k - 1, p, &f.points));
             }
             prev = Some(f.points);
             scenes.push((name, f.scene));
@@ -431,10 +439,12 @@ impl LineContext<'_> {
     }
 
     /// The engineer lays the ruler so that its edge passes just beside the
-    /// first frame's camera point (joints `q0`), graduations growing with
-    /// the motion, the body on the +90° side (about the plate's normal);
-    /// and focuses there. The flat under the lasers is the plate's plane
-    /// through the first frame's mean laser spot, sloping along the line.
+    /// point the first frame's camera images (joints `q0`; the plane
+    /// passes through the actual camera point, so that is the point),
+    /// graduations growing with the motion, the body on the +90° side
+    /// (about the plate's normal); and focuses there. The flat under the
+    /// lasers is the plate's plane through the first frame's actual mean
+    /// laser spot, sloping along the line.
     fn lay(&self, q0: &[f64]) -> Result<Laid, SynthError> {
         let (line, options, actual) = (self.line, self.options, &self.cell.actual);
         let plate = line.plate_axes();
@@ -452,7 +462,9 @@ impl LineContext<'_> {
         let along = yaw * axis * line.step_mm.signum();
         let into = normal.cross(&along);
         let flat_normal = (normal - axis * (-sign * options.flat_slope_urad * 1e-6)).normalize();
-        let cam0 = actual.point(q0, &self.cell.cam_pt).map_err(options_error)?;
+        let cam0 = actual
+            .point(q0, &self.cell.actual_cam_pt)
+            .map_err(options_error)?;
         Ok(Laid {
             plate,
             ruler: RulerPlacement {
@@ -463,8 +475,16 @@ impl LineContext<'_> {
                 normal,
                 pitch_m: self.cell.ruler.pitch_mm * 1e-3,
             },
-            flat_m: actual.point(q0, &self.cell.las_pt).map_err(options_error)?,
+            flat_m: actual
+                .point(q0, &self.cell.actual_las_pt)
+                .map_err(options_error)?,
             flat_normal,
+            // `+ 0.0`: a zero option is 0, not −0.
+            truth: LineTruth {
+                line: line.name.clone(),
+                ruler_yaw_urad: sign * options.ruler_yaw_urad + 0.0,
+                flat_slope_urad: -sign * options.flat_slope_urad + 0.0,
+            },
         })
     }
 
@@ -479,90 +499,128 @@ impl LineContext<'_> {
         rng: &mut ChaCha8Rng,
     ) -> Result<FrameRecord, SynthError> {
         let (cell, options) = (self.cell, self.options);
-        // The camera: the head's camera point with the flange's axes (the
-        // robot's own tool point need not be the camera's).
+        // The camera: the actual head's camera point and axes on the
+        // flange (the robot's own tool point need not be the camera's).
         let flange = cell.actual.flange(q).map_err(options_error)?;
         let pose = Frame {
             r: flange.r,
-            p: flange.point(&cell.cam_pt),
+            p: flange.point(&cell.actual_cam_pt),
         };
+        let axes = &cell.actual_head.axes;
         let npose = cell.nominal.tool_pose(q).map_err(options_error)?;
-        let view = laid.ruler.view(&pose, &cell.u_f, &cell.v_f, &cell.camera);
+        let parallel = || SynthError::Render {
+            line: self.line.name.clone(),
+            frame: k,
+            problem: "the optical axis runs along the ruler's plane".into(),
+        };
+        let view = laid
+            .ruler
+            .view(&pose, axes, &cell.camera)
+            .ok_or_else(parallel)?;
         let defocus_um = options.defocus_um_per_um * view.defocus_m.abs() * 1e6;
         let sigma_um = (options.blur_px * cell.camera.pixel_um()[0]).hypot(defocus_um);
         let mut scene = RulerScene::centred(&cell.camera);
         scene.intersection_px = view.intersection_px;
         scene.angle_deg = view.angle_deg;
-        scene.centre_index =
-            laid.ruler
-                .scene_index(view.graduation, &pose, &cell.u_f, &cell.v_f, view.angle_deg);
+        scene.centre_index = laid
+            .ruler
+            .scene_index(view.graduation, &pose, axes, view.angle_deg);
         scene.psf = Psf::Gaussian { sigma_um };
         scene.ruler_dn = 150.0;
         scene.gradient_per_mm = [0.01, -0.005];
         scene.seed = options.seed.wrapping_mul(1_000_003) ^ ((self.index as u64) << 20) ^ k as u64;
         scene.supersample = options.supersample;
         scene.foreshortening = view.foreshortening;
-        let volts = self.lasers(laid, &flange, q, rng)?;
+        let (volts, reading_mm) = self.lasers(laid, &flange, rng)?;
+        // What the manifest's head would have imaged from the same flange.
+        let cam = flange.point(&cell.cam_pt);
+        let image = |p: &Vector3<f64>, a: &Vector3<f64>| {
+            let (ruler, r) = (&laid.ruler, &flange.r);
+            imaged_point(p, &(r * a), &ruler.origin_m, &ruler.normal).ok_or_else(parallel)
+        };
+        let imaged = [
+            image(&pose.p, &axes.axis_f)?,
+            image(&cam, &cell.axes.axis_f)?,
+        ];
         Ok(FrameRecord {
             scene,
             volts,
             log: row_from_pose(name, q, &npose),
-            points: [
-                pose.p,
-                cell.actual.point(q, &cell.las_pt).map_err(options_error)?,
-                cell.nominal.point(q, &cell.cam_pt).map_err(options_error)?,
-                cell.nominal.point(q, &cell.las_pt).map_err(options_error)?,
-            ],
+            points: FramePoints {
+                points: [
+                    cam,
+                    flange.point(&cell.las_pt),
+                    cell.nominal.point(q, &cell.cam_pt).map_err(options_error)?,
+                    cell.nominal.point(q, &cell.las_pt).map_err(options_error)?,
+                ],
+                imaged,
+                reading_mm,
+            },
             defocus_um: view.defocus_m.abs() * 1e6,
         })
     }
 
-    /// The lasers' voltages at joints `q`: the distance to the flat grows
-    /// as the head rises; read along the beams (the tool axis), so an
-    /// oblique view reads the height over the cosine of its tilt.
+    /// The lasers' voltages with the actual flange at `flange`: the
+    /// distance to the flat grows as the head rises; read along the beams
+    /// (the tool axis) at the actual spots, so an oblique view reads the
+    /// height over the cosine of its tilt, plus each sensor's zero offset
+    /// and noise from `rng`. Also the noise-free mean reading (mm) of the
+    /// actual head and of the manifest's.
     fn lasers(
         &self,
         laid: &Laid,
         flange: &Frame,
-        q: &[f64],
         rng: &mut ChaCha8Rng,
-    ) -> Result<[f64; 2], SynthError> {
+    ) -> Result<([f64; 2], [f64; 2]), SynthError> {
+        let cell = self.cell;
         let beam_cos = -(flange.r * Vector3::z()).dot(&laid.ruler.normal);
+        let height = |position_mm: [f64; 3]| {
+            let spot = flange.point(&(Vector3::from(position_mm) * 1e-3));
+            1e3 * (spot - laid.flat_m).dot(&laid.flat_normal) / beam_cos
+        };
         let mut volts = [0.0; 2];
-        if self.cell.head.lasers.len() != volts.len() {
-            return Err(SynthError::Options("the head needs two lasers".into()));
-        }
-        for (v, l) in volts.iter_mut().zip(&self.cell.head.lasers) {
-            let spot = self
-                .cell
-                .actual
-                .point(q, &Vector3::from(l.position_m()))
-                .map_err(options_error)?;
+        let mut reading_mm = [0.0; 2];
+        let actual = cell.actual_head.head.lasers.iter();
+        for ((v, l), (l_actual, zero)) in volts
+            .iter_mut()
+            .zip(&cell.head.lasers)
+            .zip(actual.zip(&cell.actual_head.zero_mm))
+        {
             let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
             let noise = Normal::new(0.0, l.sigma_mm()).map_err(options_error)?;
-            let h = mid
-                + 1e3 * (spot - laid.flat_m).dot(&laid.flat_normal) / beam_cos
-                + noise.sample(rng);
-            *v = volts_for_height(l, h);
+            let h = mid + height(l_actual.position_mm) + zero;
+            reading_mm[0] += h / 2.0;
+            reading_mm[1] += (mid + height(l.position_mm)) / 2.0;
+            *v = volts_for_height(l, h + noise.sample(rng));
         }
-        Ok(volts)
+        Ok((volts, reading_mm))
     }
 
-    /// The truth of step `step` from the points of the frames before
-    /// (`a`) and after (`b`): actual minus nominal move in the plate's axes.
+    /// The truth of step `step` from the frames before (`a`) and after
+    /// (`b`), in the plate's axes (see [`TrueStep::error_um`]).
     fn true_step(
         &self,
         plate: &Matrix3<f64>,
         step: usize,
-        a: &[Vector3<f64>; 4],
-        b: &[Vector3<f64>; 4],
+        a: &FramePoints,
+        b: &FramePoints,
     ) -> TrueStep {
-        let ec = plate.tr_mul(&((b[0] - a[0]) - (b[2] - a[2])));
-        let el = plate.tr_mul(&((b[1] - a[1]) - (b[3] - a[3])));
+        let (pa, pb) = (&a.points, &b.points);
+        let ec = plate.tr_mul(&((pb[0] - pa[0]) - (pb[2] - pa[2])));
+        let el = plate.tr_mul(&((pb[1] - pa[1]) - (pb[3] - pa[3])));
+        // The head errors' part: exactly zero without them.
+        let (ia, ib) = (&a.imaged, &b.imaged);
+        let eh = plate.tr_mul(&((ib[0] - ia[0]) - (ib[1] - ia[1])));
+        let (ra, rb) = (a.reading_mm, b.reading_mm);
+        let ez_um = 1e3 * ((rb[0] - ra[0]) - (rb[1] - ra[1]));
         TrueStep {
             line: self.line.name.clone(),
             step,
-            error_um: [ec.x * 1e6, ec.y * 1e6, el.z * 1e6],
+            error_um: [
+                ec.x * 1e6 + eh.x * 1e6,
+                ec.y * 1e6 + eh.y * 1e6,
+                el.z * 1e6 + ez_um,
+            ],
         }
     }
 
