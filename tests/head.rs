@@ -119,3 +119,150 @@ fn observe_says_which_head_unknowns_a_design_confounds_with_the_robot() {
         assert!(stdout.contains(&format!("\n  {never}\n")), "{stdout}");
     }
 }
+
+/// `synth campaign --design rich --seed 1 --out OUT` with `extra` options.
+fn synth_rich(dir: &std::path::Path, out: &str, extra: &[&str]) {
+    let o = straightedge()
+        .current_dir(dir)
+        .args([
+            "synth", "campaign", "--design", "rich", "--seed", "1", "--out", out,
+        ])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert_ok(&o);
+}
+
+#[test]
+fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
+    // The same robot and seed twice, the second with every head quantity
+    // 100 µm / 1 mrad off the manifest's. Differences of the two
+    // identifications cancel what the minimum-norm solution and the
+    // model's curvature do to both alike; what is left is the head's
+    // errors as the campaign sees them, against truth.json.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth_rich(d, "exact", &[]);
+    synth_rich(
+        d,
+        "off",
+        &["--head-error-um", "100", "--head-error-mrad", "1"],
+    );
+    let run = |campaign: &str, to: &str, extra: &[&str]| {
+        straightedge()
+            .current_dir(d)
+            .args(["run", &format!("{campaign}/manifest.toml"), "--out", to])
+            .args(["--json", &format!("{to}.json")])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // Without the head freed the frames' χ² is far outside its band: no
+    // calibrated robot.
+    let plain = run("off", "plain", &[]);
+    assert_eq!(plain.status.code(), Some(1));
+    let s = json(&d.join("plain.json"));
+    let chi2 = s["verdict"]["gates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["name"] == "chi2")
+        .unwrap()
+        .clone();
+    assert_eq!(chi2["passed"], false, "{chi2}");
+    assert!(!d.join("plain/calibrated_robot.toml").exists());
+    // Freed, both pass.
+    for (campaign, to) in [("exact", "e"), ("off", "o")] {
+        let out = run(campaign, to, &["--free", "head"]);
+        assert_ok(&out);
+        assert_eq!(
+            json(&d.join(format!("{to}.json")))["verdict"]["passed"],
+            true
+        );
+    }
+    let (e, o) = (
+        json(&d.join("e/identified.json")),
+        json(&d.join("o/identified.json")),
+    );
+    let truth = json(&d.join("off/truth.json"))["head_errors"].clone();
+    let params = o["parameters"].as_array().unwrap();
+    let names: Vec<&str> = params.iter().map(|p| p["name"].as_str().unwrap()).collect();
+    let value = |id: &serde_json::Value, name: &str| {
+        let p = &id["parameters"][names.iter().position(|n| *n == name).unwrap()];
+        (p["error"].as_f64().unwrap(), p["sigma"].as_f64().unwrap())
+    };
+    // The true head errors as unknowns (m, rad): every other unknown the
+    // same in both campaigns.
+    let cam = |k: usize| truth["camera_point_um"][k].as_f64().unwrap() * 1e-6;
+    let axis = |k: usize| truth["optical_axis_mrad"][k].as_f64().unwrap() * 1e-3;
+    let mut true_change = vec![0.0; names.len()];
+    for (name, v) in [
+        ("camera_x", cam(0)),
+        ("camera_y", cam(1)),
+        ("camera_z", cam(2)),
+        ("axis_x", axis(0)),
+        ("axis_y", axis(1)),
+    ] {
+        true_change[names.iter().position(|n| *n == name).unwrap()] = v;
+    }
+    // The optical axis' tilt is determined alone: its change is the
+    // truth's, within 3σ of a difference.
+    for name in ["axis_x", "axis_y"] {
+        let ((a, sa), (b, sb)) = (value(&o, name), value(&e, name));
+        let t = true_change[names.iter().position(|n| *n == name).unwrap()];
+        eprintln!(
+            "{name}: changed by {:.6} mrad, truth {:.6}, σ {:.6}",
+            (a - b) * 1e3,
+            t * 1e3,
+            sa.hypot(sb) * 1e3
+        );
+        assert!(
+            ((a - b) - t).abs() <= 3.0 * sa.hypot(sb),
+            "{name}: {a} − {b} against {t} (σ {sa}, {sb})"
+        );
+    }
+    // Each combination determined with the robot's (a6 with camera_x,
+    // alpha6 with camera_y): its change is the truth's change along it.
+    let typical = |n: &str| match n {
+        "axis_x" | "axis_y" | "image_rotation" => 1e-3,
+        "magnification" => 1e-4,
+        n if n.starts_with("camera") || n.starts_with("laser") => 1e-4,
+        n if n.starts_with("phi") || n.starts_with("alpha") => 1e-3,
+        _ => 1e-4,
+    };
+    let along = |c: &serde_json::Value, x: &dyn Fn(usize) -> f64| -> f64 {
+        let k = c["coefficients"].as_array().unwrap();
+        (0..names.len())
+            .map(|j| k[j].as_f64().unwrap() * x(j) / typical(names[j]))
+            .sum()
+    };
+    let combos = o["identifiability"]["determined_combinations"]
+        .as_array()
+        .unwrap();
+    let mut head_combos = 0;
+    for c in combos {
+        let text = c["text"].as_str().unwrap();
+        if !text.contains("camera") {
+            continue;
+        }
+        head_combos += 1;
+        let est = |id: &serde_json::Value| {
+            let p = id["parameters"].as_array().unwrap().clone();
+            move |j: usize| p[j]["error"].as_f64().unwrap()
+        };
+        let (eo, ee) = (est(&o), est(&e));
+        let change = along(c, &|j| eo(j)) - along(c, &|j| ee(j));
+        let t = along(c, &|j| true_change[j]);
+        let sigma = c["std"].as_f64().unwrap() * 2f64.sqrt();
+        eprintln!("{text}: changed by {change:.6}, truth {t:.6}, σ {sigma:.2e} (typical errors)");
+        // Not within 3σ: measured 2.5e-4 and 3.4e-4 of a typical error off
+        // (25 and 34 nm; 4–5σ), as the two campaigns are linearised at
+        // points a typical error apart. 1e-3 of a typical error (0.1 µm)
+        // allowed, about 2e-3 of the change.
+        assert!(
+            (change - t).abs() <= (3.0 * sigma).max(1e-3 * t.abs().max(1.0)),
+            "{text}: changed by {change}, truth {t} (σ {sigma})"
+        );
+    }
+    assert_eq!(head_combos, 2, "{combos:?}");
+}
