@@ -265,4 +265,30 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
         );
     }
     assert_eq!(head_combos, 2, "{combos:?}");
+    // The head goes beside the robot: the manifest's [head] with the
+    // identified camera point, and the robot file says to use the two
+    // together.
+    let robot = std::fs::read_to_string(d.join("o/calibrated_robot.toml")).unwrap();
+    assert!(
+        robot.contains("use it with calibrated_head.toml"),
+        "{robot}"
+    );
+    let head: toml::Value =
+        toml::from_str(&std::fs::read_to_string(d.join("o/calibrated_head.toml")).unwrap())
+            .unwrap();
+    let manifest: toml::Value =
+        toml::from_str(&std::fs::read_to_string(d.join("off/manifest.toml")).unwrap()).unwrap();
+    for (k, name) in ["camera_x", "camera_y", "camera_z"].into_iter().enumerate() {
+        let at = |v: &toml::Value| v["head"]["camera_point_mm"][k].as_float().unwrap();
+        let (error_m, _) = value(&o, name);
+        assert!(
+            (at(&head) - at(&manifest) - error_m * 1e3).abs() < 1e-9,
+            "{name}"
+        );
+    }
+    assert_eq!(head["head"]["lasers"].as_array().unwrap().len(), 2);
+    assert!(!d.join("plain/calibrated_head.toml").exists());
+    // A folder holding the head file is a run's own: a second run into it
+    // replaces it.
+    assert_ok(&run("off", "o", &["--free", "head"]));
 }

@@ -197,6 +197,8 @@ pub const OUTPUT_ENTRIES: &[&str] = &[
     "identified.json",
     CALIBRATED_FILE,
     UNVERIFIED_FILE,
+    outputs::HEAD_FILE,
+    outputs::HEAD_UNVERIFIED_FILE,
     "calibrated_dh.csv",
     "calibrated_robot.urdf",
     "report",

@@ -58,11 +58,79 @@ pub(super) fn write_identification(
         }
     }
     header.push_str(&calibrated_header(campaign, id));
+    if !id.head.is_empty() {
+        let head_file = if verdict.passed {
+            HEAD_FILE
+        } else {
+            HEAD_UNVERIFIED_FILE
+        };
+        header.push_str(&format!(
+            "# Identified together with the head: use it with {head_file}, not with the\n\
+             # manifest's head (the head's and the robot's unknowns are partly seen only together).\n"
+        ));
+        let path = out.join(head_file);
+        let text = calibrated_head_toml(campaign, id, verdict).map_err(|e| WriteError {
+            path: path.clone(),
+            source: std::io::Error::other(e),
+        })?;
+        write_atomic(&path, text.as_bytes())?;
+    }
     write_atomic(
         &out.join(name),
         (header + &crate::robot::file::robot_to_toml(&id.calibrated)).as_bytes(),
     )?;
     Ok(Some(name.to_string()))
+}
+
+/// The head identified with the robot (`run --free head`), beside the
+/// calibrated robot file.
+pub const HEAD_FILE: &str = "calibrated_head.toml";
+
+/// [`HEAD_FILE`] of a run that failed a gate, written only with `--force`.
+pub const HEAD_UNVERIFIED_FILE: &str = "calibrated_head.UNVERIFIED.toml";
+
+/// The manifest's `[head]` with the identified head's camera point, lasers'
+/// spots and zeros; the optical axis' tilt and the magnification, which a
+/// manifest's head cannot hold, in the header comment.
+fn calibrated_head_toml(
+    campaign: &Campaign,
+    id: &Identification,
+    verdict: &Verdict,
+) -> Result<String, toml::ser::Error> {
+    let d = id.model(&campaign.robot).head_at(id.estimate());
+    let mut head = campaign.manifest.head.clone();
+    for (k, v) in head.camera_point_mm.iter_mut().enumerate() {
+        *v += d.camera_m[k] * 1e3;
+    }
+    for l in &mut head.lasers {
+        l.position_mm[0] += d.laser_m.x * 1e3;
+        l.position_mm[1] += d.laser_m.y * 1e3;
+        // The sensor reads the height plus its zero: take it off.
+        l.offset_mm -= d.laser_zero_m * 1e3;
+    }
+    let mut h = String::new();
+    if !verdict.passed {
+        h.push_str(
+            "# UNVERIFIED: this run FAILED its quality gates (see calibrated_robot.UNVERIFIED.toml).\n",
+        );
+    }
+    h.push_str(&format!(
+        "# The measuring head identified with {} from {} (minimum-norm, like the\n\
+         # robot's values: only the determined combinations carry information; see identified.json).\n\
+         # Not expressible as a manifest's head, identified as:\n\
+         #   optical axis' flange x, y components: {:+.4} / {:+.4} mrad\n\
+         #   magnification: the measured one × (1 {:+.2} ppm)\n\
+         [head]\n",
+        campaign.robot.name,
+        campaign.path.display(),
+        d.axis_rad[0] * 1e3,
+        d.axis_rad[1] * 1e3,
+        d.magnification * 1e6,
+    ));
+    let body = toml::to_string(&head)?;
+    // Lasers as [[head.lasers]] under [head].
+    h.push_str(&body.replace("[[lasers]]", "[[head.lasers]]"));
+    Ok(h)
 }
 
 /// What the calibrated robot file's values are, for its header comment.
