@@ -356,7 +356,9 @@ pub struct ObserveArgs {
     #[arg(long, requires = "plan")]
     pub robot: Option<String>,
     /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read
-    /// with its calibration certificate; DIN 865 allows ±10 µm.
+    /// with its calibration certificate; DIN 865 allows ±10 µm. Nonzero,
+    /// each graduation's error is an unknown shared by the frames that
+    /// read it, as `run` takes an uncertified rule.
     #[arg(long, default_value_t = 0.0, value_name = "UM", value_parser = non_negative)]
     pub graduation_um: f64,
     /// Which measurements count: all (x, y from the frames, z from the
@@ -465,6 +467,12 @@ pub struct SynthCampaignArgs {
     /// opposite to the ruler's).
     #[arg(long, value_name = "S", default_value_t = 0.0, allow_hyphen_values = true, value_parser = microradians)]
     pub flat_slope_urad: f64,
+    /// The rule's graduations stand off their nominal places by errors
+    /// of 1σ = G µm (one rule for every line; a DIN 865 rule's ±10 µm is
+    /// 5.8 µm), written to truth.json; the manifest's ruler states the
+    /// grade. 0: a perfect rule.
+    #[arg(long, value_name = "G", default_value_t = 0.0, value_parser = graduation_sigma)]
+    pub graduation_um: f64,
 }
 
 impl SynthCampaignArgs {
@@ -476,6 +484,7 @@ impl SynthCampaignArgs {
             seed: self.seed,
             ruler_yaw_urad: self.ruler_yaw_urad,
             flat_slope_urad: self.flat_slope_urad,
+            graduation_um: self.graduation_um,
             head_errors: if u == 0.0 && r == 0.0 {
                 HeadErrors::default()
             } else {
@@ -500,6 +509,10 @@ fn head_length(s: &str) -> Result<f64, String> {
 
 fn head_angle(s: &str) -> Result<f64, String> {
     magnitude(s, MAX_ANGLE_ERROR_MRAD, "mrad")
+}
+
+fn graduation_sigma(s: &str) -> Result<f64, String> {
+    magnitude(s, 100.0, "µm")
 }
 
 /// A ruler's yaw or a flat's slope: within ±0.1 rad.

@@ -188,6 +188,16 @@ pub struct RulerSpec {
     /// Length of every tenth mark (mm).
     #[serde(default = "default_mark_length_10")]
     pub mark_length_10_mm: f64,
+    /// 1σ of the graduations' positions along the rule (µm): the rule's
+    /// grade, what every along-ruler reading carries unless a certificate
+    /// corrects it (a DIN 865 rule's ±10 µm is 5.8 µm). 0, a perfect rule,
+    /// when absent.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub graduation_sigma_um: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_mark_length() -> f64 {
@@ -209,6 +219,7 @@ impl Default for RulerSpec {
             mark_length_mm: default_mark_length(),
             mark_length_5_mm: default_mark_length_5(),
             mark_length_10_mm: default_mark_length_10(),
+            graduation_sigma_um: 0.0,
         }
     }
 }
@@ -268,6 +279,13 @@ impl RulerSpec {
             return Err(bad(format!(
                 "mark_width_mm: {} must be less than half the pitch ({} mm)",
                 self.mark_width_mm, self.pitch_mm
+            )));
+        }
+        let g = self.graduation_sigma_um;
+        if !(g.is_finite() && (0.0..=0.1e3 * self.pitch_mm).contains(&g)) {
+            return Err(bad(format!(
+                "graduation_sigma_um: {g} must be 0 … {} µm (a tenth of the pitch)",
+                0.1e3 * self.pitch_mm
             )));
         }
         Ok(())

@@ -494,11 +494,14 @@ fn observe_the_paper_design_against_a_richer_one() {
     assert_eq!((paper.rank, paper.structural_rank), (11, 12));
     assert!(paper.rank < paper.reachable_rank[0]);
     // Read only along the rulers (the scale readings): 8 with certified
-    // graduations, 8 exact, and 4 with DIN 865 graduations read as nominal.
+    // graduations, 8 exact, and with DIN 865 graduations identified with
+    // the robot 7: the five lines read the same graduations, so their
+    // differences see what the graduations' errors would hide; the rule's
+    // length is the one direction lost (it reads like the robot's lengths).
     let along = from_design(&paper_design(), &opts(0.0, Rows::Along)).unwrap();
     assert_eq!((along.rank, along.structural_rank), (8, 8));
     let din = from_design(&paper_design(), &opts(5.8, Rows::Along)).unwrap();
-    assert_eq!(din.rank, 4);
+    assert_eq!(din.rank, 7);
     // The richer design reaches what this head can reach on any edges,
     // level or inclined.
     assert_eq!(rich.rank, rich.reachable_rank[0]);

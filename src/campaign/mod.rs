@@ -7,6 +7,7 @@
 //! heights), [`controller`] (the controller's log) and [`table`] (the CSV
 //! reader both share).
 
+pub mod certificate;
 pub mod controller;
 pub mod laser;
 pub mod table;
@@ -177,6 +178,16 @@ pub struct LineSpec {
     pub lasers: PathBuf,
     /// Controller log CSV (one row per frame).
     pub controller: PathBuf,
+    /// The number on the rule of the graduation the first frame takes as
+    /// its centre mark, the rule's numbers growing with the line's motion
+    /// (0 when absent): what places the line's frames on the rule's
+    /// certificate.
+    #[serde(default, skip_serializing_if = "is_zero_i64")]
+    pub first_mark: i64,
+}
+
+fn is_zero_i64(v: &i64) -> bool {
+    *v == 0
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -205,6 +216,11 @@ pub struct Manifest {
     /// Ruler file; the paper's ruler when absent.
     #[serde(default)]
     pub ruler: Option<PathBuf>,
+    /// The rule's calibration certificate (CSV, see
+    /// [`certificate`]); without one the along-ruler readings carry the
+    /// ruler's `graduation_sigma_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ruler_certificate: Option<PathBuf>,
     /// The measurement head.
     pub head: Head,
     /// The lines.
@@ -243,6 +259,9 @@ pub enum CampaignError {
     /// A controller CSV.
     #[error(transparent)]
     Controller(#[from] ControllerError),
+    /// The ruler's certificate.
+    #[error("ruler certificate {0}")]
+    Certificate(#[from] table::CsvError),
     /// Files of one line that do not agree with each other.
     #[error("line `{line}`: {problem}")]
     Inconsistent {
@@ -283,6 +302,8 @@ pub struct Campaign {
     pub camera: Camera,
     /// The ruler.
     pub ruler: RulerSpec,
+    /// The rule's certificate, when the manifest names one.
+    pub certificate: Option<certificate::Certificate>,
     /// The lines.
     pub lines: Vec<LineData>,
 }
@@ -305,6 +326,12 @@ impl Campaign {
             v.push(dir.join(&self.manifest.robot));
         }
         v.extend(self.setup_files().into_iter().flatten());
+        v.extend(
+            self.manifest
+                .ruler_certificate
+                .as_ref()
+                .map(|p| dir.join(p)),
+        );
         for l in &self.lines {
             v.extend([
                 l.spec.frames.clone(),
@@ -420,6 +447,11 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
         manifest.camera.as_ref().map(|p| dir.join(p)).as_deref(),
         manifest.ruler.as_ref().map(|p| dir.join(p)).as_deref(),
     )?;
+    let certificate = manifest
+        .ruler_certificate
+        .as_ref()
+        .map(|p| certificate::read_certificate(&dir.join(p)))
+        .transpose()?;
     let mut lines = Vec::new();
     for l in &manifest.lines {
         let mut spec = l.clone();
@@ -469,6 +501,7 @@ pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
         robot,
         camera,
         ruler,
+        certificate,
         lines,
     })
 }
@@ -582,6 +615,7 @@ mod tests {
             frames: "f".into(),
             lasers: "l.csv".into(),
             controller: "c.csv".into(),
+            first_mark: 0,
         };
         // The log moves the TCP by +0.3 mm along y a row.
         let log: Vec<ControllerRow> = (0..4)

@@ -90,7 +90,18 @@ pub(crate) fn read(
     columns: &[&str],
     unknown: &dyn Fn(&str) -> Option<String>,
 ) -> Result<Table, CsvError> {
-    read_rows(path, columns, unknown).map_err(|problem| CsvError {
+    read_labelled(path, FRAME, columns, unknown)
+}
+
+/// [`read`] with another label column than `frame` (its text in
+/// [`Row::frame`]).
+pub(crate) fn read_labelled(
+    path: &Path,
+    label: &str,
+    columns: &[&str],
+    unknown: &dyn Fn(&str) -> Option<String>,
+) -> Result<Table, CsvError> {
+    read_rows(path, label, columns, unknown).map_err(|problem| CsvError {
         path: path.to_path_buf(),
         problem,
     })
@@ -99,6 +110,7 @@ pub(crate) fn read(
 /// [`read`], the problem located by line and column only.
 fn read_rows(
     path: &Path,
+    label: &str,
     columns: &[&str],
     unknown: &dyn Fn(&str) -> Option<String>,
 ) -> Result<Table, Problem> {
@@ -117,7 +129,7 @@ fn read_rows(
     if header.iter().all(str::is_empty) {
         return Err(Problem::Empty { line: header_line });
     }
-    let (index, ignored) = column_index(&header, header_line, columns, unknown)?;
+    let (index, ignored) = column_index(&header, header_line, label, columns, unknown)?;
     let width = header.len();
     let mut rows = Vec::new();
     for record in rdr.records() {
@@ -137,7 +149,7 @@ fn read_rows(
         if frame.is_empty() {
             return Err(Problem::Malformed {
                 line,
-                problem: "column frame is empty".to_string(),
+                problem: format!("column {label} is empty"),
             });
         }
         let mut values = Vec::with_capacity(columns.len());
@@ -177,15 +189,16 @@ fn read_rows(
     Ok(Table { rows, ignored })
 }
 
-/// Header position of `frame` then of each of `columns`, and the names of
-/// the columns ignored.
+/// Header position of the label then of each of `columns`, and the names
+/// of the columns ignored.
 fn column_index(
     header: &csv::StringRecord,
     line: usize,
+    label: &str,
     columns: &[&str],
     unknown: &dyn Fn(&str) -> Option<String>,
 ) -> Result<(Vec<usize>, Vec<String>), Problem> {
-    let wanted: Vec<&str> = std::iter::once(FRAME)
+    let wanted: Vec<&str> = std::iter::once(label)
         .chain(columns.iter().copied())
         .collect();
     let mut index: Vec<Option<usize>> = vec![None; wanted.len()];

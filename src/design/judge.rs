@@ -176,7 +176,10 @@ impl Rows {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ObserveOptions {
     /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read with
-    /// its calibration certificate.
+    /// its calibration certificate. Nonzero, each graduation's error is an
+    /// unknown shared by the frames that read it, as `run` takes an
+    /// uncertified rule (graduations of 1 mm pitch, 0 under each line's
+    /// first frame).
     pub graduation_sigma_um: f64,
     /// Which of the head's measurements count.
     pub rows: Rows,
@@ -252,27 +255,25 @@ fn analyse_lines(
     lines: &[DesignLine],
     options: &ObserveOptions,
 ) -> Result<Judged, IdentifyError> {
-    let (graduation_sigma_m, rows) = (options.graduation_sigma_um * 1e-6, options.rows);
-    // A frame's share of a step's σ; along the ruler the graduations' own
-    // errors add (every frame reads another graduation).
+    let rows = options.rows;
+    // A frame's share of a step's σ; an uncertified rule's graduations are
+    // unknowns of their own, as `run` takes them.
     let frame = |step_sigma: f64| step_sigma / std::f64::consts::SQRT_2;
+    let free_marks = options.graduation_sigma_um > 0.0;
     let series: Vec<Series> = lines
         .iter()
         .map(|(axis, plate, qs)| {
-            let (sx, sy) = match axis {
-                Axis::X => (
-                    frame(SIGMA_XY_M).hypot(graduation_sigma_m),
-                    frame(SIGMA_XY_M),
-                ),
-                Axis::Y => (
-                    frame(SIGMA_XY_M),
-                    frame(SIGMA_XY_M).hypot(graduation_sigma_m),
-                ),
+            let (sx, sy) = (frame(SIGMA_XY_M), frame(SIGMA_XY_M));
+            let marks = if free_marks {
+                design_marks(robot, &points[0], (*axis, plate), qs)
+            } else {
+                vec![None; qs.len()]
             };
             Series {
                 frames: qs
                     .iter()
-                    .map(|q| SeriesFrame {
+                    .zip(marks)
+                    .map(|(q, mark)| SeriesFrame {
                         q_rad: q.clone(),
                         rows: [
                             (0, Component::X, sx),
@@ -289,6 +290,7 @@ fn analyse_lines(
                             sigma_m,
                         })
                         .collect(),
+                        mark,
                     })
                     .collect(),
                 axes: *plate,
@@ -298,6 +300,40 @@ fn analyse_lines(
         })
         .collect();
     analyse_series(robot, points, &series, &options.head)
+}
+
+/// The graduation each frame of a line reads, 1 mm apart and 0 under the
+/// first frame, counted with the nominal model along the line's axis in
+/// the direction it moves.
+fn design_marks(
+    robot: &Robot,
+    camera: &Vector3<f64>,
+    (axis, plate): (Axis, &Matrix3<f64>),
+    qs: &[Vec<f64>],
+) -> Vec<Option<crate::identify::series::FreeMark>> {
+    let along = |q: &Vec<f64>| -> Option<f64> {
+        Some(
+            plate
+                .tr_mul(&robot.point(q, camera).ok()?)
+                .dot(&axis.unit()),
+        )
+    };
+    let first = qs.first().and_then(along);
+    let last = qs.last().and_then(along);
+    let sign = match (first, last) {
+        (Some(a), Some(b)) if b < a => -1.0,
+        _ => 1.0,
+    };
+    let pitch_m = crate::optics::RulerSpec::default().pitch_mm * 1e-3;
+    qs.iter()
+        .map(|q| {
+            let s = sign * (along(q)? - first?);
+            Some(crate::identify::series::FreeMark {
+                mark: (s / pitch_m).round() as i64,
+                sign,
+            })
+        })
+        .collect()
 }
 
 /// A design's report at the measurement noise and in exact arithmetic.
@@ -436,6 +472,7 @@ fn reachable_series(
                 frames.extend(q.into_iter().map(|q| SeriesFrame {
                     q_rad: q,
                     rows: rows.clone(),
+                    mark: None,
                 }));
             }
         }

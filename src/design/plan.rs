@@ -357,12 +357,14 @@ pub fn manifest_skeleton(plan: &Plan) -> Result<String, String> {
             frames: PathBuf::from(format!("{}/frames", l.name)),
             lasers: PathBuf::from(format!("{}/lasers.csv", l.name)),
             controller: PathBuf::from(format!("{}_controller.csv", l.name)),
+            first_mark: 0,
         })
         .collect();
     let manifest = Manifest {
         robot: plan.robot_ref.clone(),
         camera: None,
         ruler: None,
+        ruler_certificate: None,
         head: plan.head.clone(),
         lines,
     };

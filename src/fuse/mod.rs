@@ -21,15 +21,19 @@ use serde::{Deserialize, Serialize};
 use crate::campaign::laser::{Heights, LaserError, heights};
 use crate::campaign::{Axis, Head, LineData};
 use crate::identify::relative::{Series, SeriesFrame, SeriesRow, base_axes};
+use crate::identify::series::FreeMark;
 use crate::identify::{RelativeRow, RelativeStep};
 use crate::optics::{Camera, RulerSpec};
 use crate::robot::{Component, Robot};
 use crate::ruler::{FrameError, FrameMeasurement};
 
 mod exclusion;
+mod graduations;
 mod magnification;
 
 pub use exclusion::{Exclusion, ViewProblem};
+pub use graduations::Graduations;
+use graduations::{FrameMark, frame_marks};
 pub use magnification::{Magnification, campaign_magnification, median_magnification};
 
 /// One step of one line.
@@ -90,6 +94,8 @@ pub struct FuseSetup<'a> {
     /// Leave each line's straight-line drift across the ruler (its yaw on
     /// the plate) and in z (the flat's slope) free, as well as its offsets.
     pub free_trends: bool,
+    /// The rule's graduations: its grade and certificate.
+    pub graduations: Graduations<'a>,
 }
 
 /// The frame's centre intersection relative to the image centre, in the
@@ -250,8 +256,16 @@ pub fn fuse(
         .zip(&q)
         .map(|(h, q)| normal_height_mm(setup.head, h.as_ref().ok()?, beam_cos(setup, &plate, q)))
         .collect();
-    let steps = fuse_steps(setup, line, &plate, &q, &views, (&heights, &z_mm));
-    let series = line_series(setup, (line.spec.axis, &plate), &q, &views, &z_mm, &steps);
+    let marks = frame_marks(setup, line, &plate, &q, &views);
+    let steps = fuse_steps(setup, line, (&plate, &marks), &q, &views, (&heights, &z_mm));
+    let frames = FrameInputs {
+        q: &q,
+        views: &views,
+        marks: &marks,
+        z_mm: &z_mm,
+        step_sign: line.spec.step_mm.signum(),
+    };
+    let series = line_series(setup, (line.spec.axis, &plate), &frames, &steps);
     (steps, series)
 }
 
@@ -259,7 +273,7 @@ pub fn fuse(
 fn fuse_steps(
     setup: &FuseSetup<'_>,
     line: &LineData,
-    plate: &Matrix3<f64>,
+    (plate, marks): (&Matrix3<f64>, &[Option<FrameMark>]),
     q: &[Vec<f64>],
     views: &[Result<Option<FrameView>, &FrameError>],
     (heights, z_mm): (&[Result<Heights, LaserError>], &[Option<f64>]),
@@ -320,10 +334,16 @@ fn fuse_steps(
                             });
                         } else {
                             let across = -(cb[1] - ca[1]);
+                            // The two graduations' own places on the rule.
+                            let (ga, gb) = (
+                                setup.graduations.along(marks[k]),
+                                setup.graduations.along(marks[k + 1]),
+                            );
+                            let along = along + gb.0 - ga.0;
                             let moved = t_b * along + n_b * across;
                             let image = t_b * g + n_b * across;
                             rec.image_um = [Some(image.x), Some(image.y)];
-                            let s_along = sa[0].hypot(sb[0]);
+                            let s_along = sa[0].hypot(sb[0]).hypot(ga.1.hypot(gb.1));
                             let s_across = sa[1].hypot(sb[1]);
                             // Component sigmas: the ruler axes are plate axes.
                             let sx = if t_b.x.abs() > 0.5 { s_along } else { s_across };
@@ -428,6 +448,18 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
         .collect()
 }
 
+/// Per frame of a line what its series need: the axis angles, the view,
+/// the centre graduation and the height.
+struct FrameInputs<'a, 'e> {
+    q: &'a [Vec<f64>],
+    views: &'a [Result<Option<FrameView>, &'e FrameError>],
+    marks: &'a [Option<FrameMark>],
+    z_mm: &'a [Option<f64>],
+    /// The direction of the line's motion, and of growing graduation
+    /// numbers, along its axis (±1).
+    step_sign: f64,
+}
+
 /// The identification's series of one line: the frames' positions in the
 /// base frame, each up to an offset (where the ruler and the flat lie).
 /// x and y of the camera point come from the image, graduations counted
@@ -437,11 +469,10 @@ pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
 fn line_series(
     setup: &FuseSetup<'_>,
     (axis, plate): (Axis, &Matrix3<f64>),
-    q: &[Vec<f64>],
-    views: &[Result<Option<FrameView>, &FrameError>],
-    z_mm: &[Option<f64>],
+    frames: &FrameInputs<'_, '_>,
     steps: &[StepRecord],
 ) -> Vec<Series> {
+    let (q, views, z_mm, step_sign) = (frames.q, frames.views, frames.z_mm, frames.step_sign);
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
     // The line's axis among the plate's: what the drift runs along.
     let along_axis = axis.component();
@@ -490,15 +521,24 @@ fn line_series(
             close(&mut current, &mut out);
             j = 0;
         }
-        let along = j as f64 * pitch_um - c[0];
+        let (shift, s_mark) = setup.graduations.along(frames.marks[k]);
+        let along = j as f64 * pitch_um - c[0] + shift;
         let across = -c[1];
         let p = (t_b * along + n_b * across) * 1e-6;
         // The image's share: what the magnification scales.
         let image = (t_b * -c[0] + n_b * across) * 1e-6;
-        let (sx, sy) = if t_b.x.abs() > 0.5 {
-            (s[0], s[1])
+        // An uncertified graduation's error is an unknown of its own
+        // (shared with every frame that reads it), not noise.
+        let free = setup.graduations.free(frames.marks[k]);
+        let s_along = if free.is_some() {
+            s[0]
         } else {
-            (s[1], s[0])
+            s[0].hypot(s_mark)
+        };
+        let (sx, sy) = if t_b.x.abs() > 0.5 {
+            (s_along, s[1])
+        } else {
+            (s[1], s_along)
         };
         current.push(SeriesFrame {
             q_rad: q[k].clone(),
@@ -518,6 +558,10 @@ fn line_series(
                     image_m: image.y,
                 },
             ],
+            mark: free.map(|mark| FreeMark {
+                mark,
+                sign: step_sign,
+            }),
         });
     }
     close(&mut current, &mut out);
@@ -536,6 +580,7 @@ fn line_series(
                     sigma_m: sigma_mean_m,
                     image_m: 0.0,
                 }],
+                mark: None,
             })
         })
         .collect();
@@ -569,6 +614,10 @@ mod tests {
             head: &head,
             magnification: 2.0,
             free_trends: false,
+            graduations: Graduations {
+                sigma_um: 0.0,
+                certificate: None,
+            },
         };
         let line = LineDesign {
             name: "t".into(),

@@ -6,6 +6,7 @@
 pub mod head;
 pub mod identifiability;
 pub mod iterate;
+pub mod marks;
 pub mod points;
 pub mod qr;
 pub mod relative;

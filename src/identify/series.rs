@@ -2,11 +2,12 @@
 //! against one unknown offset per point and component (where its ruler and
 //! flat lie), the offsets (and, where free, the drifts) eliminated.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
 use super::head::{HeadDelta, head_columns};
+use super::marks::{Elimination, MarkEstimate, eliminate};
 use super::qr::{TriangularFactor, fold_in_parts};
 use super::relative::{HeadModel, PARTS, RelativeRow, base_axes, check_rows};
 use crate::robot::jacobian::position_columns;
@@ -24,6 +25,22 @@ pub struct SeriesFrame {
     pub q_rad: Vec<f64>,
     /// The measured components.
     pub rows: Vec<SeriesRow>,
+    /// The uncertified graduation the frame's along row was read from,
+    /// whose error is an unknown shared by every frame that reads it;
+    /// `None` for a perfect or certified graduation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mark: Option<FreeMark>,
+}
+
+/// A graduation whose error is unknown, as one frame reads it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FreeMark {
+    /// Its number on the rule.
+    pub mark: i64,
+    /// The direction of growing numbers along the series' `along`
+    /// component (+1 or −1): the row reads the position less this times
+    /// the graduation's error.
+    pub sign: f64,
 }
 
 /// Frames whose coordinates are measured against one unknown offset per
@@ -71,6 +88,8 @@ pub struct SeriesProblem<'a> {
 /// eliminated: rows of `[J | Δx]` (unweighted) and their σ.
 struct Group {
     component: Component,
+    /// The series it belongs to.
+    series: usize,
     jac: Vec<Vec<f64>>,
     dx: Vec<f64>,
     sigma: Vec<f64>,
@@ -143,17 +162,104 @@ impl SeriesProblem<'_> {
         self.model.robot_at(delta)
     }
 
-    /// The groups of series `index` for `robot`, offsets eliminated.
+    /// The uncertified graduations the series read, by number: the
+    /// columns beyond the model's unknowns.
+    pub fn free_marks(&self) -> Vec<i64> {
+        let mut v: Vec<i64> = (self.series.iter())
+            .flat_map(|s| s.frames.iter().filter_map(|f| Some(f.mark?.mark)))
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Every series' groups for `robot`, offsets (and drifts) eliminated,
+    /// then the shared graduations (see [`super::marks`]); the model's
+    /// columns only.
+    fn all_groups(
+        &self,
+        (robot, head): (&Robot, &HeadDelta),
+    ) -> Result<(Vec<Vec<Group>>, Elimination), IdentifyError> {
+        let marks = self.free_marks();
+        let mut all = (0..self.series.len())
+            .map(|i| self.groups((robot, head), i, &marks))
+            .collect::<Result<Vec<_>, _>>()?;
+        let m = self.model.unknowns();
+        if marks.is_empty() {
+            return Ok((all, Elimination::default()));
+        }
+        // The rows that read a graduation, weighted.
+        let mut at: Vec<(usize, usize, usize)> = Vec::new();
+        for (i, groups) in all.iter().enumerate() {
+            for (j, g) in groups.iter().enumerate() {
+                for (r, jr) in g.jac.iter().enumerate() {
+                    if jr[m..].iter().any(|v| *v != 0.0) {
+                        at.push((i, j, r));
+                    }
+                }
+            }
+        }
+        let (ng, rows) = (marks.len(), at.len());
+        let mut gm = DMatrix::zeros(rows, ng);
+        let mut am = DMatrix::zeros(rows, m + 1);
+        let mut components = Vec::with_capacity(rows);
+        let mut series = Vec::with_capacity(rows);
+        for (k, &(i, j, r)) in at.iter().enumerate() {
+            let g = &all[i][j];
+            let w = 1.0 / g.sigma[r];
+            for c in 0..ng {
+                gm[(k, c)] = g.jac[r][m + c] * w;
+            }
+            for c in 0..m {
+                am[(k, c)] = g.jac[r][c] * w;
+            }
+            am[(k, m)] = g.dx[r] * w;
+            components.push(g.component.index());
+            series.push(g.series);
+        }
+        let el = eliminate(&gm, &mut am, &components, &series, &marks);
+        for (k, &(i, j, r)) in at.iter().enumerate() {
+            let g = &mut all[i][j];
+            let s = g.sigma[r];
+            for c in 0..m {
+                g.jac[r][c] = am[(k, c)] * s;
+            }
+            g.dx[r] = am[(k, m)] * s;
+        }
+        for g in all.iter_mut().flatten() {
+            for jr in &mut g.jac {
+                jr.truncate(m);
+            }
+        }
+        Ok((all, el))
+    }
+
+    /// The graduations' estimates at nominal + `delta`, relative to their
+    /// best straight line (empty without uncertified graduations).
+    pub fn mark_estimates(&self, delta: &[f64]) -> Result<Vec<MarkEstimate>, IdentifyError> {
+        self.check()?;
+        let robot = self.model.robot_at(delta)?;
+        let head = self.model.head_at(delta);
+        let mut estimates = self.all_groups((&robot, &head))?.1.estimates;
+        super::marks::relative_to_line(&mut estimates);
+        Ok(estimates)
+    }
+
+    /// The groups of series `index` for `robot`, offsets eliminated; their
+    /// rows' columns are the model's unknowns, then one per graduation of
+    /// `marks`.
     fn groups(
         &self,
         (robot, head): (&Robot, &HeadDelta),
         index: usize,
+        marks: &[i64],
     ) -> Result<Vec<Group>, IdentifyError> {
         let s = &self.series[index];
         let kin = robot.kinematics();
         let dof = robot.dof();
         let n = self.model.set.len();
         let m = self.model.unknowns();
+        let width = m + marks.len();
         let points: Vec<Vector3<f64>> = (self.model.points_m.iter().enumerate())
             .map(|(i, p)| head.point(i, p))
             .collect();
@@ -206,6 +312,7 @@ impl SeriesProblem<'_> {
                                 key,
                                 Group {
                                     component: r.component,
+                                    series: index,
                                     jac: Vec::new(),
                                     dx: Vec::new(),
                                     sigma: Vec::new(),
@@ -218,9 +325,23 @@ impl SeriesProblem<'_> {
                         }
                     };
                     let mut jr: Vec<f64> = cols.iter().map(|v| v[c]).collect();
-                    jr.resize(m, 0.0);
+                    jr.resize(width, 0.0);
                     let row = (pi, r.component, r.image_m);
-                    head_columns(&self.model.head, row, &flange.r, &s.axes, h_m, &mut jr[n..]);
+                    head_columns(
+                        &self.model.head,
+                        row,
+                        &flange.r,
+                        &s.axes,
+                        h_m,
+                        &mut jr[n..m],
+                    );
+                    // The along row reads the position less the error of
+                    // its graduation.
+                    if let Some(fm) = f.mark.filter(|_| pi == 0 && r.component == s.along)
+                        && let Ok(col) = marks.binary_search(&fm.mark)
+                    {
+                        jr[m + col] = -fm.sign;
+                    }
                     g.jac.push(jr);
                     g.dx.push(r.measured_m - pos[c] - head.extra(row, &flange.r, &s.axes, h_m));
                     g.sigma.push(r.sigma_m);
@@ -242,7 +363,7 @@ impl SeriesProblem<'_> {
             for x in &mut g.dx {
                 *x -= mean_dx;
             }
-            for col in 0..m {
+            for col in 0..width {
                 let mean = g.jac.iter().zip(&w).map(|(r, w)| r[col] * w).sum::<f64>() / sw;
                 for r in &mut g.jac {
                     r[col] -= mean;
@@ -272,13 +393,14 @@ impl SeriesProblem<'_> {
         let head = self.model.head_at(delta);
         let m = self.model.unknowns();
         let indices: Vec<usize> = (0..self.series.len()).collect();
+        let all = self.all_groups((&robot, &head))?.0;
         fold_in_parts(m, &indices, PARTS, 1, |idx, _, block| {
-            let groups = self.groups((&robot, &head), idx[0])?;
+            let groups = &all[idx[0]];
             let k: usize = groups.iter().map(|g| g.dx.len()).sum();
             block.clear();
             block.resize(k * (m + 1), 0.0);
             let mut row = 0;
-            for g in &groups {
+            for g in groups {
                 for ((jr, dx), s) in g.jac.iter().zip(&g.dx).zip(&g.sigma) {
                     for (col, v) in jr.iter().enumerate() {
                         block[col * k + row] = v / s;
@@ -307,8 +429,13 @@ impl SeriesProblem<'_> {
     fn chi_square_with(&self, robot: &Robot, head: &HeadDelta) -> Result<ChiSquare, IdentifyError> {
         self.check()?;
         let mut c = ChiSquare::default();
-        for i in 0..self.series.len() {
-            for g in self.groups((robot, head), i)? {
+        let (all, el) = self.all_groups((robot, head))?;
+        c.eliminated += el.rank;
+        for (k, r) in el.rank_xyz.iter().enumerate() {
+            c.eliminated_xyz[k] += r;
+        }
+        for groups in all {
+            for g in groups {
                 let k = g.component.index();
                 let chi2 =
                     g.dx.iter()
@@ -345,8 +472,8 @@ impl SeriesProblem<'_> {
     ) -> Result<Vec<(Component, f64)>, IdentifyError> {
         self.check()?;
         let mut out = Vec::new();
-        for i in 0..self.series.len() {
-            for g in self.groups((robot, head), i)? {
+        for groups in self.all_groups((robot, head))?.0 {
+            for g in groups {
                 out.extend(g.dx.iter().map(|x| (g.component, *x)));
             }
         }
@@ -403,6 +530,7 @@ mod tests {
                             row(0, Component::Y, k),
                             row(1, Component::Z, k),
                         ],
+                        mark: None,
                     })
                     .collect(),
                 axes,

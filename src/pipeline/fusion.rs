@@ -33,6 +33,10 @@ pub(super) fn fuse_lines(
         head: &campaign.manifest.head,
         magnification: magnification.value,
         free_trends,
+        graduations: crate::fuse::Graduations {
+            sigma_um: campaign.ruler.graduation_sigma_um,
+            certificate: campaign.certificate.as_ref(),
+        },
     };
     let mut steps = Vec::new();
     let mut series = Vec::new();

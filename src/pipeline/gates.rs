@@ -392,7 +392,13 @@ pub(super) fn judge_run(
         Some(m) => Ok(m + 1),
         None => {
             let o = crate::design::ObserveOptions {
-                graduation_sigma_um: 0.0,
+                // An uncertified rule's graduations are unknowns in the
+                // prediction as in the run.
+                graduation_sigma_um: if campaign.certificate.is_some() {
+                    0.0
+                } else {
+                    campaign.ruler.graduation_sigma_um
+                },
                 rows: crate::design::Rows::All,
                 free_trends: options.free_trends,
                 head: options.head.clone(),

@@ -10,6 +10,7 @@ use super::{RunError, RunOptions};
 use crate::campaign::Campaign;
 use crate::fuse::StepRecord;
 use crate::identify::head::HeadParam;
+use crate::identify::marks::MarkEstimate;
 use crate::identify::relative::{ChiSquare, HeadModel, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
@@ -48,6 +49,11 @@ pub struct Identified {
     pub identifiability: Identifiability,
     /// The iteration.
     pub iteration: IterateReport,
+    /// The rule's uncertified graduations, identified with the robot from
+    /// the frames that read them (minimum-norm: a constant common to all
+    /// is not determined); empty for a perfect or certified rule.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub graduations: Vec<MarkEstimate>,
 }
 
 /// The iteration settings of a campaign identification.
@@ -212,6 +218,7 @@ pub(super) fn identify(
         identified: Identified {
             parameters,
             identifiability: ident,
+            graduations: problem.mark_estimates(&report.estimate)?,
             iteration: report,
         },
         calibrated,

@@ -127,6 +127,11 @@ pub struct RunSummary {
     /// Whether each line's drift across the ruler and in z was left free.
     #[serde(default)]
     pub free_trends: bool,
+    /// The rule's uncertified graduations identified with the robot: how
+    /// many, how many of them more than one series read, and their RMS
+    /// about their best line (µm); `None` for a perfect or certified rule.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub graduations: Option<GraduationSummary>,
     /// Rows of the identification.
     pub rows: usize,
     /// Rank reached.
@@ -235,6 +240,7 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
         )
         .map(|w| format!("{}: {w}", o.campaign.path.display())),
         free_trends: o.free_trends,
+        graduations: GraduationSummary::of(&id.graduations),
         rows: o.identification.rows,
         rank: id.identifiability.rank,
         unknowns: o.identification.set.len() + o.identification.head.len(),
@@ -447,8 +453,48 @@ fn identification_text(s: &RunSummary) -> String {
             f[0], f[1], f[2]
         ));
     }
+    if let Some(g) = &s.graduations {
+        t.push_str(&format!(
+            "graduations: {} uncertified, identified with the robot ({} read by more than one series; RMS {:.2} µm about their best line: the rule's offset and length are not told from the lines' offsets and the robot's lengths)\n",
+            g.marks, g.shared, g.rms_um
+        ));
+    }
     t.push_str(&super::trust::trust_text(&s.trust));
     t
+}
+
+/// What the summary says of the identified graduations.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GraduationSummary {
+    /// Uncertified graduations read.
+    pub marks: usize,
+    /// Of them, read by more than one series (the rest are taken whole by
+    /// their own unknown).
+    pub shared: usize,
+    /// RMS of the shared ones' estimates about their best line (µm).
+    pub rms_um: f64,
+}
+
+impl GraduationSummary {
+    fn of(estimates: &[crate::identify::marks::MarkEstimate]) -> Option<Self> {
+        if estimates.is_empty() {
+            return None;
+        }
+        let shared: Vec<f64> = (estimates.iter())
+            .filter(|e| e.series > 1)
+            .map(|e| e.error_um)
+            .collect();
+        let rms_um = if shared.is_empty() {
+            0.0
+        } else {
+            (shared.iter().map(|e| e * e).sum::<f64>() / shared.len() as f64).sqrt()
+        };
+        Some(GraduationSummary {
+            marks: estimates.len(),
+            shared: shared.len(),
+            rms_um,
+        })
+    }
 }
 
 #[cfg(test)]

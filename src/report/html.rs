@@ -247,6 +247,13 @@ fn summary_section(s: &RunSummary) -> String {
     } else {
         format!("{:.5} — NOT measured, nominal used", s.magnification)
     };
+    let graduations = match &s.graduations {
+        Some(g) => format!(
+            "<tr><th>graduations</th><td>{} uncertified, identified with the robot ({} read by more than one line; {:.2} µm RMS about their best line — the rule's offset and length are not determined)</td></tr>",
+            g.marks, g.shared, g.rms_um
+        ),
+        None => String::new(),
+    };
     let (b, a) = (s.rms_before_um, s.rms_after_um);
     format!(
         "<h2>Summary</h2><table>\
@@ -256,7 +263,7 @@ fn summary_section(s: &RunSummary) -> String {
          <tr><th>iterations</th><td>{} — {}</td></tr>\
          <tr><th>relative error RMS x / y / z, before</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
          <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm{frames_after}</td></tr>\
-         <tr><th>magnification</th><td>{magnification}</td></tr></table>",
+         <tr><th>magnification</th><td>{magnification}</td></tr>{graduations}</table>",
         s.frames_measured,
         s.frames_failed.len(),
         s.steps_used,

@@ -25,6 +25,7 @@ use crate::io::write_atomic;
 use crate::optics::{Camera, RulerSpec};
 use crate::robot::frame::Frame;
 use crate::robot::{ParamSet, Robot};
+use crate::synth::graduations::{GraduationErrors, MarkTruth};
 use crate::synth::head::{ActualHead, CameraAxes, HeadErrors, imaged_point};
 use crate::synth::ruler::{Psf, RulerScene, render};
 pub use crate::synth::truth::{CampaignTruth, LineTruth, TrueStep};
@@ -66,6 +67,8 @@ pub struct RulerPlacement {
     pub normal: Vector3<f64>,
     /// Pitch (m).
     pub pitch_m: f64,
+    /// The rule's graduation errors (none for a perfect rule).
+    pub errors: GraduationErrors,
 }
 
 impl RulerPlacement {
@@ -87,7 +90,8 @@ impl RulerPlacement {
             &self.normal,
         )?;
         let j = ((seen - self.origin_m).dot(&self.along) / self.pitch_m).round() as i64;
-        let foot = self.origin_m + self.along * (j as f64 * self.pitch_m);
+        let foot =
+            self.origin_m + self.along * (j as f64 * self.pitch_m + 1e-6 * self.errors.error_um(j));
         let d = foot - pose.p;
         let [pw, ph] = camera.pixel_um();
         let [fw, fh] = camera.field_um();
@@ -126,14 +130,20 @@ impl RulerPlacement {
     /// edge direction is `angle_deg`: the scene numbers marks along its t,
     /// which is the ruler's direction or its opposite.
     pub fn scene_index(&self, j: i64, pose: &Frame, axes: &CameraAxes, angle_deg: f64) -> i64 {
+        self.scene_sign(pose, axes, angle_deg) * j
+    }
+
+    /// +1 when the scene's t (edge direction `angle_deg`) runs along
+    /// growing graduation numbers, −1 when against them.
+    pub fn scene_sign(&self, pose: &Frame, axes: &CameraAxes, angle_deg: f64) -> i64 {
         let u = pose.r * axes.u_f;
         let v = pose.r * axes.v_f;
         let a = [u.dot(&self.along), v.dot(&self.along)];
         let t = [angle_deg.to_radians().cos(), angle_deg.to_radians().sin()];
         if a[0] * t[0] + a[1] * t[1] >= 0.0 {
-            j
+            1
         } else {
-            -j
+            -1
         }
     }
 }
@@ -173,6 +183,10 @@ pub struct SynthOptions {
     /// knows nothing of it.
     #[serde(default)]
     pub head_errors: HeadErrors,
+    /// 1σ of the rule's graduation errors (µm; 0, a perfect rule, by
+    /// default; a DIN 865 rule's ±10 µm is 5.8 µm).
+    #[serde(default)]
+    pub graduation_um: f64,
 }
 
 impl Default for SynthOptions {
@@ -188,6 +202,7 @@ impl Default for SynthOptions {
             flat_slope_urad: 0.0,
             robot: None,
             head_errors: HeadErrors::default(),
+            graduation_um: 0.0,
         }
     }
 }
@@ -245,6 +260,8 @@ pub fn synthesize(
         ruler_yaw_urad: options.ruler_yaw_urad,
         flat_slope_urad: options.flat_slope_urad,
         lines: Vec::new(),
+        graduation_um: options.graduation_um,
+        graduations: Vec::new(),
     };
     let mut lines = Vec::with_capacity(design.lines.len());
     for (li, line) in design.lines.iter().enumerate() {
@@ -256,7 +273,9 @@ pub fn synthesize(
         };
         lines.push(ctx.synthesize(out, &mut rng, &mut truth)?);
     }
-    write_manifest(out, &cell, design, options.seed, lines)?;
+    truth.graduations.sort_by_key(|m| m.mark);
+    truth.graduations.dedup_by_key(|m| m.mark);
+    write_manifest(out, &cell, design, options, lines)?;
     let json = serde_json::to_string_pretty(&truth).map_err(options_error)?;
     write_atomic(&out.join("truth.json"), json.as_bytes())?;
     Ok(truth)
@@ -371,6 +390,8 @@ struct FramePoints {
 /// What one frame records, and the points its step's truth needs.
 struct FrameRecord {
     scene: RulerScene,
+    /// The centre graduation's number on the rule.
+    mark: i64,
     volts: [f64; 2],
     log: ControllerRow,
     points: FramePoints,
@@ -413,6 +434,13 @@ impl LineContext<'_> {
             truth.max_defocus_um = truth.max_defocus_um.max(f.defocus_um);
             laser_csv.push_str(&format!("{name},{:.7},{:.7}\n", f.volts[0], f.volts[1]));
             log.push(f.log);
+            let errors = &laid.ruler.errors;
+            if errors.sigma_um > 0.0 {
+                truth.graduations.push(MarkTruth {
+                    mark: f.mark,
+                    error_um: errors.error_um(f.mark),
+                });
+            }
             if let Some(p) = &prev {
                 truth
                     .steps
@@ -435,6 +463,7 @@ impl LineContext<'_> {
             frames: format!("{}/frames", line.name).into(),
             lasers: format!("{}/lasers.csv", line.name).into(),
             controller: format!("{}/controller.csv", line.name).into(),
+            first_mark: 0,
         })
     }
 
@@ -474,6 +503,12 @@ impl LineContext<'_> {
                 into,
                 normal,
                 pitch_m: self.cell.ruler.pitch_mm * 1e-3,
+                // One rule, laid for every line with graduation 0 under
+                // its first frame.
+                errors: GraduationErrors {
+                    sigma_um: options.graduation_um,
+                    seed: options.seed,
+                },
             },
             flat_m: actual
                 .point(q0, &self.cell.actual_las_pt)
@@ -522,9 +557,10 @@ impl LineContext<'_> {
         let mut scene = RulerScene::centred(&cell.camera);
         scene.intersection_px = view.intersection_px;
         scene.angle_deg = view.angle_deg;
-        scene.centre_index = laid
-            .ruler
-            .scene_index(view.graduation, &pose, axes, view.angle_deg);
+        let sign = laid.ruler.scene_sign(&pose, axes, view.angle_deg);
+        scene.centre_index = sign * view.graduation;
+        // Every mark the field can hold, each graduation with its error.
+        scene.mark_offsets = laid.ruler.errors.scene_offsets(view.graduation, sign, 8);
         scene.psf = Psf::Gaussian { sigma_um };
         scene.ruler_dn = 150.0;
         scene.gradient_per_mm = [0.01, -0.005];
@@ -544,6 +580,7 @@ impl LineContext<'_> {
         ];
         Ok(FrameRecord {
             scene,
+            mark: view.graduation,
             volts,
             log: row_from_pose(name, q, &npose),
             points: FramePoints {
@@ -656,9 +693,22 @@ fn write_manifest(
     out: &std::path::Path,
     cell: &Cell,
     design: &Design,
-    seed: u64,
+    options: &SynthOptions,
     lines: Vec<LineSpec>,
 ) -> Result<(), SynthError> {
+    let seed = options.seed;
+    // A rule with graduation errors states its grade in its own file.
+    let ruler = if options.graduation_um > 0.0 {
+        let spec = RulerSpec {
+            graduation_sigma_um: options.graduation_um,
+            ..cell.ruler.clone()
+        };
+        let text = toml::to_string(&spec).map_err(options_error)?;
+        write_atomic(&out.join("ruler.toml"), text.as_bytes())?;
+        Some("ruler.toml".into())
+    } else {
+        None
+    };
     write_atomic(
         &out.join("robot.toml"),
         crate::robot::file::robot_to_toml(&cell.nominal).as_bytes(),
@@ -671,7 +721,8 @@ fn write_manifest(
     let manifest = Manifest {
         robot: "robot.toml".into(),
         camera: None,
-        ruler: None,
+        ruler,
+        ruler_certificate: None,
         head: cell.head.clone(),
         lines,
     };

@@ -83,6 +83,8 @@ pub(super) struct Plate {
     pub(super) beta: f64,
     pub(super) b: [f64; 2],
     a_dual: [f64; 2],
+    /// Per mark k its displacement along t in the image (µm).
+    offsets: Vec<(i64, f64)>,
 }
 
 impl Plate {
@@ -114,15 +116,19 @@ impl Plate {
             beta,
             b,
             a_dual,
+            offsets: scene
+                .mark_offsets
+                .iter()
+                .map(|o| (o.k, o.along_um * alpha))
+                .collect(),
         }
     }
 
     /// Where mark k's centre line meets the edge through `p0` (µm).
     fn foot(&self, p0: [f64; 2], k: i64) -> [f64; 2] {
-        [
-            p0[0] + k as f64 * self.pitch * self.t[0],
-            p0[1] + k as f64 * self.pitch * self.t[1],
-        ]
+        let shift = self.offsets.iter().find(|o| o.0 == k).map_or(0.0, |o| o.1);
+        let s = k as f64 * self.pitch + shift;
+        [p0[0] + s * self.t[0], p0[1] + s * self.t[1]]
     }
 }
 

@@ -305,6 +305,10 @@ mod tests {
             into: -Vector3::x(),
             normal: Vector3::z(),
             pitch_m: 1e-3,
+            errors: crate::synth::graduations::GraduationErrors {
+                sigma_um: 0.0,
+                seed: 0,
+            },
         };
         let pose = Frame {
             r: down(),

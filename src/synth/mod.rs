@@ -9,6 +9,7 @@ mod blur;
 pub mod campaign;
 mod draw;
 pub mod frame_set;
+pub mod graduations;
 pub mod head;
 mod lens;
 pub mod paper;

@@ -128,6 +128,23 @@ pub struct RulerScene {
     /// the even rows; none (progressive) by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interlace: Option<Interlace>,
+    /// Marks displaced from their nominal place along the ruler (the
+    /// rule's graduation errors, relative to the centre mark's); none by
+    /// default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mark_offsets: Vec<MarkOffset>,
+}
+
+/// A mark `k` (offset from the centre mark) that stands `along_um` from
+/// its nominal place `k·pitch` along the scene's edge direction t, on the
+/// ruler (object µm before foreshortening): a graduation error relative to
+/// the centre mark's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MarkOffset {
+    /// The mark's offset from the centre mark (marks).
+    pub k: i64,
+    /// Its displacement along t on the ruler (µm).
+    pub along_um: f64,
 }
 
 /// A specular glint: a bright spot imaged through the lens, added to the
@@ -202,6 +219,7 @@ impl RulerScene {
             scratches: Vec::new(),
             glints: Vec::new(),
             interlace: None,
+            mark_offsets: Vec::new(),
         }
     }
 
@@ -624,5 +642,6 @@ pub fn random_scene(camera: &Camera, ranges: &SceneRanges, seed: u64) -> RulerSc
         scratches: Vec::new(),
         glints: Vec::new(),
         interlace: None,
+        mark_offsets: Vec::new(),
     }
 }

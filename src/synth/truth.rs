@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::campaign::Head;
 use crate::design::Design;
+use crate::synth::graduations::MarkTruth;
 use crate::synth::head::HeadErrors;
 
 /// The truth of one step.
@@ -87,4 +88,15 @@ pub struct CampaignTruth {
     /// Per line, the yaw and slope applied.
     #[serde(default)]
     pub lines: Vec<LineTruth>,
+    /// The option: 1σ of the rule's graduation errors (µm).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub graduation_um: f64,
+    /// The error of every graduation a frame took as its centre mark (one
+    /// rule for every line), by number; empty for a perfect rule.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub graduations: Vec<MarkTruth>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }

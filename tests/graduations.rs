@@ -1,0 +1,228 @@
+//! A rule whose graduations stand off their nominal places (DIN 865:
+//! ±10 µm, 1σ 5.8 µm): `synth campaign --graduation-um` draws them, `run`
+//! identifies the uncertified ones with the robot from the lines that read
+//! the same marks, or takes a certificate's corrections.
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use common::{assert_ok, straightedge};
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+/// `synth campaign --design short --seed 2 --graduation-um 5.8` in `d/c`.
+fn synth(d: &Path) {
+    assert_ok(
+        &straightedge()
+            .current_dir(d)
+            .args(["-q", "synth", "campaign", "--out", "c", "--seed", "2"])
+            .args(["--design", "short", "--graduation-um", "5.8"])
+            .output()
+            .unwrap(),
+    );
+}
+
+/// The manifest without line `held`.
+fn without_line(manifest: &str, held: &str) -> String {
+    let mut parts = manifest.split("[[line]]");
+    let mut train = parts.next().unwrap().to_string();
+    for p in parts.filter(|p| !p.contains(&format!("name = \"{held}\""))) {
+        train.push_str("[[line]]");
+        train.push_str(p);
+    }
+    train
+}
+
+/// truth.json's graduation errors by number (µm).
+fn truth_marks(d: &Path) -> HashMap<i64, f64> {
+    let t = json(&d.join("c/truth.json"));
+    assert!((f(&t["graduation_um"]) - 5.8).abs() < 1e-12);
+    t["graduations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| (m["mark"].as_i64().unwrap(), f(&m["error_um"])))
+        .collect()
+}
+
+/// RMS about the least-squares straight line of `(x, y)`, computed here.
+fn rms_about_line(p: &[(f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (mx, my) = (
+        p.iter().map(|q| q.0).sum::<f64>() / n,
+        p.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    let b = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum::<f64>() / sxx;
+    (p.iter()
+        .map(|q| (q.1 - my - b * (q.0 - mx)).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
+}
+
+#[test]
+fn uncertified_graduations_are_identified_with_the_robot_and_a_held_out_line_is_predicted() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth(d);
+    let truth = truth_marks(d);
+    // The marks are what they should be: 17 graduations, every 10th, the
+    // spread of a 5.8 µm rule (17 draws: within a factor 2).
+    assert_eq!(truth.len(), 17);
+    let rms = (truth.values().map(|e| e * e).sum::<f64>() / 17.0).sqrt();
+    assert!((2.9..11.6).contains(&rms), "{rms}");
+    assert!(
+        std::fs::read_to_string(d.join("c/ruler.toml"))
+            .unwrap()
+            .contains("graduation_sigma_um = 5.8")
+    );
+    let manifest = std::fs::read_to_string(d.join("c/manifest.toml")).unwrap();
+    std::fs::write(d.join("c/train.toml"), without_line(&manifest, "x2")).unwrap();
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", "c/train.toml", "--out", "r", "--json", "r.json"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("graduations: 17 uncertified"), "{stdout}");
+    let html = std::fs::read_to_string(d.join("r/report/index.html")).unwrap();
+    assert!(html.contains("<th>graduations</th><td>17 uncertified"));
+    let s = json(&d.join("r.json"));
+    assert_eq!(s["verdict"]["passed"], true, "{}", s["verdict"]);
+    assert_eq!(s["graduations"]["shared"], 17);
+    // Every graduation read by the four lines: estimate − truth is a
+    // straight line over the numbers (the rule's offset and length, which
+    // the lines' offsets and the robot's lengths take) plus ≤ 0.5 µm RMS.
+    let id = json(&d.join("r/identified.json"));
+    let est = id["graduations"].as_array().unwrap();
+    assert_eq!(est.len(), 17);
+    let diff: Vec<(f64, f64)> = est
+        .iter()
+        .map(|m| {
+            let mark = m["mark"].as_i64().unwrap();
+            assert!(m["series"].as_u64().unwrap() >= 2);
+            (mark as f64, f(&m["error_um"]) - truth[&mark])
+        })
+        .collect();
+    let left = rms_about_line(&diff);
+    assert!(left <= 0.5, "graduations recovered to {left} µm RMS");
+    // The held-out line, predicted with the calibrated robot within twice
+    // the noise steps.csv states (along the ruler: the frames' and the two
+    // graduations' σ) on every axis.
+    assert_ok(
+        &straightedge()
+            .current_dir(d)
+            .args(["validate", "r/calibrated_robot.toml", "c/manifest.toml"])
+            .args(["--lines", "x2", "--out", "v", "--json", "v.json"])
+            .output()
+            .unwrap(),
+    );
+    let v = json(&d.join("v.json"));
+    let mut rows = csv::Reader::from_path(d.join("v/steps.csv")).unwrap();
+    let headers = rows.headers().unwrap().clone();
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let records: Vec<csv::StringRecord> = rows.records().map(Result::unwrap).collect();
+    for (k, c) in ["x", "y", "z"].iter().enumerate() {
+        let i = col(&format!("sigma_{c}_um"));
+        let ms: f64 = records
+            .iter()
+            .map(|r| r[i].parse::<f64>().unwrap().powi(2))
+            .sum::<f64>()
+            / records.len() as f64;
+        let rms = f(&v["rms_calibrated_um"][k]);
+        assert!(
+            rms <= 2.0 * ms.sqrt(),
+            "{c}: {rms} µm against noise {} µm",
+            ms.sqrt()
+        );
+    }
+    // Along x2 the noise is the graduations' (8.2 µm a step), across and
+    // in z the frames' and the lasers'.
+    let sx = records[0][col("sigma_x_um")].parse::<f64>().unwrap();
+    assert!((sx - 5.8 * 2f64.sqrt()).abs() < 0.01, "{sx}");
+}
+
+#[test]
+fn a_rule_taken_as_perfect_fails_the_chi2_gate_and_a_certificate_makes_it_pass() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth(d);
+    let truth = truth_marks(d);
+    // The same frames with the rule declared perfect: the graduations'
+    // errors are 200 times the frames' σ and the gate says so.
+    let ruler = std::fs::read_to_string(d.join("c/ruler.toml")).unwrap();
+    std::fs::write(
+        d.join("c/ruler.toml"),
+        ruler.replace("graduation_sigma_um = 5.8\n", ""),
+    )
+    .unwrap();
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", "c/manifest.toml", "--out", "perfect"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("gate failed") && stderr.contains("chi2"),
+        "{stderr}"
+    );
+    assert!(!d.join("perfect/calibrated_robot.toml").exists());
+    // A certificate of every graduation the frames read, good to 0.3 µm
+    // (its corrections off the truth by ±0.2 µm, alternating), on the
+    // perfect-looking rule: its corrections carry the readings.
+    let mut cert = String::from("mark,correction_um,sigma_um\n");
+    let mut marks: Vec<_> = truth.iter().collect();
+    marks.sort_by_key(|m| *m.0);
+    for (i, (mark, e)) in marks.iter().enumerate() {
+        let off = if i % 2 == 0 { 0.2 } else { -0.2 };
+        cert.push_str(&format!("{mark},{:.4},0.3\n", *e + off));
+    }
+    std::fs::write(d.join("c/cert.csv"), cert).unwrap();
+    let manifest = std::fs::read_to_string(d.join("c/manifest.toml")).unwrap();
+    let with_cert = manifest.replacen("robot = ", "ruler_certificate = \"cert.csv\"\nrobot = ", 1);
+    std::fs::write(d.join("c/manifest.toml"), &with_cert).unwrap();
+    let out = straightedge()
+        .current_dir(d)
+        .args([
+            "run",
+            "c/manifest.toml",
+            "--out",
+            "cert",
+            "--json",
+            "cert.json",
+        ])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let s = json(&d.join("cert.json"));
+    assert_eq!(s["verdict"]["passed"], true, "{}", s["verdict"]);
+    assert!(s["graduations"].is_null());
+    // A certificate with a mark twice: refused, naming the file and line.
+    std::fs::write(
+        d.join("c/cert.csv"),
+        "mark,correction_um,sigma_um\n0,1,0.3\n0,2,0.3\n",
+    )
+    .unwrap();
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", "c/manifest.toml", "--out", "bad"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("cert.csv") && stderr.contains("line 3") && stderr.contains("twice"),
+        "{stderr}"
+    );
+}
