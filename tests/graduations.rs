@@ -226,3 +226,44 @@ fn a_rule_taken_as_perfect_fails_the_chi2_gate_and_a_certificate_makes_it_pass()
         "{stderr}"
     );
 }
+
+#[test]
+fn lines_laid_on_other_graduations_share_none_and_the_rank_gate_knows_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    synth(d);
+    // The same frames, each line declared on its own stretch of the rule
+    // (graduations 1000, 2000, …): no graduation is read by two lines, so
+    // every along reading is taken whole by its graduation's unknown.
+    let manifest = std::fs::read_to_string(d.join("c/manifest.toml")).unwrap();
+    let mut parts = manifest.split("[[line]]\n");
+    let mut spread = parts.next().unwrap().to_string();
+    for (i, p) in parts.enumerate() {
+        spread.push_str(&format!("[[line]]\nfirst_mark = {}\n{p}", 1000 * (i + 1)));
+    }
+    std::fs::write(d.join("c/manifest.toml"), spread).unwrap();
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", "c/manifest.toml", "--out", "r", "--json", "r.json"])
+        .output()
+        .unwrap();
+    let s = json(&d.join("r.json"));
+    assert_eq!(s["graduations"]["shared"], 0, "{}", s["graduations"]);
+    // Three x lines of 11 graduations (0 … 100 from their first) and two
+    // y lines of 17 (0 … 160), now all different ones.
+    assert_eq!(s["graduations"]["marks"], 3 * 11 + 2 * 17);
+    // The rank gate predicts from the same placement: the along rows add
+    // nothing, and the run still passes every gate.
+    assert_ok(&out);
+    assert_eq!(s["verdict"]["passed"], true, "{}", s["verdict"]);
+    let rank = s["rank"].as_u64().unwrap();
+    let gate = s["verdict"]["gates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["name"] == "rank")
+        .unwrap()
+        .clone();
+    assert!(rank <= 8, "{rank}");
+    assert_eq!(gate["passed"], true, "{gate}");
+}

@@ -255,6 +255,29 @@ fn analyse_lines(
     lines: &[DesignLine],
     options: &ObserveOptions,
 ) -> Result<Judged, IdentifyError> {
+    analyse_lines_on(robot, points, lines, options, &MarkRule::default())
+}
+
+/// How each line's frames are placed on the rule: the pitch, per line its
+/// first graduation and the direction of growing numbers along its axis
+/// (empty: 0, and the line's motion), and the certificate (its marks are
+/// not unknowns).
+#[derive(Default)]
+struct MarkRule<'a> {
+    pitch_mm: Option<f64>,
+    first_marks: Vec<i64>,
+    signs: Vec<f64>,
+    certificate: Option<&'a crate::campaign::certificate::Certificate>,
+}
+
+/// [`analyse_lines`] with the frames placed on the rule by `rule`.
+fn analyse_lines_on(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+    lines: &[DesignLine],
+    options: &ObserveOptions,
+    rule: &MarkRule<'_>,
+) -> Result<Judged, IdentifyError> {
     let rows = options.rows;
     // A frame's share of a step's σ; an uncertified rule's graduations are
     // unknowns of their own, as `run` takes them.
@@ -262,10 +285,11 @@ fn analyse_lines(
     let free_marks = options.graduation_sigma_um > 0.0;
     let series: Vec<Series> = lines
         .iter()
-        .map(|(axis, plate, qs)| {
+        .enumerate()
+        .map(|(i, (axis, plate, qs))| {
             let (sx, sy) = (frame(SIGMA_XY_M), frame(SIGMA_XY_M));
             let marks = if free_marks {
-                design_marks(robot, &points[0], (*axis, plate), qs)
+                design_marks(robot, &points[0], (*axis, plate), qs, (rule, i))
             } else {
                 vec![None; qs.len()]
             };
@@ -302,14 +326,16 @@ fn analyse_lines(
     analyse_series(robot, points, &series, &options.head)
 }
 
-/// The graduation each frame of a line reads, 1 mm apart and 0 under the
-/// first frame, counted with the nominal model along the line's axis in
-/// the direction it moves.
+/// The uncertified graduation each frame of line `line` reads: counted
+/// with the nominal model along the line's axis in the direction of
+/// growing numbers from the line's first graduation (by default 1 mm
+/// apart, 0 under the first frame, numbers growing with the motion).
 fn design_marks(
     robot: &Robot,
     camera: &Vector3<f64>,
     (axis, plate): (Axis, &Matrix3<f64>),
     qs: &[Vec<f64>],
+    (rule, line): (&MarkRule<'_>, usize),
 ) -> Vec<Option<crate::identify::series::FreeMark>> {
     let along = |q: &Vec<f64>| -> Option<f64> {
         Some(
@@ -320,18 +346,25 @@ fn design_marks(
     };
     let first = qs.first().and_then(along);
     let last = qs.last().and_then(along);
-    let sign = match (first, last) {
-        (Some(a), Some(b)) if b < a => -1.0,
-        _ => 1.0,
-    };
-    let pitch_m = crate::optics::RulerSpec::default().pitch_mm * 1e-3;
+    let sign = rule
+        .signs
+        .get(line)
+        .copied()
+        .unwrap_or(match (first, last) {
+            (Some(a), Some(b)) if b < a => -1.0,
+            _ => 1.0,
+        });
+    let first_mark = rule.first_marks.get(line).copied().unwrap_or(0);
+    let pitch_m = rule
+        .pitch_mm
+        .unwrap_or(crate::optics::RulerSpec::default().pitch_mm)
+        * 1e-3;
+    let certified = |m: i64| rule.certificate.and_then(|c| c.mark(m)).is_some();
     qs.iter()
         .map(|q| {
             let s = sign * (along(q)? - first?);
-            Some(crate::identify::series::FreeMark {
-                mark: (s / pitch_m).round() as i64,
-                sign,
-            })
+            let mark = first_mark.checked_add((s / pitch_m).round() as i64)?;
+            (!certified(mark)).then_some(crate::identify::series::FreeMark { mark, sign })
         })
         .collect()
 }
@@ -694,8 +727,15 @@ pub fn predicted_rank(
     options: &ObserveOptions,
 ) -> Result<usize, ObserveError> {
     let points = default_points(&c.robot, &c.manifest.head);
+    // The frames on the campaign's own rule, as `run` places them.
+    let rule = MarkRule {
+        pitch_mm: Some(c.ruler.pitch_mm),
+        first_marks: c.lines.iter().map(|l| l.spec.first_mark).collect(),
+        signs: c.lines.iter().map(|l| l.spec.step_mm.signum()).collect(),
+        certificate: c.certificate.as_ref(),
+    };
     Ok(
-        analyse_lines(&c.robot, &points, &campaign_lines(c), options)?
+        analyse_lines_on(&c.robot, &points, &campaign_lines(c), options, &rule)?
             .0
             .rank,
     )

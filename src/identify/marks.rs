@@ -74,7 +74,10 @@ pub(crate) fn eliminate(
     // Estimates from Δx before it is projected: g⁺·(Δx/σ).
     let dx = a.column(a.ncols() - 1).into_owned();
     let coef: DVector<f64> = ur.transpose() * &dx;
+    // A graduation whose column is nothing once the offsets are out (every
+    // row of its series reads it) is not estimated.
     let estimates = (0..g.ncols())
+        .filter(|&j| g.column(j).iter().any(|v| *v != 0.0))
         .map(|j| {
             let (mut e, mut var) = (0.0, 0.0);
             for (k, &i) in kept.iter().enumerate() {

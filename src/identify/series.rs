@@ -393,9 +393,22 @@ impl SeriesProblem<'_> {
         let head = self.model.head_at(delta);
         let m = self.model.unknowns();
         let indices: Vec<usize> = (0..self.series.len()).collect();
-        let all = self.all_groups((&robot, &head))?.0;
+        // Shared graduations tie the series together: their rows are made
+        // first; without them each part makes its own series' rows.
+        let all = if self.free_marks().is_empty() {
+            None
+        } else {
+            Some(self.all_groups((&robot, &head))?.0)
+        };
         fold_in_parts(m, &indices, PARTS, 1, |idx, _, block| {
-            let groups = &all[idx[0]];
+            let own;
+            let groups = match &all {
+                Some(all) => &all[idx[0]],
+                None => {
+                    own = self.groups((&robot, &head), idx[0], &[])?;
+                    &own
+                }
+            };
             let k: usize = groups.iter().map(|g| g.dx.len()).sum();
             block.clear();
             block.resize(k * (m + 1), 0.0);

@@ -392,13 +392,9 @@ pub(super) fn judge_run(
         Some(m) => Ok(m + 1),
         None => {
             let o = crate::design::ObserveOptions {
-                // An uncertified rule's graduations are unknowns in the
-                // prediction as in the run.
-                graduation_sigma_um: if campaign.certificate.is_some() {
-                    0.0
-                } else {
-                    campaign.ruler.graduation_sigma_um
-                },
+                // The rule's uncertified graduations are unknowns in the
+                // prediction as in the run (placed on the campaign's rule).
+                graduation_sigma_um: campaign.ruler.graduation_sigma_um,
                 rows: crate::design::Rows::All,
                 free_trends: options.free_trends,
                 head: options.head.clone(),

@@ -50,8 +50,9 @@ pub struct Identified {
     /// The iteration.
     pub iteration: IterateReport,
     /// The rule's uncertified graduations, identified with the robot from
-    /// the frames that read them (minimum-norm: a constant common to all
-    /// is not determined); empty for a perfect or certified rule.
+    /// the frames that read them, relative to their best straight line (a
+    /// constant and the rule's length are not determined); empty for a
+    /// perfect or certified rule.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub graduations: Vec<MarkEstimate>,
 }

@@ -249,7 +249,7 @@ fn summary_section(s: &RunSummary) -> String {
     };
     let graduations = match &s.graduations {
         Some(g) => format!(
-            "<tr><th>graduations</th><td>{} uncertified, identified with the robot ({} read by more than one line; {:.2} µm RMS about their best line — the rule's offset and length are not determined)</td></tr>",
+            "<tr><th>graduations</th><td>{} uncertified, identified with the robot ({} read by more than one series; {:.2} µm RMS about their best line — the rule's offset and length are not determined)</td></tr>",
             g.marks, g.shared, g.rms_um
         ),
         None => String::new(),
