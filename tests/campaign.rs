@@ -157,7 +157,7 @@ fn synthetic_campaign_end_to_end() {
     // The calibrated robot file reads back and predicts the measured moves
     // as the identification's own model does.
     let back = straightedge::robot::file::load_robot(&out.join("calibrated_robot.toml")).unwrap();
-    let steps = straightedge::fuse::relative_steps(&r.steps);
+    let steps = straightedge::fuse::relative_steps(&r.steps, |l| c.focus_q_rad(l));
     let points = straightedge::pipeline::head_points(&c);
     let res = residuals_um(&back, &set, &points, &steps).unwrap();
     // The per-line errors the report plots are the calibrated model's
@@ -213,7 +213,7 @@ fn held_out_line_is_predicted_by_the_calibration() {
     let mut all = campaign::load(&dir.path().join("manifest.toml")).unwrap();
     all.lines = vec![held];
     let r_held = run(&all, &dir.path().join("held"), &RunOptions::default()).unwrap();
-    let steps = straightedge::fuse::relative_steps(&r_held.steps);
+    let steps = straightedge::fuse::relative_steps(&r_held.steps, |l| all.focus_q_rad(l));
     let set = straightedge::robot::ParamSet::geometric(&all.robot);
     let points = straightedge::pipeline::head_points(&all);
     // measured − predicted, nominal and calibrated (µm).
@@ -694,15 +694,28 @@ fn inclined_plates_measure_like_level_ones() {
             .iter()
             .find(|t| t.line == s.line && t.step == s.step)
             .unwrap();
-        let mv = |robot: &straightedge::robot::Robot| {
-            robot.point(&s.q_rad[1], &head_points[0]).unwrap()
-                - robot.point(&s.q_rad[0], &head_points[0]).unwrap()
+        let point = |robot: &straightedge::robot::Robot, q: &[f64]| {
+            robot.point(q, &head_points[0]).unwrap()
         };
+        let mv = |robot: &straightedge::robot::Robot| {
+            point(robot, &s.q_rad[1]) - point(robot, &s.q_rad[0])
+        };
+        // The actual camera images where its axis (the flange's z) meets
+        // the ruler's plane, laid through its camera point at the line's
+        // first frame, square to the plate's normal.
+        let focus = point(&actual, &c.focus_q_rad(&s.line).unwrap());
+        let normal = s.axes.column(2).into_owned();
+        let seen = |q: &[f64]| {
+            let x = point(&actual, q);
+            let a = actual.flange(q).unwrap().r * nalgebra::Vector3::z();
+            x - (x - focus).dot(&normal) / a.dot(&normal) * a
+        };
+        let base_seen = (seen(&s.q_rad[1]) - seen(&s.q_rad[0]) - mv(&c.robot)) * 1e6;
         let base = (mv(&actual) - mv(&c.robot)) * 1e6;
         mix.push(base.y - t.error_um[1]);
         // The plate-axes truth is the base one rotated (an independent
         // check of the synthesis's truth).
-        let plate = s.axes.tr_mul(&base);
+        let plate = s.axes.tr_mul(&base_seen);
         assert!((plate.x - t.error_um[0]).abs() < 1e-6 && (plate.y - t.error_um[1]).abs() < 1e-6);
     }
     let mixed = rms(&mix);
@@ -722,7 +735,7 @@ fn inclined_plates_measure_like_level_ones() {
         predicted.rank,
         predicted.structural_rank
     );
-    let steps = straightedge::fuse::relative_steps(&r.steps);
+    let steps = straightedge::fuse::relative_steps(&r.steps, |l| c.focus_q_rad(l));
     let res = residuals_um(&r.calibrated, &set, &head_points, &steps).unwrap();
     for (comp, noise) in [(0, rx.max(0.02)), (1, ry.max(0.02)), (2, laser)] {
         let v: Vec<f64> = res.iter().filter_map(|x| x[comp]).collect();

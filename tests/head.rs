@@ -205,9 +205,23 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
     ] {
         true_change[names.iter().position(|n| *n == name).unwrap()] = v;
     }
-    // The optical axis' tilt is determined alone: its change is the
-    // truth's, within 3σ of a difference.
-    for name in ["axis_x", "axis_y"] {
+    // The optical axis' tilt about the flange's y is determined alone:
+    // its change is the truth's, within 3σ of a difference. About x it
+    // is not: the flange's own tilt leans the view as the head's does,
+    // and alpha6 tilts it about x while camera_y keeps the camera point
+    // in place, so only a combination of axis_y with camera_y is
+    // determined (checked with the others below).
+    let combos = o["identifiability"]["determined_combinations"]
+        .as_array()
+        .unwrap();
+    assert!(
+        combos
+            .iter()
+            .any(|c| c["text"].as_str().unwrap().contains("axis_y")),
+        "{combos:?}"
+    );
+    {
+        let name = "axis_x";
         let ((a, sa), (b, sb)) = (value(&o, name), value(&e, name));
         let t = true_change[names.iter().position(|n| *n == name).unwrap()];
         eprintln!(
@@ -221,8 +235,9 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
             "{name}: {a} − {b} against {t} (σ {sa}, {sb})"
         );
     }
-    // Each combination determined with the robot's (a6 with camera_x,
-    // alpha6 with camera_y): its change is the truth's change along it.
+    // Each combination with the head's camera point (a6 with camera_x,
+    // alpha6 with camera_y, axis_y with camera_y): its change is the
+    // truth's change along it.
     let typical = |n: &str| match n {
         "axis_x" | "axis_y" | "image_rotation" => 1e-3,
         "magnification" => 1e-4,
@@ -236,9 +251,6 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
             .map(|j| k[j].as_f64().unwrap() * x(j) / typical(names[j]))
             .sum()
     };
-    let combos = o["identifiability"]["determined_combinations"]
-        .as_array()
-        .unwrap();
     let mut head_combos = 0;
     for c in combos {
         let text = c["text"].as_str().unwrap();
@@ -264,7 +276,7 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
             "{text}: changed by {change}, truth {t} (σ {sigma})"
         );
     }
-    assert_eq!(head_combos, 2, "{combos:?}");
+    assert_eq!(head_combos, 3, "{combos:?}");
     // The head goes beside the robot: the manifest's [head] with the
     // identified camera point, and the robot file says to use the two
     // together.

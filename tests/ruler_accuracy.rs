@@ -17,6 +17,58 @@ fn run(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
     common::measure_all(scenes)
 }
 
+/// The intersection errors along the true edge (the centre mark line's
+/// error) and across it (the edge line's), in µm.
+fn along_across(results: &[(RulerTruth, FrameMeasurement)]) -> (Vec<f64>, Vec<f64>) {
+    results
+        .iter()
+        .map(|(t, m)| {
+            let d = t.edge.direction_um;
+            let e = [
+                m.intersection_um[0] - t.intersection_um[0],
+                m.intersection_um[1] - t.intersection_um[1],
+            ];
+            (d[0] * e[0] + d[1] * e[1], -d[1] * e[0] + d[0] * e[1])
+        })
+        .unzip()
+}
+
+#[test]
+fn heavy_blur_near_the_pixel_axes_has_no_bias() {
+    // A defocused view (Gaussian σ 4.8 px, 20.6 µm: the rich design's
+    // worst) with the edge 9–11° off the rows and the columns, where a
+    // tilted scan window reaches furthest along a mark for its width: a
+    // mark fitted close to the blurred edge read 0.020 px along the edge
+    // here, of opposite sign on the two axes.
+    let camera = Camera::default();
+    for (angles, first) in [([9.0, 11.0], 5000), ([79.0, 81.0], 6000)] {
+        let ranges = SceneRanges {
+            blur_px: [4.8, 4.8],
+            angle_deg: angles,
+            offset_px: 20.0,
+            gradient_per_mm: 0.01,
+            ..SceneRanges::default()
+        };
+        let scenes: Vec<RulerScene> = (0..60)
+            .map(|k| random_scene(&camera, &ranges, first + k))
+            .collect();
+        let (along, across) = along_across(&run(&scenes));
+        let (sa, sc) = (stats(&along), stats(&across));
+        // The standard error of a mean of 60.
+        let se = |s: &common::Stats| s.spread / (along.len() as f64).sqrt();
+        eprintln!(
+            "blur 4.8 px at {angles:?}°: along bias {:+.4} ± {:.4} µm, across {:+.4} ± {:.4} µm",
+            sa.bias,
+            se(&sa),
+            sc.bias,
+            se(&sc)
+        );
+        // 0.008 px (0.034 µm) is over three standard errors of the mean
+        // here, and under half the bias the fixed clearance gave.
+        assert!(sa.bias.abs() <= 0.034 && sc.bias.abs() <= 0.034);
+    }
+}
+
 #[test]
 fn regression_set_of_240_frames() {
     let camera = Camera::default();
@@ -27,16 +79,7 @@ fn regression_set_of_240_frames() {
     let (eu, ev) = errors(&results);
     // Also along the edge (the mark line's error) and across it (the
     // edge line's), in µm.
-    let (mut along, mut across) = (Vec::new(), Vec::new());
-    for (t, m) in &results {
-        let d = t.edge.direction_um;
-        let e = [
-            m.intersection_um[0] - t.intersection_um[0],
-            m.intersection_um[1] - t.intersection_um[1],
-        ];
-        along.push(d[0] * e[0] + d[1] * e[1]);
-        across.push(-d[1] * e[0] + d[0] * e[1]);
-    }
+    let (along, across) = along_across(&results);
     let (sa, sc) = (stats(&along), stats(&across));
     eprintln!(
         "along the edge (µm): bias {:+.4} spread {:.4}; across: bias {:+.4} spread {:.4}",

@@ -172,8 +172,8 @@ fn a_head_off_the_manifest_is_in_the_truth_and_the_measurement_agrees() {
 
     // What the head errors change, by hand from the actual robot's flange
     // at the logged axis angles: x, y move with the points the cameras
-    // image (the ruler's level plane through the first frame's actual
-    // camera point), z with the mean spot, along the plate's normal.
+    // image (the ruler's level plane through the first frame's camera
+    // point of each), z with the mean spot, along the plate's normal.
     let robot = straightedge::robot::file::load_robot(&d.join("c/actual_robot.toml")).unwrap();
     let c_nom = Vector3::from(head.camera_point_mm) * 1e-3;
     let c_act = Vector3::from(a.camera_point_mm) * 1e-3;
@@ -187,13 +187,14 @@ fn a_head_off_the_manifest_is_in_the_truth_and_the_measurement_agrees() {
             .iter()
             .map(|row| robot.flange(&row.q_rad()).unwrap())
             .collect();
-        let o = flanges[0].point(&c_act);
+        // Each campaign lays its ruler through its own camera point.
+        let (o, o_nom) = (flanges[0].point(&c_act), flanges[0].point(&c_nom));
         let seen: Vec<[Vector3<f64>; 2]> = flanges
             .iter()
             .map(|f| {
                 [
                     on_plane(f.point(&c_act), f.r * axis, &o),
-                    on_plane(f.point(&c_nom), f.r * Vector3::z(), &o),
+                    on_plane(f.point(&c_nom), f.r * Vector3::z(), &o_nom),
                 ]
             })
             .collect();

@@ -309,6 +309,14 @@ pub struct Campaign {
 }
 
 impl Campaign {
+    /// The joint values (rad) of line `name`'s first frame, where its ruler
+    /// was focused; `None` for a line it does not have or one without log
+    /// rows.
+    pub fn focus_q_rad(&self, name: &str) -> Option<Vec<f64>> {
+        let line = self.lines.iter().find(|l| l.spec.name == name)?;
+        line.controller.first().map(|r| r.q_rad())
+    }
+
     /// The camera and ruler files the manifest names (`None`: the
     /// defaults), resolved from the manifest's folder.
     pub fn setup_files(&self) -> [Option<PathBuf>; 2] {

@@ -320,6 +320,7 @@ fn analyse_lines_on(
                 axes: *plate,
                 trends: trends(options.free_trends, *axis),
                 along: axis.component(),
+                focus_q_rad: None,
             }
         })
         .collect();
@@ -433,6 +434,7 @@ fn random_pairs(
                 if i % 2 == 0 { Axis::X } else { Axis::Y },
             ),
             axes: base_axes(),
+            focus_q_rad: None,
         })
         .collect();
     analyse(robot, points, &steps)
@@ -517,6 +519,7 @@ fn reachable_series(
             axes: axis.rotation(tilt_deg.to_radians()),
             trends: trends(options.free_trends, axis),
             along: axis.component(),
+            focus_q_rad: None,
         });
     }
     if out.len() < 10 {

@@ -421,13 +421,18 @@ fn fuse_steps(
 }
 
 /// The identification's steps from the fused records: rows x, y of the
-/// camera point (point 0) and z of the laser point (point 1) in the
-/// plate's axes, in m.
-pub fn relative_steps(records: &[StepRecord]) -> Vec<RelativeStep> {
+/// point the camera images (point 0) and z of the laser point (point 1) in
+/// the plate's axes, in m. `focus(line)`: the joint values where that
+/// line's ruler was focused (its first frame).
+pub fn relative_steps(
+    records: &[StepRecord],
+    focus: impl Fn(&str) -> Option<Vec<f64>>,
+) -> Vec<RelativeStep> {
     records
         .iter()
         .filter(|r| r.used())
         .map(|r| RelativeStep {
+            focus_q_rad: focus(&r.line),
             q_from_rad: r.q_rad[0].clone(),
             q_to_rad: r.q_rad[1].clone(),
             rows: [Component::X, Component::Y, Component::Z]
@@ -491,6 +496,7 @@ fn line_series(
                 axes: *plate,
                 trends: across.clone(),
                 along: along_axis,
+                focus_q_rad: q.first().cloned(),
             });
         } else {
             current.clear();
@@ -590,6 +596,7 @@ fn line_series(
             axes: *plate,
             trends: z_trends,
             along: along_axis,
+            focus_q_rad: q.first().cloned(),
         });
     }
     out

@@ -10,10 +10,14 @@
 //! - `camera_x/y/z` (m, flange frame): the camera point moves by `R·e`,
 //!   read as `Aᵀ·R·e`.
 //! - `axis_x/y` (rad): the optical axis' flange x and y components. The
-//!   camera images where its axis meets the ruler, so with the camera point
-//!   `h` above the ruler's plane the imaged point moves by `h·R·e`; `h` is
-//!   the camera point's height over its height at the series' (or step's)
-//!   first frame, where the ruler was focused.
+//!   camera images where its axis meets the ruler: with the camera point
+//!   `h` above the ruler's plane and the axis `v = Aᵀ·R·(axis_x, axis_y, 1)`,
+//!   at `−h·v/v_z` from the camera point ([`lean`]); `h` is the camera
+//!   point's height over its height at the series' (or step's) first
+//!   frame, where the ruler was focused. The flange's own tilt leans the
+//!   axis too (a defocused, tilted view of the rich design reads up to
+//!   0.4 µm along a line from it), so the lean is taken whole, with the
+//!   robot's columns of it where the series are built.
 //! - `image_rotation` (rad, about the optical axis): the frames measure in
 //!   the ruler's own axes, found in the image, so a turned image reads the
 //!   same: its column is zero, and it is reported as not determined.
@@ -26,7 +30,8 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::robot::Component;
+use crate::robot::jacobian::pose_columns;
+use crate::robot::{Component, Frames, ParamSet, Robot};
 
 /// One unknown of the head.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -190,11 +195,18 @@ impl HeadDelta {
         }
     }
 
+    /// The optical axis in the rows' axes, not normalised:
+    /// `Aᵀ·R·(axis_x, axis_y, 1)` for the flange's rotation `r` and the
+    /// rows' axes `axes`.
+    pub fn optical_axis(&self, r: &Matrix3<f64>, axes: &Matrix3<f64>) -> Vector3<f64> {
+        axes.tr_mul(&(r * Vector3::new(self.axis_rad[0], self.axis_rad[1], 1.0)))
+    }
+
     /// What the head adds to a row's predicted value beyond its point's
-    /// position: the tilted axis' shift (`h_m` the camera point's height
-    /// over the reference), the lasers' zero, the magnification's share of
-    /// the image part. `r`: the flange's rotation; `axes`: the rows'
-    /// measurement axes.
+    /// position: the axis' lean from the camera point to the point imaged
+    /// (`h_m` the camera point's height over the reference), the lasers'
+    /// zero, the magnification's share of the image part. `r`: the
+    /// flange's rotation; `axes`: the rows' measurement axes.
     pub fn extra(
         &self,
         row: (usize, Component, f64),
@@ -205,22 +217,43 @@ impl HeadDelta {
         let (point, component, image_m) = row;
         let c = component.index();
         match point {
-            0 => {
-                let tilt =
-                    axes.tr_mul(&(r * Vector3::new(self.axis_rad[0], self.axis_rad[1], 0.0)));
-                h_m * tilt[c] + self.magnification * image_m
-            }
+            0 => lean(&self.optical_axis(r, axes), h_m)[c] + self.magnification * image_m,
             1 if component == Component::Z => self.laser_zero_m,
             _ => 0.0,
         }
     }
 }
 
+/// An optical axis this close to the ruler's plane (|v_z| of a unit-ish
+/// `v`) images nothing: no frame sees the ruler edge-on, and the lean is
+/// taken as zero rather than divided by it.
+const EDGE_ON: f64 = 1e-6;
+
+/// Where a camera `h_m` (m) above the plane it was focused on images,
+/// from its camera point along its optical axis `v` (rows' axes, z the
+/// plane's normal): `−h·v/v_z` (m; its x and y are read).
+pub(crate) fn lean(v: &Vector3<f64>, h_m: f64) -> Vector3<f64> {
+    if v.z.abs() < EDGE_ON {
+        return Vector3::zeros();
+    }
+    -h_m / v.z * v
+}
+
+/// The change of [`lean`] when the height changes by `dh` (m) and the
+/// axis by `dv` (first order).
+pub(crate) fn lean_change(v: &Vector3<f64>, h_m: f64, dh: f64, dv: &Vector3<f64>) -> Vector3<f64> {
+    if v.z.abs() < EDGE_ON {
+        return Vector3::zeros();
+    }
+    -(dh * v + h_m * dv) / v.z + (h_m * dv.z / (v.z * v.z)) * v
+}
+
 /// The columns of the head unknowns `params` for one row (its point,
-/// component and image part), written into `out` (one per unknown).
+/// component and image part) of a head as `head`, written into `out` (one
+/// per unknown).
 pub(crate) fn head_columns(
     params: &[HeadParam],
-    row: (usize, Component, f64),
+    (head, row): (&HeadDelta, (usize, Component, f64)),
     r: &Matrix3<f64>,
     axes: &Matrix3<f64>,
     h_m: f64,
@@ -228,18 +261,90 @@ pub(crate) fn head_columns(
 ) {
     let (point, component, image_m) = row;
     let c = component.index();
-    let along = |e: Vector3<f64>| axes.tr_mul(&(r * e))[c];
+    let turned = |e: Vector3<f64>| axes.tr_mul(&(r * e));
+    let along = |e: Vector3<f64>| turned(e)[c];
+    let v = head.optical_axis(r, axes);
+    let tilted = |e: Vector3<f64>| lean_change(&v, h_m, 0.0, &turned(e))[c];
     for (o, p) in out.iter_mut().zip(params) {
         *o = match (point, p) {
             (0, HeadParam::CameraX) | (1, HeadParam::LaserX) => along(Vector3::x()),
             (0, HeadParam::CameraY) | (1, HeadParam::LaserY) => along(Vector3::y()),
             (0, HeadParam::CameraZ) => along(Vector3::z()),
-            (0, HeadParam::AxisX) => h_m * along(Vector3::x()),
-            (0, HeadParam::AxisY) => h_m * along(Vector3::y()),
+            (0, HeadParam::AxisX) => tilted(Vector3::x()),
+            (0, HeadParam::AxisY) => tilted(Vector3::y()),
             (0, HeadParam::Magnification) => image_m,
             (1, HeadParam::LaserZero) if component == Component::Z => 1.0,
             _ => 0.0,
         };
+    }
+}
+
+/// What the camera point's unknowns add to a camera row's columns `out`
+/// through the lean: moving the point on the flange (rotation `r` here,
+/// `r0` at the focus) changes its height over the focus. `axis`: the
+/// optical axis (rows' axes `axes`); `c`: the row's component; `h_m`: the
+/// height over the focus.
+pub(crate) fn camera_lean_columns(
+    params: &[HeadParam],
+    (axis, c): (&Vector3<f64>, usize),
+    (r, axes, h_m): (&Matrix3<f64>, &Matrix3<f64>, f64),
+    r0: &Matrix3<f64>,
+    out: &mut [f64],
+) {
+    let rise = |e: Vector3<f64>| axes.tr_mul(&(r * e)).z - axes.tr_mul(&(r0 * e)).z;
+    for (o, p) in out.iter_mut().zip(params) {
+        let e = match p {
+            HeadParam::CameraX => Vector3::x(),
+            HeadParam::CameraY => Vector3::y(),
+            HeadParam::CameraZ => Vector3::z(),
+            _ => continue,
+        };
+        *o += lean_change(axis, h_m, rise(e), &Vector3::zeros())[c];
+    }
+}
+
+/// The camera point at one frame: its height (m, rows' axes) and, per
+/// robot unknown, its move and the flange's turn (rows' axes).
+#[derive(Default)]
+pub(crate) struct CameraColumns {
+    pub height_m: f64,
+    pub cols: Vec<Vector3<f64>>,
+    turns: Vec<Vector3<f64>>,
+}
+
+impl CameraColumns {
+    pub fn new(
+        robot: &Robot,
+        frames: &Frames,
+        c: &Vector3<f64>,
+        set: &ParamSet,
+        axes: &Matrix3<f64>,
+    ) -> CameraColumns {
+        let mut cols = vec![Vector3::zeros(); set.len()];
+        let mut turns = cols.clone();
+        pose_columns(robot, frames, c, set, |k, dp, w| {
+            cols[k] = axes.tr_mul(&dp);
+            turns[k] = axes.tr_mul(&w);
+        });
+        let height_m = axes.tr_mul(&frames.frames[robot.dof()].point(c)).z;
+        CameraColumns {
+            height_m,
+            cols,
+            turns,
+        }
+    }
+
+    /// The columns of the point imaged: the camera point's, plus the lean's
+    /// change as the unknown moves the height over the focus (whose columns
+    /// are `focus_dz`) and turns the optical axis `axis` (rows' axes), `h_m`
+    /// above the focus.
+    pub fn with_lean(&self, axis: &Vector3<f64>, h_m: f64, focus_dz: &[f64]) -> Vec<Vector3<f64>> {
+        (self.cols.iter().zip(&self.turns).enumerate())
+            .map(|(k, (col, turn))| {
+                let dz0 = focus_dz.get(k).copied().unwrap_or(0.0);
+                col + lean_change(axis, h_m, col.z - dz0, &turn.cross(axis))
+            })
+            .collect()
     }
 }
 
@@ -289,6 +394,26 @@ mod tests {
     }
 
     #[test]
+    fn lean_is_where_the_axis_meets_the_plane() {
+        // A camera point 0.3 mm above a plane through the origin with
+        // normal z, looking down a tilted axis: the ray's intersection
+        // with the plane, solved here from the ray's parameter.
+        let h = 3e-4;
+        let c = Vector3::new(0.01, -0.02, h);
+        let v = Vector3::new(2e-3, -1e-3, -1.0);
+        let t = -c.z / v.z;
+        let hit = c + t * v;
+        let l = lean(&v, h);
+        assert!((c + l - hit).norm() < 1e-15, "{:?} vs {:?}", c + l, hit);
+        // Its change against a central difference in the height and axis.
+        let (dh, dv) = (1e-5, Vector3::new(3e-4, 2e-4, 5e-4));
+        let fd =
+            (lean(&(v + 1e-3 * dv), h + 1e-3 * dh) - lean(&(v - 1e-3 * dv), h - 1e-3 * dh)) / 2e-3;
+        let d = lean_change(&v, h, dh, &dv);
+        assert!((fd - d).norm() < 1e-14, "{d:?} vs {fd:?}");
+    }
+
+    #[test]
     fn columns_are_the_derivatives_of_the_shifts() {
         // The extra term and the shifted point, differenced in each unknown,
         // against the columns.
@@ -304,15 +429,25 @@ mod tests {
         };
         let params = HeadParam::ALL;
         let mut col = vec![0.0; params.len()];
+        // Columns at a head already off: the lean's derivative is not
+        // constant.
+        let at: Vec<f64> = params.iter().map(|p| 0.3 * p.typical()).collect();
+        let head = HeadDelta::new(&params, &at);
         for point in 0..2 {
             for c in Component::POSITION {
-                head_columns(&params, (point, c, image_m), &r, &axes, h_m, &mut col);
+                head_columns(
+                    &params,
+                    (&head, (point, c, image_m)),
+                    &r,
+                    &axes,
+                    h_m,
+                    &mut col,
+                );
                 for j in 0..params.len() {
                     let step = 1e-6;
-                    let mut plus = vec![0.0; params.len()];
-                    plus[j] = step;
-                    let mut minus = plus.clone();
-                    minus[j] = -step;
+                    let (mut plus, mut minus) = (at.clone(), at.clone());
+                    plus[j] += step;
+                    minus[j] -= step;
                     let fd = (value(&params, &plus, point, c) - value(&params, &minus, point, c))
                         / (2.0 * step);
                     assert!(
@@ -327,7 +462,7 @@ mod tests {
         // The image's rotation never moves a row.
         head_columns(
             &[HeadParam::ImageRotation],
-            (0, Component::X, image_m),
+            (&head, (0, Component::X, image_m)),
             &r,
             &axes,
             h_m,

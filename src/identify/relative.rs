@@ -9,10 +9,11 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
-use super::head::{HeadDelta, HeadParam, head_columns};
+use super::head::{CameraColumns, HeadDelta, HeadParam, camera_lean_columns, head_columns};
 use super::qr::{TriangularFactor, fold_in_parts};
 use super::solve::RankRule;
 use crate::robot::jacobian::position_columns;
+use crate::robot::model::Kinematics;
 use crate::robot::{Component, Frames, ParamSet, Robot};
 
 pub use super::series::{ChiSquare, Series, SeriesFrame, SeriesProblem, SeriesRow};
@@ -49,6 +50,12 @@ pub struct RelativeStep {
     /// measures along the plate's axes).
     #[serde(default = "base_axes")]
     pub axes: Matrix3<f64>,
+    /// Joint values ψ (rad) where the ruler the camera reads was focused
+    /// (its line's first frame): the camera images where its optical axis
+    /// meets that plane, `h` from its camera point ([`super::head::lean`]).
+    /// `None`: the rows measure the points themselves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focus_q_rad: Option<Vec<f64>>,
 }
 
 /// The base frame's own axes (the default measurement axes).
@@ -127,32 +134,39 @@ struct StepFrames<'a> {
     fb: &'a Frames,
     ra: &'a nalgebra::Matrix3<f64>,
     rb: &'a nalgebra::Matrix3<f64>,
-    /// The camera point's rise over the step along the plate's normal (m):
-    /// its height at the second frame over the ruler focused at the first.
-    h_m: f64,
+    /// The flange's rotation where the ruler was focused.
+    rf: &'a nalgebra::Matrix3<f64>,
+    /// The camera point's height over the focus along the plate's normal
+    /// (m) at the step's first and second frame; zero for rows that
+    /// measure the point itself.
+    h_m: [f64; 2],
 }
 
 impl<'a> StepFrames<'a> {
+    /// `ff`: the frames where the ruler was focused (`None`: no ruler).
     fn new(
         step: &'a RelativeStep,
         points: &'a [Vector3<f64>],
-        fa: &'a Frames,
-        fb: &'a Frames,
+        (fa, fb): (&'a Frames, &'a Frames),
+        ff: Option<&'a Frames>,
     ) -> StepFrames<'a> {
-        let (a, b) = (fa.frames.last(), fb.frames.last());
-        let flange = |f: Option<&'a crate::robot::frame::Frame>| f.map(|f| &f.r);
-        let identity = &IDENTITY;
-        let h_m = match (a, b, points.first()) {
-            (Some(a), Some(b), Some(c)) => step.axes.tr_mul(&(b.point(c) - a.point(c))).z,
+        let flange = |f: &'a Frames| f.frames.last().map_or(&IDENTITY, |f| &f.r);
+        let height = |f: &Frames| match (f.frames.last(), points.first()) {
+            (Some(f), Some(c)) => step.axes.tr_mul(&f.point(c)).z,
             _ => 0.0,
         };
+        let h_m = ff.map_or([0.0; 2], |ff| {
+            let focus = height(ff);
+            [height(fa) - focus, height(fb) - focus]
+        });
         StepFrames {
             step,
             points,
             fa,
             fb,
-            ra: flange(a).unwrap_or(identity),
-            rb: flange(b).unwrap_or(identity),
+            ra: flange(fa),
+            rb: flange(fb),
+            rf: ff.map_or(&IDENTITY, flange),
             h_m,
         }
     }
@@ -167,8 +181,33 @@ impl<'a> StepFrames<'a> {
         };
         let axes = &self.step.axes;
         d[r.component.index()]
-            + head.extra((r.point, r.component, r.image_m), self.rb, axes, self.h_m)
-            - head.extra((r.point, r.component, 0.0), self.ra, axes, 0.0)
+            + head.extra(
+                (r.point, r.component, r.image_m),
+                self.rb,
+                axes,
+                self.h_m[1],
+            )
+            - head.extra((r.point, r.component, 0.0), self.ra, axes, self.h_m[0])
+    }
+}
+
+/// The frames of step `s` (number `index`) into `fa`, `fb` and, when it
+/// names where its ruler was focused, `ff`: whether it does.
+fn step_frames(
+    kin: &Kinematics<'_>,
+    s: &RelativeStep,
+    index: usize,
+    (fa, fb, ff): (&mut Frames, &mut Frames, &mut Frames),
+) -> Result<bool, IdentifyError> {
+    let frames = |q: &[f64], f: &mut Frames| {
+        kin.frames_into(q, f)
+            .map_err(|source| IdentifyError::Measurement { index, source })
+    };
+    frames(&s.q_from_rad, fa)?;
+    frames(&s.q_to_rad, fb)?;
+    match &s.focus_q_rad {
+        Some(q) => frames(q, ff).map(|()| true),
+        None => Ok(false),
     }
 }
 
@@ -302,15 +341,12 @@ impl RelativeProblem<'_> {
     fn predicted_with(&self, robot: &Robot, head: &HeadDelta) -> Result<Vec<f64>, IdentifyError> {
         self.check()?;
         let kin = robot.kinematics();
-        let (mut fa, mut fb) = (Frames::default(), Frames::default());
+        let (mut fa, mut fb, mut ff) = (Frames::default(), Frames::default(), Frames::default());
         let pts = self.points(head);
         let mut out = Vec::with_capacity(self.rows());
         for (index, s) in self.steps.iter().enumerate() {
-            kin.frames_into(&s.q_from_rad, &mut fa)
-                .map_err(|source| IdentifyError::Measurement { index, source })?;
-            kin.frames_into(&s.q_to_rad, &mut fb)
-                .map_err(|source| IdentifyError::Measurement { index, source })?;
-            let step = StepFrames::new(s, &pts, &fa, &fb);
+            let focused = step_frames(&kin, s, index, (&mut fa, &mut fb, &mut ff))?;
+            let step = StepFrames::new(s, &pts, (&fa, &fb), focused.then_some(&ff));
             out.extend(s.rows.iter().map(|r| step.predicted(head, r)));
         }
         Ok(out)
@@ -336,30 +372,40 @@ impl RelativeProblem<'_> {
         block: &mut Vec<f64>,
     ) -> Result<usize, IdentifyError> {
         let kin = robot.kinematics();
-        let n = self.model.set.len();
+        let set = self.model.set;
+        let n = set.len();
         let m = self.model.unknowns();
         let k: usize = steps.iter().map(|s| s.rows.len()).sum();
         block.clear();
         block.resize(k * (m + 1), 0.0);
-        let (mut fa, mut fb) = (Frames::default(), Frames::default());
+        let (mut fa, mut fb, mut ff) = (Frames::default(), Frames::default(), Frames::default());
         let pts = self.points(head);
         let (mut hb, mut ha) = (vec![0.0; m - n], vec![0.0; m - n]);
         let mut row0 = 0;
         for (si, s) in steps.iter().enumerate() {
-            let index = first + si;
-            kin.frames_into(&s.q_from_rad, &mut fa)
-                .map_err(|source| IdentifyError::Measurement { index, source })?;
-            kin.frames_into(&s.q_to_rad, &mut fb)
-                .map_err(|source| IdentifyError::Measurement { index, source })?;
-            let step = StepFrames::new(s, &pts, &fa, &fb);
+            let focused = step_frames(&kin, s, first + si, (&mut fa, &mut fb, &mut ff))?;
+            let focus = focused.then_some(&ff);
+            let step = StepFrames::new(s, &pts, (&fa, &fb), focus);
+            let [h_a, h_b] = step.h_m;
+            let (va, vb) = (
+                head.optical_axis(step.ra, &s.axes),
+                head.optical_axis(step.rb, &s.axes),
+            );
             for (ri, r) in s.rows.iter().enumerate() {
                 block[m * k + row0 + ri] = (r.measured_m - step.predicted(head, r)) / r.sigma_m;
-                // The head's columns: the move's, the image part and the
-                // height counted once, at the step's second frame.
+                // The head's columns: the move's, the image part counted
+                // once, at the step's second frame.
                 let row = (r.point, r.component, r.image_m);
-                head_columns(&self.model.head, row, step.rb, &s.axes, step.h_m, &mut hb);
+                let params = &self.model.head;
+                head_columns(params, (head, row), step.rb, &s.axes, h_b, &mut hb);
                 let row = (r.point, r.component, 0.0);
-                head_columns(&self.model.head, row, step.ra, &s.axes, 0.0, &mut ha);
+                head_columns(params, (head, row), step.ra, &s.axes, h_a, &mut ha);
+                if r.point == 0 && focus.is_some() {
+                    let c = r.component.index();
+                    let (rf, axes) = (step.rf, &s.axes);
+                    camera_lean_columns(params, (&vb, c), (step.rb, axes, h_b), rf, &mut hb);
+                    camera_lean_columns(params, (&va, c), (step.ra, axes, h_a), rf, &mut ha);
+                }
                 for j in 0..m - n {
                     block[(n + j) * k + row0 + ri] = (hb[j] - ha[j]) / r.sigma_m;
                 }
@@ -368,15 +414,28 @@ impl RelativeProblem<'_> {
                 if !s.rows.iter().any(|r| r.point == pi) {
                     continue;
                 }
-                for (frames, sign) in [(&fb, 1.0), (&fa, -1.0)] {
-                    position_columns(robot, frames, p, self.model.set, |col, v: Vector3<f64>| {
-                        let v = s.axes.tr_mul(&v);
-                        for (ri, r) in s.rows.iter().enumerate() {
-                            if r.point == pi {
-                                block[col * k + row0 + ri] +=
-                                    sign * v[r.component.index()] / r.sigma_m;
-                            }
+                let mut put = |col: usize, v: Vector3<f64>| {
+                    for (ri, r) in s.rows.iter().enumerate() {
+                        if r.point == pi {
+                            block[col * k + row0 + ri] += v[r.component.index()] / r.sigma_m;
                         }
+                    }
+                };
+                if let (0, Some(ff)) = (pi, focus) {
+                    // The point imaged: the camera point's columns and the
+                    // lean's, at both frames over the same focus.
+                    let at = |f: &Frames| CameraColumns::new(robot, f, p, set, &s.axes);
+                    let dz: Vec<f64> = at(ff).cols.iter().map(|v| v.z).collect();
+                    let b = at(&fb).with_lean(&vb, h_b, &dz);
+                    let a = at(&fa).with_lean(&va, h_a, &dz);
+                    for (col, (b, a)) in b.iter().zip(&a).enumerate() {
+                        put(col, b - a);
+                    }
+                    continue;
+                }
+                for (frames, sign) in [(&fb, 1.0), (&fa, -1.0)] {
+                    position_columns(robot, frames, p, set, |col, v: Vector3<f64>| {
+                        put(col, sign * s.axes.tr_mul(&v));
                     });
                 }
             }
@@ -409,7 +468,14 @@ mod tests {
     #[test]
     fn rows_are_differences_of_finite_differences() {
         // J(q_to) − J(q_from) against central differences of the predicted
-        // move in every parameter.
+        // move in every parameter: rows of the point itself, and rows of
+        // the point a camera there images on a ruler focused elsewhere.
+        for focus in [None, Some(vec![0.15, -0.95, 0.45, 0.15, 0.85, 0.4])] {
+            check_step(focus);
+        }
+    }
+
+    fn check_step(focus: Option<Vec<f64>>) {
         let robot = kr15_2();
         let set = ParamSet::geometric(&robot);
         let steps = vec![RelativeStep {
@@ -428,6 +494,7 @@ mod tests {
             // Measurement axes of an inclined plate: rows are components
             // along its axes.
             axes: crate::robot::frame::rot_x(0.3) * crate::robot::frame::rot_y(-0.2),
+            focus_q_rad: focus.clone(),
         }];
         let problem = RelativeProblem {
             model: HeadModel {
@@ -457,18 +524,31 @@ mod tests {
                 let an = block[col * k + r];
                 assert!(
                     (fd - an).abs() < 1e-7 * (1.0 + fd.abs()),
-                    "column {col} row {r}: {an} vs {fd}"
+                    "focus {focus:?} column {col} row {r}: {an} vs {fd}"
                 );
             }
         }
-        // The predicted move is the points' move projected on the axes.
+        // The predicted move is the move of the point, or of where the
+        // flange's z through it meets the plane through the focus's point
+        // (normal: the plate's z), solved here as a ray's intersection.
         let pred = problem.predicted(&robot).unwrap();
         let p = Vector3::new(0.01, -0.02, 0.2);
-        let mv = robot.point(&steps[0].q_to_rad, &p).unwrap()
-            - robot.point(&steps[0].q_from_rad, &p).unwrap();
+        let axes = steps[0].axes;
+        let normal = axes.column(2).into_owned();
+        let seen = |q: &[f64]| {
+            let x = robot.point(q, &p).unwrap();
+            let Some(qf) = &focus else { return x };
+            let o = robot.point(qf, &p).unwrap();
+            let a = robot.flange(q).unwrap().r * Vector3::z();
+            x - (x - o).dot(&normal) / a.dot(&normal) * a
+        };
+        let mv = seen(&steps[0].q_to_rad) - seen(&steps[0].q_from_rad);
         for (r, p) in pred.iter().enumerate() {
-            let expect = steps[0].axes.column(r).dot(&mv);
-            assert!((p - expect).abs() < 1e-15, "row {r}");
+            let expect = axes.column(r).dot(&mv);
+            assert!(
+                (p - expect).abs() < 1e-15,
+                "focus {focus:?} row {r}: {p} vs {expect}"
+            );
         }
         // Δx = measured − predicted.
         for r in 0..3 {

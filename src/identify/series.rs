@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
-use super::head::{HeadDelta, head_columns};
+use super::head::{CameraColumns, HeadDelta, camera_lean_columns, head_columns};
 use super::marks::{Elimination, MarkEstimate, eliminate};
 use super::qr::{TriangularFactor, fold_in_parts};
 use super::relative::{HeadModel, PARTS, RelativeRow, base_axes, check_rows};
@@ -66,6 +66,11 @@ pub struct Series {
     /// each row's own point along it, from the nominal model.
     #[serde(default = "along_x")]
     pub along: Component,
+    /// Joint values ψ (rad) where the ruler was focused (its line's first
+    /// frame), from which the camera's lean grows
+    /// ([`super::head::lean`]); `None`: at the series' first frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focus_q_rad: Option<Vec<f64>>,
 }
 
 fn along_x() -> Component {
@@ -114,6 +119,83 @@ pub struct ChiSquare {
     pub rows_xyz: [usize; 3],
     /// `eliminated` of x, y and z.
     pub eliminated_xyz: [usize; 3],
+}
+
+/// Where a series' ruler was focused.
+struct Focus {
+    /// The camera point's height there (m, rows' axes).
+    height_m: f64,
+    /// That height's columns for the robot's unknowns.
+    dz: Vec<f64>,
+    /// The flange's rotation there.
+    r: Matrix3<f64>,
+}
+
+impl Focus {
+    /// At the camera point `camera`, the flange turned by `r`.
+    fn at(camera: &CameraColumns, r: &Matrix3<f64>) -> Focus {
+        Focus {
+            height_m: camera.height_m,
+            dz: camera.cols.iter().map(|v| v.z).collect(),
+            r: *r,
+        }
+    }
+}
+
+/// The group of rows `key` (point, component) of series `series` in
+/// `raw`, a new one if there is none yet.
+fn group_for(
+    raw: &mut Vec<((usize, usize), Group)>,
+    key: (usize, usize),
+    component: Component,
+    series: usize,
+) -> &mut Group {
+    let i = match raw.iter().position(|(k, _)| *k == key) {
+        Some(i) => i,
+        None => {
+            raw.push((
+                key,
+                Group {
+                    component,
+                    series,
+                    jac: Vec::new(),
+                    dx: Vec::new(),
+                    sigma: Vec::new(),
+                    along: Vec::new(),
+                    eliminated: 1,
+                },
+            ));
+            raw.len() - 1
+        }
+    };
+    &mut raw[i].1
+}
+
+/// Group `g` with its weighted offset (and its drift when its component
+/// is among `trends`) eliminated from its `width` columns and Δx; `None`
+/// when too few rows are left to say anything: a single frame once its
+/// offset is free, or two once their drift is free too.
+fn without_offset(mut g: Group, trends: &[Component], width: usize) -> Option<Group> {
+    let free_drift = trends.contains(&g.component);
+    if g.dx.len() < 2 || (free_drift && g.dx.len() < 3) {
+        return None;
+    }
+    let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
+    let sw: f64 = w.iter().sum();
+    let mean_dx = g.dx.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / sw;
+    for x in &mut g.dx {
+        *x -= mean_dx;
+    }
+    for col in 0..width {
+        let mean = g.jac.iter().zip(&w).map(|(r, w)| r[col] * w).sum::<f64>() / sw;
+        for r in &mut g.jac {
+            r[col] -= mean;
+        }
+    }
+    if free_drift {
+        remove_trend(&mut g, &w);
+    }
+    Some(g)
 }
 
 /// Removes from a group's rows (means already removed) their weighted
@@ -263,9 +345,9 @@ impl SeriesProblem<'_> {
         let points: Vec<Vector3<f64>> = (self.model.points_m.iter().enumerate())
             .map(|(i, p)| head.point(i, p))
             .collect();
-        // The camera point's height at the series' first frame: where the
-        // ruler was focused, from which the tilted axis' shift grows.
-        let mut focus: Option<f64> = None;
+        // The series' first frame, where the ruler was focused: the lean
+        // grows from there.
+        let mut focus: Option<Focus> = None;
         let mut frames = Frames::default();
         // The drift's regressor comes from the nominal model, so that it
         // does not move with the parameters being solved for.
@@ -282,10 +364,27 @@ impl SeriesProblem<'_> {
                     .map_err(|source| IdentifyError::Measurement { index, source })?;
             }
             let flange = &frames.frames[dof];
-            let height = points
-                .first()
-                .map_or(0.0, |c| s.axes.tr_mul(&flange.point(c)).z);
-            let h_m = height - *focus.get_or_insert(height);
+            let camera_columns = |frames: &Frames| match points.first() {
+                Some(c) if f.rows.iter().any(|r| r.point == 0) => {
+                    CameraColumns::new(robot, frames, c, self.model.set, &s.axes)
+                }
+                _ => CameraColumns::default(),
+            };
+            let camera = camera_columns(&frames);
+            if focus.is_none() {
+                focus = Some(match &s.focus_q_rad {
+                    Some(q) => {
+                        let mut at = Frames::default();
+                        kin.frames_into(q, &mut at)
+                            .map_err(|source| IdentifyError::Measurement { index, source })?;
+                        Focus::at(&camera_columns(&at), &at.frames[dof].r)
+                    }
+                    None => Focus::at(&camera, &flange.r),
+                });
+            }
+            let Some(focus) = &focus else { continue };
+            let h_m = camera.height_m - focus.height_m;
+            let axis = head.optical_axis(&flange.r, &s.axes);
             for (pi, p) in points.iter().enumerate() {
                 if !f.rows.iter().any(|r| r.point == pi) {
                     continue;
@@ -298,43 +397,40 @@ impl SeriesProblem<'_> {
                     let p = &self.model.points_m[pi];
                     s.axes.tr_mul(&nominal.frames[dof].point(p))[s.along.index()]
                 };
-                let mut cols = vec![Vector3::zeros(); n];
-                position_columns(robot, &frames, p, self.model.set, |col, v: Vector3<f64>| {
-                    cols[col] = s.axes.tr_mul(&v);
-                });
+                let cols = if pi == 0 {
+                    camera.with_lean(&axis, h_m, &focus.dz)
+                } else {
+                    let mut cols = vec![Vector3::zeros(); n];
+                    position_columns(robot, &frames, p, self.model.set, |col, v: Vector3<f64>| {
+                        cols[col] = s.axes.tr_mul(&v);
+                    });
+                    cols
+                };
                 for r in f.rows.iter().filter(|r| r.point == pi) {
                     let c = r.component.index();
                     let key = (pi, c);
-                    let g = match raw.iter().position(|(k, _)| *k == key) {
-                        Some(i) => &mut raw[i].1,
-                        None => {
-                            raw.push((
-                                key,
-                                Group {
-                                    component: r.component,
-                                    series: index,
-                                    jac: Vec::new(),
-                                    dx: Vec::new(),
-                                    sigma: Vec::new(),
-                                    along: Vec::new(),
-                                    eliminated: 1,
-                                },
-                            ));
-                            let last = raw.len() - 1;
-                            &mut raw[last].1
-                        }
-                    };
+                    let g = group_for(&mut raw, key, r.component, index);
                     let mut jr: Vec<f64> = cols.iter().map(|v| v[c]).collect();
                     jr.resize(width, 0.0);
                     let row = (pi, r.component, r.image_m);
+                    let frame = (&flange.r, &s.axes, h_m);
                     head_columns(
                         &self.model.head,
-                        row,
-                        &flange.r,
-                        &s.axes,
+                        (head, row),
+                        frame.0,
+                        frame.1,
                         h_m,
                         &mut jr[n..m],
                     );
+                    if pi == 0 {
+                        camera_lean_columns(
+                            &self.model.head,
+                            (&axis, c),
+                            frame,
+                            &focus.r,
+                            &mut jr[n..m],
+                        );
+                    }
                     // The along row reads the position less the error of
                     // its graduation.
                     if let Some(fm) = f.mark.filter(|_| pi == 0 && r.component == s.along)
@@ -349,32 +445,10 @@ impl SeriesProblem<'_> {
                 }
             }
         }
-        let mut out = Vec::new();
-        for (_, mut g) in raw {
-            // A single frame says nothing once its offset is free, nor two
-            // once their drift is free too.
-            let free_drift = s.trends.contains(&g.component);
-            if g.dx.len() < 2 || (free_drift && g.dx.len() < 3) {
-                continue;
-            }
-            let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
-            let sw: f64 = w.iter().sum();
-            let mean_dx = g.dx.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / sw;
-            for x in &mut g.dx {
-                *x -= mean_dx;
-            }
-            for col in 0..width {
-                let mean = g.jac.iter().zip(&w).map(|(r, w)| r[col] * w).sum::<f64>() / sw;
-                for r in &mut g.jac {
-                    r[col] -= mean;
-                }
-            }
-            if free_drift {
-                remove_trend(&mut g, &w);
-            }
-            out.push(g);
-        }
-        Ok(out)
+        Ok(raw
+            .into_iter()
+            .filter_map(|(_, g)| without_offset(g, &s.trends, width))
+            .collect())
     }
 
     /// Rows after eliminating the offsets.
@@ -549,6 +623,8 @@ mod tests {
                 axes,
                 trends: trends.clone(),
                 along: Component::X,
+                // Focused at the first frame, or at a pose of its own.
+                focus_q_rad: (!trends.is_empty()).then(|| qs[2].clone()),
             }];
             check_series(&robot, &set, &points, &series, &qs);
         }
@@ -576,7 +652,21 @@ mod tests {
         };
         let axes = series[0].axes;
         let res = problem.residuals(robot).unwrap();
-        let plate = |q: &[f64], p: usize| axes.tr_mul(&robot.point(q, &points[p]).unwrap());
+        // The camera images where the flange's z through its point meets
+        // the plane focused at the first frame (normal: the plate's z),
+        // solved here as a ray's intersection with that plane.
+        let normal = axes.column(2).into_owned();
+        let focus_q = series[0].focus_q_rad.as_deref().unwrap_or(&qs[0]);
+        let focus = robot.point(focus_q, &points[0]).unwrap();
+        let plate = |q: &[f64], p: usize| {
+            let x = robot.point(q, &points[p]).unwrap();
+            if p > 0 {
+                return axes.tr_mul(&x);
+            }
+            let a = robot.flange(q).unwrap().r * Vector3::z();
+            let t = -(x - focus).dot(&normal) / a.dot(&normal);
+            axes.tr_mul(&(x + t * a))
+        };
         let mut expect = Vec::new();
         for (p, c, comp) in [
             (0, 0, Component::X),
@@ -584,7 +674,10 @@ mod tests {
             (1, 2, Component::Z),
         ] {
             let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[c]).collect();
-            let along: Vec<f64> = qs.iter().map(|q| plate(q, p)[0]).collect();
+            // The drift's regressor: the described point itself.
+            let along: Vec<f64> = (qs.iter())
+                .map(|q| axes.tr_mul(&robot.point(q, &points[p]).unwrap())[0])
+                .collect();
             let along = &along[..];
             let n = v.len() as f64;
             let (mv, ma) = (v.iter().sum::<f64>() / n, along.iter().sum::<f64>() / n);

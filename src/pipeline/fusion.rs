@@ -52,7 +52,8 @@ pub(super) fn fuse_lines(
         series.extend(line_series);
         steps.extend(line_steps);
     }
-    let relative = relative_steps(&steps);
+    // Each line's ruler was focused at its first frame.
+    let relative = relative_steps(&steps, |name| campaign.focus_q_rad(name));
     Fused {
         steps,
         series,

@@ -11,7 +11,8 @@ use super::scan::{
     fit_reach,
 };
 use super::{
-    ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION, too_many_rejected,
+    CLEARANCE_BLURS, ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION,
+    too_many_rejected,
 };
 
 /// Widest reach of an edge fit window across the edge (px): it bounds the
@@ -64,10 +65,22 @@ pub(super) fn measure_edge(
         ce.normal
     };
     let across = Across::new(scan, n, t, true);
-    let candidates = edge_lines(&across, ce, coarse_marks, width_um);
-    let (model, s_edge) = edge_shape(&across, &candidates)?;
+    let lines = |clearance_um: f64, half: f64| {
+        edge_lines(
+            &across,
+            ce,
+            coarse_marks,
+            0.5 * width_um + clearance_um,
+            half,
+        )
+    };
+    let shape_half = across.stretched(SHAPE_REACH_PX);
+    let (model, s_edge) = edge_shape(&across, &lines(MARK_CLEARANCE_UM, shape_half))?;
+    let blur_um = s_edge * across.pix * across.cos;
+    let half = fit_reach(s_edge).clamp(MIN_FIT_REACH_PX, across.stretched(MAX_EDGE_REACH_PX));
+    let candidates = lines(MARK_CLEARANCE_UM.max(CLEARANCE_BLURS * blur_um), half);
     let limits = LineFits {
-        half: fit_reach(s_edge).clamp(MIN_FIT_REACH_PX, across.stretched(MAX_EDGE_REACH_PX)),
+        half,
         stride: 1,
         contrast_dn: contrast.abs(),
         max_move_px: MAX_EDGE_MOVE_PX,
@@ -94,27 +107,28 @@ pub(super) fn measure_edge(
         line,
         points_px: points.px,
         samples: points.image,
-        blur_um: s_edge * across.pix * across.cos,
+        blur_um,
         clipped_fraction,
     })
 }
 
-/// The scan lines across the coarse edge that stay clear of every coarse
-/// mark (by [`MARK_CLEARANCE_UM`] plus the shape window's reach along the
-/// edge): index and coarse position (px).
+/// The scan lines across the coarse edge whose windows of half-width
+/// `half` (px along the scan) stay `clear_um` from every coarse mark's
+/// centre line along the edge: index and coarse position (px).
 fn edge_lines(
     across: &Across<'_>,
     ce: &CoarseEdge,
     coarse_marks: &[CoarseMark],
-    width_um: f64,
+    clear_um: f64,
+    half: f64,
 ) -> Vec<(usize, f64)> {
     let t = ce.along();
-    let foot = across.reach_along(across.stretched(SHAPE_REACH_PX));
+    let foot = across.reach_along(half);
     let near_mark = |p: [f64; 2]| {
         let s = t[0] * p[0] + t[1] * p[1];
         coarse_marks
             .iter()
-            .any(|m| (s - m.s_um).abs() < 0.5 * width_um + MARK_CLEARANCE_UM + foot)
+            .any(|m| (s - m.s_um).abs() < clear_um + foot)
     };
     across.candidates(ce.base(), t, |p| !near_mark(p))
 }

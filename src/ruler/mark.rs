@@ -14,8 +14,8 @@ use super::scan::{
     fit_reach,
 };
 use super::{
-    ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION, MarkMeasurement,
-    too_many_rejected,
+    CLEARANCE_BLURS, ClippedFeature, FrameError, MARK_CLEARANCE_UM, MAX_CLIPPED_FRACTION,
+    MarkMeasurement, too_many_rejected,
 };
 use crate::optics::NotConverged;
 
@@ -100,14 +100,17 @@ pub(super) struct MarkScene<'a> {
     mid_dn: f64,
     /// The foot of the image centre on the fitted edge (µm).
     centre_foot: [f64; 2],
+    /// Clearance along a mark from the edge and from its end (µm): the
+    /// fixed one, or [`CLEARANCE_BLURS`] edge blurs when that is more.
+    clearance_um: f64,
 }
 
 impl<'a> MarkScene<'a> {
-    /// The marks' frame from the fitted `edge`, turned like the coarse edge
-    /// `ce` (the ruler on the +90° side of `t`).
+    /// The marks' frame from the fitted `edge` of blur σ `blur_um`, turned
+    /// like the coarse edge `ce` (the ruler on the +90° side of `t`).
     pub fn new(
         scan: &'a Scan<'a>,
-        edge: &'a LineFit,
+        (edge, blur_um): (&'a LineFit, f64),
         ce: &CoarseEdge,
         width_um: f64,
         rl: &coarse::RulerLevels,
@@ -121,6 +124,7 @@ impl<'a> MarkScene<'a> {
             contrast: rl.mark_contrast(),
             mid_dn: rl.mark_mid(),
             centre_foot: [0.0; 2],
+            clearance_um: MARK_CLEARANCE_UM.max(CLEARANCE_BLURS * blur_um),
         };
         let [fw, fh] = scene.field_um();
         scene.centre_foot = scene.onto_edge([fw / 2.0, fh / 2.0]);
@@ -407,35 +411,42 @@ fn measure_mark(
     let (n, t) = (scene.n, scene.t);
     let across = Across::new(scene.scan, t, n, false);
     let h_px = 0.5 * scene.width_um / (across.pix * across.cos);
-    let half = h_px + across.stretched(SHAPE_REACH_PX);
-    let foot_d = across.reach_along(half);
-    let (d_lo, d_hi) = (
-        MARK_CLEARANCE_UM + foot_d,
-        length - MARK_CLEARANCE_UM - foot_d,
-    );
-    if d_hi - d_lo < MIN_MARK_SPAN_UM {
-        return Err(MarkFault::Span(d_hi - d_lo));
-    }
-    let candidates = across.candidates(foot, n, |p| {
-        // Signed: the line also crosses the background beyond the edge.
-        let depth = n[0] * (p[0] - foot[0]) + n[1] * (p[1] - foot[1]);
-        depth >= d_lo && depth <= d_hi
-    });
+    // The lines whose windows of half-width `half` (px) stay clear of the
+    // edge and the mark's end: a tilted window reaches `foot_d` along the
+    // mark on either side of its centre.
+    let lines = |half: f64| {
+        let foot_d = across.reach_along(half);
+        let (d_lo, d_hi) = (
+            scene.clearance_um + foot_d,
+            length - scene.clearance_um - foot_d,
+        );
+        if d_hi - d_lo < MIN_MARK_SPAN_UM {
+            return Err(MarkFault::Span(d_hi - d_lo));
+        }
+        Ok(across.candidates(foot, n, |p| {
+            // Signed: the line also crosses the background beyond the edge.
+            let depth = n[0] * (p[0] - foot[0]) + n[1] * (p[1] - foot[1]);
+            depth >= d_lo && depth <= d_hi
+        }))
+    };
     let model = match shape {
         Some(m) => m,
         None => {
+            let half = h_px + across.stretched(SHAPE_REACH_PX);
             let guess = Model::Bar {
                 s: across.stretched(BLUR_GUESS_PX),
                 h: h_px,
             };
-            estimate_shape(&across.shape_lines(&candidates, half), guess).unwrap_or(guess)
+            estimate_shape(&across.shape_lines(&lines(half)?, half), guess).unwrap_or(guess)
         }
     };
     let Model::Bar { s, h } = model else {
         return Err(MarkFault::Line);
     };
+    let half = h + fit_reach(s).max(MIN_FIT_REACH_PX);
+    let candidates = lines(half)?;
     let limits = LineFits {
-        half: h + fit_reach(s).max(MIN_FIT_REACH_PX),
+        half,
         stride,
         contrast_dn: scene.contrast,
         max_move_px: MAX_MARK_MOVE_HALF_WIDTHS * h,

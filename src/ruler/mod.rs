@@ -280,13 +280,22 @@ pub struct FrameMeasurement {
 /// blank: even a faint ruler gives several times more.
 const BLANK_RANGE_DN: f64 = 16.0;
 
-/// The intersection's σ per axis never falls below this (px, added in
-/// quadrature): the sampling phase common to the lines of one short mark,
-/// and the 8-bit rounding along lines near the pixel grid, leave errors the
-/// per-line residuals do not see. Measured: on high-contrast frames (200
-/// DN) RMS(error/σ) is 1.5 without it, 1.05–1.13 with it; on the
-/// regression set 1.1–1.2 without, 0.9–1.04 with (docs/MEASUREMENT.md).
-pub const SIGMA_FLOOR_PX: f64 = 0.003;
+/// The intersection's σ along the edge never falls below this (px, added
+/// in quadrature): the sampling phase common to the lines of one short
+/// mark, and the 8-bit rounding along lines near the pixel grid, leave
+/// errors the per-line residuals do not see. Measured without a floor on
+/// 800 frames of seven sets (regression, 200 DN contrast, edges within 1°
+/// of either pixel axis, 80° and 100° at 1–2 px blur), mean (error/σ)²
+/// along the edge is 1.11; with this floor 0.99 (docs/MEASUREMENT.md,
+/// "The σ floor").
+pub const SIGMA_FLOOR_PX: f64 = 0.0023;
+
+/// Across the edge the unseen part grows with the blur: this fraction of
+/// the edge's fitted blur σ is added in quadrature. Without it mean
+/// (error/σ)² across the edge is 1.4–1.7 at 1–3 px blur and 2.1 at 4.8 px,
+/// with it 0.9–1.04; the fraction that brings each set to 1 is
+/// 0.0012–0.0017 (docs/MEASUREMENT.md, "The σ floor").
+pub const ACROSS_FLOOR_PER_BLUR: f64 = 0.0015;
 
 /// A feature with more than this fraction of its scan lines clipped fails:
 /// the rest no longer spans it evenly.
@@ -300,6 +309,16 @@ const SATURATED_FRACTION: f64 = 0.5;
 /// edge and the mark's end along a mark: the corners where the two
 /// features' profiles overlap fit neither model.
 const MARK_CLEARANCE_UM: f64 = 25.0;
+
+/// Under heavy blur the clearance grows to this many blur σ of the edge
+/// (µm): a blurred edge or mark end modulates a mark's contrast across a
+/// tilted scan window, which the bar model reads as a shift growing towards
+/// the edge that tilts the mark's line, and a blurred mark's side darkens
+/// the edge's window on one side. With the fixed clearance alone, a 20 µm
+/// blur moved the intersection 0.02 px along the edge at 10° off the pixel
+/// axes; at 2 blurs 0.004 px remained, at 2.5 none was measurable
+/// (docs/MEASUREMENT.md, "Heavy blur").
+const CLEARANCE_BLURS: f64 = 2.5;
 
 /// A robust line fails when it rejected more than `MAX_REJECTED_PER_KEPT.0`
 /// points per `MAX_REJECTED_PER_KEPT.1` kept (29 % of all): then the points
@@ -506,7 +525,7 @@ fn fine(
     let width_um = ruler.mark_width_mm * 1000.0;
     let edge = edge::measure_edge(scan, ce, coarse_marks, width_um, contrast)?;
     found.edge = Some((edge.line.point_um, edge.line.direction));
-    let scene = MarkScene::new(scan, &edge.line, ce, width_um, rl);
+    let scene = MarkScene::new(scan, (&edge.line, edge.blur_um), ce, width_um, rl);
     let pitch = ruler.pitch_mm * 1000.0;
     let (mut marks, grid_spacing_um) = mark::measure_marks(&scene, ce, coarse_marks, pitch)?;
     mark::refit_parallel(&mut marks, &edge.line, scan);
@@ -519,8 +538,7 @@ fn fine(
     mark::check_centre(&scene, &centre.mark, grid_spacing_um)?;
     let (p, mut cov) = intersect(&centre.mark.line, &edge.line)
         .ok_or_else(|| FrameError::NoMarks("centre mark parallel to the edge".into()))?;
-    cov[0][0] += (SIGMA_FLOOR_PX * pw).powi(2);
-    cov[1][1] += (SIGMA_FLOOR_PX * ph).powi(2);
+    add_floor(&mut cov, edge.line.direction, [pw, ph], edge.blur_um);
     let mut all: Vec<MarkMeasurement> = std::iter::once(centre.mark.clone())
         .chain(marks.into_iter().map(|m| m.mark))
         .collect();
@@ -650,6 +668,23 @@ fn frame_levels(img: &Frame) -> Result<coarse::Levels, FrameError> {
         return Err(FrameError::Blank(range));
     }
     Ok(lv)
+}
+
+/// Adds the floors to an intersection's covariance `cov` (µm²): along the
+/// edge of unit direction `t` (µm) [`SIGMA_FLOOR_PX`] at the pixel pitch
+/// `pitch_um` along it, across it [`ACROSS_FLOOR_PER_BLUR`] of the edge's
+/// blur σ `blur_um`.
+fn add_floor(cov: &mut [[f64; 2]; 2], t: [f64; 2], pitch_um: [f64; 2], blur_um: f64) {
+    let n = [-t[1], t[0]];
+    let along_um = SIGMA_FLOOR_PX * (t[0] * pitch_um[0]).hypot(t[1] * pitch_um[1]);
+    let across_um = ACROSS_FLOOR_PER_BLUR * blur_um;
+    for (d, f_um) in [(t, along_um), (n, across_um)] {
+        for (i, row) in cov.iter_mut().enumerate() {
+            for (j, c) in row.iter_mut().enumerate() {
+                *c += f_um * f_um * d[i] * d[j];
+            }
+        }
+    }
 }
 
 /// Least-squares spacing of the marks' edge intersections against their

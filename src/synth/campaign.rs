@@ -298,8 +298,6 @@ struct Cell {
     actual_head: ActualHead,
     ruler: RulerSpec,
     camera: Camera,
-    /// The manifest head's camera axes (flange frame).
-    axes: CameraAxes,
     /// The manifest head's camera point and mean laser point (flange
     /// frame, m).
     cam_pt: Vector3<f64>,
@@ -334,7 +332,6 @@ impl Cell {
             return Err(SynthError::Options("the head needs two lasers".into()));
         }
         Ok(Cell {
-            axes: CameraAxes::of_head(&head),
             cam_pt: head.camera_point_m(),
             las_pt: head.laser_point_m(),
             actual_cam_pt: actual_head.head.camera_point_m(),
@@ -379,9 +376,8 @@ struct FramePoints {
     /// The manifest head's camera and mean laser points on the actual
     /// robot, then on the nominal model.
     points: [Vector3<f64>; 4],
-    /// The points the actual and the manifest's camera image, on the
-    /// actual robot.
-    imaged: [Vector3<f64>; 2],
+    /// The point the actual camera images, on the actual robot.
+    imaged: Vector3<f64>,
     /// The noise-free mean laser reading of the actual and of the
     /// manifest's head, on the actual robot.
     reading_mm: [f64; 2],
@@ -568,16 +564,10 @@ impl LineContext<'_> {
         scene.supersample = options.supersample;
         scene.foreshortening = view.foreshortening;
         let (volts, reading_mm) = self.lasers(laid, &flange, rng)?;
-        // What the manifest's head would have imaged from the same flange.
         let cam = flange.point(&cell.cam_pt);
-        let image = |p: &Vector3<f64>, a: &Vector3<f64>| {
-            let (ruler, r) = (&laid.ruler, &flange.r);
-            imaged_point(p, &(r * a), &ruler.origin_m, &ruler.normal).ok_or_else(parallel)
-        };
-        let imaged = [
-            image(&pose.p, &axes.axis_f)?,
-            image(&cam, &cell.axes.axis_f)?,
-        ];
+        let (ruler, r) = (&laid.ruler, &flange.r);
+        let imaged = imaged_point(&pose.p, &(r * axes.axis_f), &ruler.origin_m, &ruler.normal)
+            .ok_or_else(parallel)?;
         Ok(FrameRecord {
             scene,
             mark: view.graduation,
@@ -643,21 +633,17 @@ impl LineContext<'_> {
         b: &FramePoints,
     ) -> TrueStep {
         let (pa, pb) = (&a.points, &b.points);
-        let ec = plate.tr_mul(&((pb[0] - pa[0]) - (pb[2] - pa[2])));
-        let el = plate.tr_mul(&((pb[1] - pa[1]) - (pb[3] - pa[3])));
-        // The head errors' part: exactly zero without them.
+        // The point the actual camera images, against the manifest camera
+        // point on the nominal model.
         let (ia, ib) = (&a.imaged, &b.imaged);
-        let eh = plate.tr_mul(&((ib[0] - ia[0]) - (ib[1] - ia[1])));
+        let ec = plate.tr_mul(&((ib - ia) - (pb[2] - pa[2])));
+        let el = plate.tr_mul(&((pb[1] - pa[1]) - (pb[3] - pa[3])));
         let (ra, rb) = (a.reading_mm, b.reading_mm);
         let ez_um = 1e3 * ((rb[0] - ra[0]) - (rb[1] - ra[1]));
         TrueStep {
             line: self.line.name.clone(),
             step,
-            error_um: [
-                ec.x * 1e6 + eh.x * 1e6,
-                ec.y * 1e6 + eh.y * 1e6,
-                el.z * 1e6 + ez_um,
-            ],
+            error_um: [ec.x * 1e6, ec.y * 1e6, el.z * 1e6 + ez_um],
         }
     }
 

@@ -18,27 +18,24 @@ pub struct TrueStep {
     pub step: usize,
     /// What a perfect measurement with the actual head reads minus what
     /// the nominal model predicts for the manifest's head, in the plate's
-    /// axes (µm), as the sum of two parts:
+    /// axes (µm):
     ///
-    /// * the actual minus the nominal move of the manifest head's points
-    ///   (x, y of its camera point, z of its mean laser spot), carried by
-    ///   the actual robot and by the nominal model at the same joints;
-    /// * what the head errors change in a perfect measurement on the
-    ///   actual robot: for x, y the move of the point the actual camera
-    ///   images (where its optical axis through its camera point meets the
-    ///   ruler's plane) minus the move of the point the manifest's camera
-    ///   would image; for z the change of the actual mean laser reading
-    ///   (noise-free, at the actual spots, with the zero offsets, which
-    ///   cancel in a move) minus that of the manifest's lasers.
+    /// * x, y: the move of the point the actual camera images on the
+    ///   actual robot (where its optical axis through its camera point
+    ///   meets the ruler's plane) minus the nominal model's move of the
+    ///   manifest's camera point at the same joints. The two points differ
+    ///   by the camera's height over the focused plane times its axis' tilt
+    ///   (the head's and the flange's own): up to 0.4 µm along a line of
+    ///   the rich design;
+    /// * z: the actual minus the nominal move of the manifest's mean laser
+    ///   spot along the plate's normal, plus what the head errors change in
+    ///   the actual mean laser reading (noise-free, at the actual spots,
+    ///   with the zero offsets, which cancel in a move) against the
+    ///   manifest's lasers' (equal to the move within 1e-4 µm on a level
+    ///   flat without head errors).
     ///
-    /// With no head errors the second part is zero. The first part takes
-    /// the manifest camera point's move for the move of the point it
-    /// images: they differ by the height change times the actual flange's
-    /// tilt from the plate's normal, up to 0.004 µm a step on the short
-    /// design, 0.006 µm on the paper and 0.05 µm on the rich one (seed 2);
-    /// and for z the point's move along the plate's normal for the
-    /// readings' change (equal to 1e-4 µm on a level flat). Neither part
-    /// holds a ruler's yaw or a flat's slope ([`CampaignTruth::lines`]).
+    /// Neither holds a ruler's yaw or a flat's slope
+    /// ([`CampaignTruth::lines`]).
     pub error_um: [f64; 3],
 }
 
