@@ -267,8 +267,9 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
         let t = along(c, &|j| true_change[j]);
         let sigma = c["std"].as_f64().unwrap() * 2f64.sqrt();
         eprintln!("{text}: changed by {change:.6}, truth {t:.6}, σ {sigma:.2e} (typical errors)");
-        // Not within 3σ: measured 2.5e-4 and 3.4e-4 of a typical error off
-        // (25 and 34 nm; 4–5σ), as the two campaigns are linearised at
+        // Not within 3σ on the two with the robot: measured 3.1e-4 and
+        // 3.0e-4 of a typical error off (31 and 30 nm; 4–7σ; the one with
+        // axis_y is within 3σ), as the two campaigns are linearised at
         // points a typical error apart. 1e-3 of a typical error (0.1 µm)
         // allowed, about 2e-3 of the change.
         assert!(

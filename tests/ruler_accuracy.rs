@@ -35,13 +35,20 @@ fn along_across(results: &[(RulerTruth, FrameMeasurement)]) -> (Vec<f64>, Vec<f6
 
 #[test]
 fn heavy_blur_near_the_pixel_axes_has_no_bias() {
-    // A defocused view (Gaussian σ 4.8 px, 20.6 µm: the rich design's
-    // worst) with the edge 9–11° off the rows and the columns, where a
+    // A defocused view (Gaussian σ 4.8 px, 20.6 µm: about the rich
+    // design's worst) with the edge 9–11° off the rows and the columns, where a
     // tilted scan window reaches furthest along a mark for its width: a
     // mark fitted close to the blurred edge read 0.020 px along the edge
     // here, of opposite sign on the two axes.
+    // At 44–46° the along spread is large (0.05 px) and only the across
+    // bias is bounded: the blurred marks' sides moved the edge 0.0057 px
+    // there.
     let camera = Camera::default();
-    for (angles, first) in [([9.0, 11.0], 5000), ([79.0, 81.0], 6000)] {
+    for (angles, first, along_bounded) in [
+        ([9.0, 11.0], 5000, true),
+        ([79.0, 81.0], 6000, true),
+        ([44.0, 46.0], 7000, false),
+    ] {
         let ranges = SceneRanges {
             blur_px: [4.8, 4.8],
             angle_deg: angles,
@@ -52,20 +59,38 @@ fn heavy_blur_near_the_pixel_axes_has_no_bias() {
         let scenes: Vec<RulerScene> = (0..60)
             .map(|k| random_scene(&camera, &ranges, first + k))
             .collect();
-        let (along, across) = along_across(&run(&scenes));
+        // At 45° a frame may fail (the edge's lines at that slant and
+        // blur); the others must be unbiased.
+        let each = common::measure_each(&scenes);
+        let failed: Vec<String> = (each.iter().zip(&scenes))
+            .filter_map(|(r, s)| r.as_ref().err().map(|e| format!("seed {}: {e}", s.seed)))
+            .collect();
+        assert!(
+            failed.is_empty() || (!along_bounded && failed.len() <= 3),
+            "{failed:?}"
+        );
+        let measured: Vec<_> = each.into_iter().flatten().collect();
+        let (along, across) = along_across(&measured);
         let (sa, sc) = (stats(&along), stats(&across));
-        // The standard error of a mean of 60.
+        // The standard error of the mean.
         let se = |s: &common::Stats| s.spread / (along.len() as f64).sqrt();
         eprintln!(
-            "blur 4.8 px at {angles:?}°: along bias {:+.4} ± {:.4} µm, across {:+.4} ± {:.4} µm",
+            "blur 4.8 px at {angles:?}°, {} failed: along bias {:+.4} ± {:.4} µm, across {:+.4} ± {:.4} µm",
+            failed.len(),
             sa.bias,
             se(&sa),
             sc.bias,
             se(&sc)
         );
-        // 0.008 px (0.034 µm) is over three standard errors of the mean
-        // here, and under half the bias the fixed clearance gave.
-        assert!(sa.bias.abs() <= 0.034 && sc.bias.abs() <= 0.034);
+        // Along 0.008 px (0.034 µm), across 0.0035 px (0.015 µm): about
+        // three standard errors of the mean of 60 each, and under half the
+        // biases the fixed clearance gave.
+        assert!(
+            !along_bounded || sa.bias.abs() <= 0.034,
+            "along {}",
+            sa.bias
+        );
+        assert!(sc.bias.abs() <= 0.015, "across {}", sc.bias);
     }
 }
 

@@ -161,7 +161,9 @@ struct FrameView {
 /// a camera point drifts in height along a long line, 0.01° keeps that
 /// under 0.03 µm (1° would give 2.3 µm). Commanded poses are square to
 /// 1e-10°; this catches a plate declared at another tilt than the poses
-/// were taught on. The fixture's actual angle is not measured.
+/// were taught on. The fixture's actual angle is not measured. The small
+/// tilt the robot's own errors give a square pose is in the model (the
+/// lean, `identify::head::lean`).
 pub const MAX_VIEW_ANGLE_DEG: f64 = 0.01;
 
 fn frame_view(

@@ -13,8 +13,10 @@
 //!   camera images where its axis meets the ruler: with the camera point
 //!   `h` above the ruler's plane and the axis `v = Aᵀ·R·(axis_x, axis_y, 1)`,
 //!   at `−h·v/v_z` from the camera point ([`lean`]); `h` is the camera
-//!   point's height over its height at the series' (or step's) first
-//!   frame, where the ruler was focused. The flange's own tilt leans the
+//!   point's height over its height where the ruler was focused (the
+//!   line's first frame: `Series::focus_q_rad`, else the series' first
+//!   frame; a step without `RelativeStep::focus_q_rad` measures its points
+//!   themselves, with no lean). The flange's own tilt leans the
 //!   axis too (a defocused, tilted view of the rich design reads up to
 //!   0.4 µm along a line from it), so the lean is taken whole, with the
 //!   robot's columns of it where the series are built.
@@ -150,8 +152,12 @@ impl HeadParam {
 pub const TYPICAL_MAGNIFICATION: f64 = 1e-4;
 
 /// The head unknowns' current values, from the tail of an unknown vector.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct HeadDelta {
+    /// The controller's flange in the last DH frame {n} (rotation): the
+    /// optical axis and its tilt are the flange's, the head's points are
+    /// given in {n} (identity when the flange is {n}).
+    pub flange_r: Matrix3<f64>,
     /// Camera point shift (flange frame, m).
     pub camera_m: Vector3<f64>,
     /// Optical axis' flange x, y components (rad).
@@ -162,6 +168,20 @@ pub(crate) struct HeadDelta {
     pub laser_zero_m: f64,
     /// Relative magnification error.
     pub magnification: f64,
+}
+
+impl Default for HeadDelta {
+    /// The head as described, on a flange that is {n}.
+    fn default() -> Self {
+        HeadDelta {
+            flange_r: Matrix3::identity(),
+            camera_m: Vector3::zeros(),
+            axis_rad: [0.0; 2],
+            laser_m: Vector3::zeros(),
+            laser_zero_m: 0.0,
+            magnification: 0.0,
+        }
+    }
 }
 
 impl HeadDelta {
@@ -195,11 +215,23 @@ impl HeadDelta {
         }
     }
 
+    /// The same values on a flange turned by `flange_r` in {n}.
+    pub fn on_flange(self, flange_r: Matrix3<f64>) -> HeadDelta {
+        HeadDelta { flange_r, ..self }
+    }
+
+    /// A flange-frame direction `e` turned into the rows' axes: `Aᵀ·R·F·e`
+    /// for {n}'s rotation `r`, the flange's `F` and the rows' axes `axes`.
+    fn flange_dir(&self, r: &Matrix3<f64>, axes: &Matrix3<f64>, e: Vector3<f64>) -> Vector3<f64> {
+        axes.tr_mul(&(r * (self.flange_r * e)))
+    }
+
     /// The optical axis in the rows' axes, not normalised:
-    /// `Aᵀ·R·(axis_x, axis_y, 1)` for the flange's rotation `r` and the
-    /// rows' axes `axes`.
+    /// `Aᵀ·R·F·(axis_x, axis_y, 1)` for {n}'s rotation `r`, the flange's
+    /// `F` and the rows' axes `axes`.
     pub fn optical_axis(&self, r: &Matrix3<f64>, axes: &Matrix3<f64>) -> Vector3<f64> {
-        axes.tr_mul(&(r * Vector3::new(self.axis_rad[0], self.axis_rad[1], 1.0)))
+        let a = Vector3::new(self.axis_rad[0], self.axis_rad[1], 1.0);
+        self.flange_dir(r, axes, a)
     }
 
     /// What the head adds to a row's predicted value beyond its point's
@@ -264,7 +296,7 @@ pub(crate) fn head_columns(
     let turned = |e: Vector3<f64>| axes.tr_mul(&(r * e));
     let along = |e: Vector3<f64>| turned(e)[c];
     let v = head.optical_axis(r, axes);
-    let tilted = |e: Vector3<f64>| lean_change(&v, h_m, 0.0, &turned(e))[c];
+    let tilted = |e: Vector3<f64>| lean_change(&v, h_m, 0.0, &head.flange_dir(r, axes, e))[c];
     for (o, p) in out.iter_mut().zip(params) {
         *o = match (point, p) {
             (0, HeadParam::CameraX) | (1, HeadParam::LaserX) => along(Vector3::x()),

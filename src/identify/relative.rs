@@ -101,6 +101,7 @@ impl HeadModel<'_> {
     /// The head's unknowns' values in `delta` (its tail).
     pub(crate) fn head_at(&self, delta: &[f64]) -> HeadDelta {
         HeadDelta::new(&self.head, delta.get(self.set.len()..).unwrap_or(&[]))
+            .on_flange(self.nominal.flange.frame().r)
     }
 
     /// [`Self::robot_at`] for a problem of `rows` rows: none is an error.
@@ -328,7 +329,7 @@ impl RelativeProblem<'_> {
     /// The moves `robot` predicts for every row, in step order (m), with
     /// the head as described.
     pub fn predicted(&self, robot: &Robot) -> Result<Vec<f64>, IdentifyError> {
-        self.predicted_with(robot, &HeadDelta::default())
+        self.predicted_with(robot, &self.model.head_at(&[]))
     }
 
     /// The moves predicted for every row at nominal + `delta` (robot and
@@ -470,14 +471,25 @@ mod tests {
         // J(q_to) − J(q_from) against central differences of the predicted
         // move in every parameter: rows of the point itself, and rows of
         // the point a camera there images on a ruler focused elsewhere.
+        // Each with the flange {n}, and with a flange turned and moved in
+        // {n} (the optical axis is the flange's z, the point given in the
+        // flange).
         for focus in [None, Some(vec![0.15, -0.95, 0.45, 0.15, 0.85, 0.4])] {
-            check_step(focus);
+            for flange in [None, Some([0.3, -0.2, 0.25])] {
+                let mut robot = kr15_2();
+                if let Some(zyx_rad) = flange {
+                    robot.flange = crate::robot::Base {
+                        xyz_m: [0.01, 0.0, 0.03],
+                        zyx_rad,
+                    };
+                }
+                check_step(&robot, focus.clone());
+            }
         }
     }
 
-    fn check_step(focus: Option<Vec<f64>>) {
-        let robot = kr15_2();
-        let set = ParamSet::geometric(&robot);
+    fn check_step(robot: &Robot, focus: Option<Vec<f64>>) {
+        let set = ParamSet::geometric(robot);
         let steps = vec![RelativeStep {
             q_from_rad: vec![0.1, -1.0, 0.5, 0.2, 0.8, 0.3],
             q_to_rad: vec![0.2, -0.9, 0.4, 0.1, 0.9, 0.5],
@@ -498,9 +510,9 @@ mod tests {
         }];
         let problem = RelativeProblem {
             model: HeadModel {
-                nominal: &robot,
+                nominal: robot,
                 set: &set,
-                points_m: vec![Vector3::new(0.01, -0.02, 0.2)],
+                points_m: vec![robot.in_last_frame(&Vector3::new(0.01, -0.02, 0.2))],
                 // Every head unknown beside the robot's.
                 head: HeadParam::ALL.to_vec(),
             },
@@ -508,7 +520,7 @@ mod tests {
         };
         let mut block = Vec::new();
         let k = problem
-            .block((&robot, &HeadDelta::default()), &steps, 0, &mut block)
+            .block((robot, &problem.model.head_at(&[])), &steps, 0, &mut block)
             .unwrap();
         assert_eq!(k, 3);
         let h = 1e-6;
@@ -531,7 +543,7 @@ mod tests {
         // The predicted move is the move of the point, or of where the
         // flange's z through it meets the plane through the focus's point
         // (normal: the plate's z), solved here as a ray's intersection.
-        let pred = problem.predicted(&robot).unwrap();
+        let pred = problem.predicted(robot).unwrap();
         let p = Vector3::new(0.01, -0.02, 0.2);
         let axes = steps[0].axes;
         let normal = axes.column(2).into_owned();

@@ -348,6 +348,9 @@ impl SeriesProblem<'_> {
         // The series' first frame, where the ruler was focused: the lean
         // grows from there.
         let mut focus: Option<Focus> = None;
+        // Whether the series has camera rows: the lean's columns are built
+        // for all its frames, the focus's included, or for none.
+        let camera_rows = s.frames.iter().any(|f| f.rows.iter().any(|r| r.point == 0));
         let mut frames = Frames::default();
         // The drift's regressor comes from the nominal model, so that it
         // does not move with the parameters being solved for.
@@ -365,7 +368,7 @@ impl SeriesProblem<'_> {
             }
             let flange = &frames.frames[dof];
             let camera_columns = |frames: &Frames| match points.first() {
-                Some(c) if f.rows.iter().any(|r| r.point == 0) => {
+                Some(c) if camera_rows => {
                     CameraColumns::new(robot, frames, c, self.model.set, &s.axes)
                 }
                 _ => CameraColumns::default(),
@@ -505,7 +508,7 @@ impl SeriesProblem<'_> {
     /// and the unknowns eliminated: `χ²/(rows − eliminated − rank)` is 1
     /// on average when the rows' σ are right and the model fits.
     pub fn chi_square(&self, robot: &Robot) -> Result<ChiSquare, IdentifyError> {
-        self.chi_square_with(robot, &HeadDelta::default())
+        self.chi_square_with(robot, &self.model.head_at(&[]))
     }
 
     /// [`Self::chi_square`] at nominal + `delta` (robot and head unknowns).
@@ -544,7 +547,7 @@ impl SeriesProblem<'_> {
     /// (the head as described; m, unweighted), by series then (point,
     /// component) group, with the component of each.
     pub fn residuals(&self, robot: &Robot) -> Result<Vec<(Component, f64)>, IdentifyError> {
-        self.residuals_with(robot, &HeadDelta::default())
+        self.residuals_with(robot, &self.model.head_at(&[]))
     }
 
     /// [`Self::residuals`] at nominal + `delta` (robot and head unknowns).

@@ -293,8 +293,10 @@ pub const SIGMA_FLOOR_PX: f64 = 0.0023;
 /// Across the edge the unseen part grows with the blur: this fraction of
 /// the edge's fitted blur σ is added in quadrature. Without it mean
 /// (error/σ)² across the edge is 1.4–1.7 at 1–3 px blur and 2.1 at 4.8 px,
-/// with it 0.9–1.04; the fraction that brings each set to 1 is
-/// 0.0012–0.0017 (docs/MEASUREMENT.md, "The σ floor").
+/// with it 0.89–1.04 pooled per kind of set (one set of 40 frames at 3 px
+/// and 10° reads 0.40: some blurred views are overstated); the fraction
+/// that brings each set to 1 is 0.0012–0.0017 (docs/MEASUREMENT.md, "The
+/// σ floor").
 pub const ACROSS_FLOOR_PER_BLUR: f64 = 0.0015;
 
 /// A feature with more than this fraction of its scan lines clipped fails:

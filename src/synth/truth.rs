@@ -34,8 +34,9 @@ pub struct TrueStep {
     ///   manifest's lasers' (equal to the move within 1e-4 µm on a level
     ///   flat without head errors).
     ///
-    /// Neither holds a ruler's yaw or a flat's slope
-    /// ([`CampaignTruth::lines`]).
+    /// The nominal model's own lean is nil here: its poses are square to
+    /// the plate and its lines level. Neither holds a ruler's yaw or
+    /// a flat's slope ([`CampaignTruth::lines`]).
     pub error_um: [f64; 3],
 }
 

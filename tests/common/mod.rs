@@ -130,6 +130,18 @@ pub fn variant(e: &FrameError) -> String {
 /// Renders and measures every scene with the paper's camera and ruler, in
 /// parallel; a frame that fails panics with its seed.
 pub fn measure_all(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)> {
+    measure_each(scenes)
+        .into_iter()
+        .zip(scenes)
+        .map(|(r, s)| r.unwrap_or_else(|e| panic!("seed {}: {e}", s.seed)))
+        .collect()
+}
+
+/// Renders and measures every scene with the paper's camera and ruler, in
+/// parallel: each frame's truth and measurement, or why it failed.
+pub fn measure_each(
+    scenes: &[RulerScene],
+) -> Vec<Result<(RulerTruth, FrameMeasurement), FrameError>> {
     use rayon::prelude::*;
     use straightedge::optics::RulerSpec;
     use straightedge::ruler::measure;
@@ -140,9 +152,7 @@ pub fn measure_all(scenes: &[RulerScene]) -> Vec<(RulerTruth, FrameMeasurement)>
         .par_iter()
         .map(|s| {
             let (img, truth) = render(&camera, &ruler, s).unwrap();
-            let m =
-                measure(&img, &camera, &ruler).unwrap_or_else(|e| panic!("seed {}: {e}", s.seed));
-            (truth, m)
+            measure(&img, &camera, &ruler).map(|m| (truth, m))
         })
         .collect()
 }
