@@ -532,6 +532,35 @@ fn reachable_series(
 }
 
 /// Rank and report of series of frames.
+/// `series` with every row's measured value the nominal model's place of
+/// its point, in the series' axes (m).
+fn at_nominal_places(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+    series: &[Series],
+) -> Result<Vec<Series>, IdentifyError> {
+    let kin = robot.kinematics();
+    let mut frames = crate::robot::Frames::default();
+    let mut out = series.to_vec();
+    let mut index = 0;
+    for s in &mut out {
+        for f in &mut s.frames {
+            kin.frames_into(&f.q_rad, &mut frames)
+                .map_err(|source| IdentifyError::Measurement { index, source })?;
+            index += 1;
+            let Some(flange) = frames.frames.last() else {
+                continue;
+            };
+            for r in &mut f.rows {
+                if let Some(p) = points.get(r.point) {
+                    r.measured_m = s.axes.tr_mul(&flange.point(p))[r.component.index()];
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 fn analyse_series(
     robot: &Robot,
     points: &[Vector3<f64>],
@@ -539,6 +568,9 @@ fn analyse_series(
     head: &[crate::identify::head::HeadParam],
 ) -> Result<Judged, IdentifyError> {
     let set = ParamSet::geometric(robot);
+    // A design has no measurements: its rows read the nominal places, for
+    // the free drift's turn regresses on the places measured.
+    let series = &at_nominal_places(robot, points, series)?;
     let problem = SeriesProblem {
         model: HeadModel {
             nominal: robot,

@@ -56,10 +56,12 @@ pub struct Series {
     /// Measurement axes of the rows' components (as for a step).
     #[serde(default = "base_axes")]
     pub axes: Matrix3<f64>,
-    /// Components whose straight-line drift along the line is free too,
-    /// eliminated with the offset: across the ruler its yaw on the plate,
-    /// in z the flat's slope along the line — neither is known to the
-    /// microradian. Empty: offsets only.
+    /// Components whose drift along the line is free too, eliminated with
+    /// the offset: across the ruler its yaw on the plate — a turn of the
+    /// camera's rows (across −ψ·along, along +ψ·across, regressed on the
+    /// rows' measured places) — in z the flat's slope along the line, a
+    /// straight line. Neither is known to the microradian. Empty: offsets
+    /// only.
     #[serde(default)]
     pub trends: Vec<Component>,
     /// The measurement axis the line runs along: the drift's regressor is
@@ -229,6 +231,106 @@ fn remove_trend(g: &mut Group, w: &[f64]) {
     }
 }
 
+/// What a yawed ruler adds to frame `f`'s camera row of `component`, per
+/// unit of yaw: the along row reads +ψ·across, the across row −ψ·along, at
+/// the frame's measured places (the regressor stays put).
+fn turn_regressor(
+    f: &SeriesFrame,
+    component: Component,
+    (along, across): (Component, Component),
+) -> f64 {
+    let measured = |c: Component| {
+        (f.rows.iter())
+            .find(|q| q.point == 0 && q.component == c)
+            .map_or(0.0, |q| q.measured_m)
+    };
+    if component == along {
+        measured(across)
+    } else {
+        -measured(along)
+    }
+}
+
+/// The `raw` groups with their offsets eliminated, and their drifts where
+/// `trends` frees them — the camera's (point 0) turned together instead
+/// when the ruler's yaw (`across` the drift's component) is free — in
+/// their order.
+fn without_offsets(
+    raw: Vec<((usize, usize), Group)>,
+    trends: &[Component],
+    across: Option<Component>,
+    width: usize,
+) -> Vec<Group> {
+    let mut out = Vec::new();
+    let mut turned = Vec::new();
+    for ((pi, _), g) in raw {
+        let camera = pi == 0 && across.is_some();
+        if let Some(g) = without_offset(g, if camera { &[] } else { trends }, width) {
+            if camera {
+                turned.push(out.len());
+            }
+            out.push(g);
+        }
+    }
+    if let Some(across) = across {
+        let mut camera: Vec<Group> = turned.iter().rev().map(|&i| out.remove(i)).collect();
+        camera.reverse();
+        remove_turn(&mut camera, across);
+        for (&i, g) in turned.iter().zip(camera) {
+            out.insert(i, g);
+        }
+    }
+    out
+}
+
+/// Removes from the camera's groups (means already removed) their joint
+/// weighted least-squares turn: one coefficient over every row against the
+/// rows' regressors (`Group::along`, centred per group, as the offsets
+/// were). Counted as eliminated on the `across` group.
+fn remove_turn(groups: &mut [Group], across: Component) {
+    let centred: Vec<(Vec<f64>, Vec<f64>)> = groups
+        .iter()
+        .map(|g| {
+            let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
+            let sw: f64 = w.iter().sum();
+            let mean = g.along.iter().zip(&w).map(|(t, w)| t * w).sum::<f64>() / sw;
+            (g.along.iter().map(|a| a - mean).collect(), w)
+        })
+        .collect();
+    let stt: f64 = (centred.iter())
+        .map(|(t, w)| t.iter().zip(w).map(|(t, w)| w * t * t).sum::<f64>())
+        .sum();
+    let spread = (centred.iter().flat_map(|(t, _)| t)).fold(0.0f64, |m, t| m.max(t.abs()));
+    if !(stt > 0.0 && spread > 1e-9) {
+        return;
+    }
+    let slope = |x: &dyn Fn(&Group, usize) -> f64| -> f64 {
+        (groups.iter().zip(&centred))
+            .map(|(g, (t, w))| (0..g.dx.len()).map(|k| w[k] * t[k] * x(g, k)).sum::<f64>())
+            .sum::<f64>()
+            / stt
+    };
+    let b = slope(&|g, k| g.dx[k]);
+    let n = groups
+        .first()
+        .and_then(|g| g.jac.first())
+        .map_or(0, |r| r.len());
+    let bs: Vec<f64> = (0..n).map(|col| slope(&|g, k| g.jac[k][col])).collect();
+    for (g, (t, _)) in groups.iter_mut().zip(&centred) {
+        for (k, tk) in t.iter().enumerate() {
+            g.dx[k] -= b * tk;
+            for (col, bc) in bs.iter().enumerate() {
+                g.jac[k][col] -= bc * tk;
+            }
+        }
+    }
+    if let Some(g) = (groups.iter_mut()).find(|g| g.component == across) {
+        g.eliminated += 1;
+    } else if let Some(g) = groups.first_mut() {
+        g.eliminated += 1;
+    }
+}
+
 impl SeriesProblem<'_> {
     fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.series.iter().enumerate() {
@@ -351,6 +453,14 @@ impl SeriesProblem<'_> {
         // Whether the series has camera rows: the lean's columns are built
         // for all its frames, the focus's included, or for none.
         let camera_rows = s.frames.iter().any(|f| f.rows.iter().any(|r| r.point == 0));
+        // A free drift across the ruler is its yaw: a turn of the camera's
+        // readings, eliminated over its along and across rows together.
+        let across = if s.along == Component::X {
+            Component::Y
+        } else {
+            Component::X
+        };
+        let yawed = s.trends.contains(&across);
         let mut frames = Frames::default();
         // The drift's regressor comes from the nominal model, so that it
         // does not move with the parameters being solved for.
@@ -444,14 +554,20 @@ impl SeriesProblem<'_> {
                     g.jac.push(jr);
                     g.dx.push(r.measured_m - pos[c] - head.extra(row, &flange.r, &s.axes, h_m));
                     g.sigma.push(r.sigma_m);
-                    g.along.push(along);
+                    g.along.push(if pi == 0 && yawed {
+                        turn_regressor(f, r.component, (s.along, across))
+                    } else {
+                        along
+                    });
                 }
             }
         }
-        Ok(raw
-            .into_iter()
-            .filter_map(|(_, g)| without_offset(g, &s.trends, width))
-            .collect())
+        Ok(without_offsets(
+            raw,
+            &s.trends,
+            yawed.then_some(across),
+            width,
+        ))
     }
 
     /// Rows after eliminating the offsets.
@@ -578,6 +694,93 @@ mod tests {
     use crate::robot::preset::kr15_2;
 
     #[test]
+    fn a_turn_is_removed_jointly_from_along_and_across_rows() {
+        // Two groups (along, across) of 6 rows each: offsets a, c, a turn ψ
+        // reading +ψ·t on the along rows and −ψ·s on the across rows, plus
+        // a column each, weights unequal. After the offsets and the turn
+        // are removed, Δx and the columns are their residuals of a direct
+        // weighted least-squares fit of [1_along, 1_across, regressor]
+        // (nalgebra's SVD), computed here.
+        let t = [0.3, -1.2, 2.0, 0.7, -0.4, 1.1];
+        let sx = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let sig = [1.0, 2.0, 0.5, 1.5, 1.0, 0.8];
+        let psi = 0.01;
+        let build = |component, reg: &[f64], off: f64, col: &[f64]| Group {
+            component,
+            series: 0,
+            jac: col.iter().map(|c| vec![*c]).collect(),
+            dx: reg
+                .iter()
+                .zip(col)
+                .map(|(r, c)| off + psi * r + 0.1 * c)
+                .collect(),
+            sigma: sig.to_vec(),
+            along: reg.to_vec(),
+            eliminated: 1,
+        };
+        let neg: Vec<f64> = sx.iter().map(|v| -v).collect();
+        let col_a = [0.5, -0.1, 0.2, 0.9, -0.3, 0.4];
+        let col_c = [-0.2, 0.6, 0.1, -0.7, 0.3, 0.8];
+        let mut groups: Vec<Group> = [
+            build(Component::X, &t, 2.0, &col_a),
+            build(Component::Y, &neg, -1.0, &col_c),
+        ]
+        .into_iter()
+        .filter_map(|g| without_offset(g, &[], 1))
+        .collect();
+        remove_turn(&mut groups, Component::Y);
+        // The direct fit, rows weighted by 1/σ.
+        let rows = 12;
+        let a = DMatrix::from_fn(rows, 3, |i, j| {
+            let (g, k) = (i / 6, i % 6);
+            let reg = if g == 0 { t[k] } else { neg[k] };
+            let v = match j {
+                0 => f64::from(u8::from(g == 0)),
+                1 => f64::from(u8::from(g == 1)),
+                _ => reg,
+            };
+            v / sig[k]
+        });
+        let residual = |y: &[f64]| {
+            let b = nalgebra::DVector::from_fn(rows, |i, _| y[i] / sig[i % 6]);
+            let x = a.clone().svd(true, true).solve(&b, 1e-12).unwrap();
+            (b - &a * x)
+                .iter()
+                .zip(0..)
+                .map(|(r, i)| r * sig[i % 6])
+                .collect::<Vec<f64>>()
+        };
+        let dx: Vec<f64> = (0..rows)
+            .map(|i| build_dx(i, &t, &neg, psi, &col_a, &col_c))
+            .collect();
+        let col: Vec<f64> = (0..rows)
+            .map(|i| if i < 6 { col_a[i] } else { col_c[i - 6] })
+            .collect();
+        let (rdx, rcol) = (residual(&dx), residual(&col));
+        for i in 0..rows {
+            let g = &groups[i / 6];
+            assert!(
+                (g.dx[i % 6] - rdx[i]).abs() < 1e-12,
+                "row {i}: {} vs {}",
+                g.dx[i % 6],
+                rdx[i]
+            );
+            assert!((g.jac[i % 6][0] - rcol[i]).abs() < 1e-12, "row {i}");
+        }
+        // The turn counts once, on the across group.
+        assert_eq!((groups[0].eliminated, groups[1].eliminated), (1, 2));
+    }
+
+    /// Row `i` of the turn test's Δx.
+    fn build_dx(i: usize, t: &[f64], neg: &[f64], psi: f64, ca: &[f64], cc: &[f64]) -> f64 {
+        if i < 6 {
+            2.0 + psi * t[i] + 0.1 * ca[i]
+        } else {
+            -1.0 + psi * neg[i - 6] + 0.1 * cc[i - 6]
+        }
+    }
+
+    #[test]
     fn series_in_rotated_axes_match_finite_differences() {
         // Frames of an inclined plate: rows along its axes, offsets (and,
         // the second time, the y and z drift along the line) eliminated.
@@ -684,7 +887,10 @@ mod tests {
             let along = &along[..];
             let n = v.len() as f64;
             let (mv, ma) = (v.iter().sum::<f64>() / n, along.iter().sum::<f64>() / n);
-            let slope = if series[0].trends.contains(&comp) {
+            // The camera's free drift is the ruler's turn, whose
+            // regressors are the measured places: all 0 here, so nothing
+            // is removed (remove_turn has its own test); z keeps a slope.
+            let slope = if series[0].trends.contains(&comp) && p > 0 {
                 let sxy: f64 = v.iter().zip(along).map(|(v, a)| (v - mv) * (a - ma)).sum();
                 let sxx: f64 = along.iter().map(|a| (a - ma).powi(2)).sum();
                 sxy / sxx
