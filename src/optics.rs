@@ -196,7 +196,9 @@ pub struct RulerSpec {
     pub graduation_sigma_um: f64,
 }
 
-fn is_zero(v: &f64) -> bool {
+/// For `skip_serializing_if`: an exact zero, the default of an optional
+/// quantity, is left out of the file.
+pub(crate) fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 

@@ -170,7 +170,7 @@ pub struct LineSpec {
     /// declared; the fixture's actual angle is not measured. An inclined
     /// edge turns the tool axis, but every pose along one edge shares it,
     /// so it adds no direction the level edges lack (see docs/CAMPAIGN.md).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::optics::is_zero")]
     pub tilt_deg: f64,
     /// Folder of the frames, in file-name order.
     pub frames: PathBuf,
@@ -188,10 +188,6 @@ pub struct LineSpec {
 
 fn is_zero_i64(v: &i64) -> bool {
     *v == 0
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
 
 impl LineSpec {

@@ -89,7 +89,6 @@ pub(crate) fn eliminate(
                 .filter(|&r| g[(r, j)] != 0.0)
                 .map(|r| series[r])
                 .collect();
-            seen.dedup();
             seen.sort_unstable();
             seen.dedup();
             MarkEstimate {

@@ -87,14 +87,10 @@ pub struct CampaignTruth {
     #[serde(default)]
     pub lines: Vec<LineTruth>,
     /// The option: 1σ of the rule's graduation errors (µm).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::optics::is_zero")]
     pub graduation_um: f64,
     /// The error of every graduation a frame took as its centre mark (one
     /// rule for every line), by number; empty for a perfect rule.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub graduations: Vec<MarkTruth>,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
