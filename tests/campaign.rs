@@ -61,6 +61,139 @@ fn direction_errors(
     (sol.rank, z)
 }
 
+/// The identification of `r`'s own series with the noise taken out: each
+/// row less its residual at the truth (after the offsets, yaws and slopes
+/// are eliminated, so the truth then fits every row to round-off),
+/// identified from nominal as the run did. Its estimate shares
+/// the run's null-space components to first order, so the run's estimate
+/// differs from it by the noise alone even where the model's curvature
+/// moves the determined directions with the errors the campaign cannot
+/// see (those are 1 mm / 1 mrad in the paper's assigned errors, and the
+/// strongest directions have σ of nanometres).
+fn noise_free_estimate(
+    c: &campaign::Campaign,
+    r: &straightedge::pipeline::RunResult,
+    truth_errors: &[f64],
+) -> Vec<f64> {
+    use straightedge::identify::relative::{HeadModel, SeriesProblem};
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let points = straightedge::pipeline::head_points(c);
+    let model = || HeadModel {
+        nominal: &c.robot,
+        set: &set,
+        points_m: points.clone(),
+        head: Vec::new(),
+    };
+    // A ruler's yaw is regressed on the rows' measured places, so the
+    // elimination moves a little with the rows: repeat until the truth
+    // fits every row to round-off (twice or three times).
+    let mut series = r.series.clone();
+    for _ in 0..5 {
+        let noise = SeriesProblem {
+            model: model(),
+            series: &series,
+        }
+        .residuals_at(truth_errors)
+        .unwrap();
+        if noise.iter().all(|(_, e)| e.abs() < 1e-13) {
+            break;
+        }
+        subtract_by_group(&mut series, &noise, points.len());
+    }
+    let clean = SeriesProblem {
+        model: model(),
+        series: &series,
+    };
+    let left = clean.residuals_at(truth_errors).unwrap();
+    let worst = left.iter().map(|(_, e)| e.abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-13, "noise left: {worst:e} m");
+    let opts = straightedge::pipeline::iterate_options(
+        &straightedge::identify::relative::NOISE_RULE,
+        &set,
+    );
+    let report =
+        straightedge::identify::iterate(&vec![0.0; set.len()], |d| clean.factor(d), &opts).unwrap();
+    assert!(report.termination.converged());
+    report.estimate
+}
+
+/// Each row of `series` less its residual in `residuals`, which come by
+/// series, then by (point, component) group in the order each group first
+/// appears, frame by frame (as `SeriesProblem::residuals` gives them).
+fn subtract_by_group(
+    series: &mut [straightedge::identify::relative::Series],
+    residuals: &[(straightedge::robot::Component, f64)],
+    points: usize,
+) {
+    let mut next = residuals.iter();
+    for s in series.iter_mut() {
+        let mut order: Vec<((usize, usize), usize, usize)> = Vec::new();
+        let mut keys: Vec<(usize, usize)> = Vec::new();
+        for (fi, f) in s.frames.iter().enumerate() {
+            for p in 0..points {
+                for (ri, row) in f.rows.iter().enumerate().filter(|(_, r)| r.point == p) {
+                    let key = (p, row.component.index());
+                    if !keys.contains(&key) {
+                        keys.push(key);
+                    }
+                    order.push((key, fi, ri));
+                }
+            }
+        }
+        order.sort_by_key(|(k, _, _)| keys.iter().position(|x| x == k));
+        for (_, fi, ri) in order {
+            let (component, e) = next.next().unwrap();
+            let row = &mut s.frames[fi].rows[ri];
+            assert_eq!(*component, row.component);
+            row.measured_m -= e;
+        }
+    }
+    assert!(next.next().is_none());
+}
+
+/// [`direction_errors`] against the noise-free estimate of the same series
+/// ([`noise_free_estimate`]), each within 3σ; returns the rank and the sum
+/// of squares (a χ² of rank degrees of freedom): the σ's are honest.
+fn identified_against_noise_free(
+    c: &campaign::Campaign,
+    r: &straightedge::pipeline::RunResult,
+    truth_errors: &[f64],
+) -> (usize, f64) {
+    let reference = noise_free_estimate(c, r, truth_errors);
+    identified_against_truth(c, r, &reference)
+}
+
+/// RMS per component (µm) of `robot`'s residuals on the frames of
+/// `series`, each line's offsets, yaw and slope eliminated as the run
+/// eliminates them.
+fn frame_rms_um(
+    c: &campaign::Campaign,
+    series: &[straightedge::identify::relative::Series],
+    robot: &straightedge::robot::Robot,
+) -> [f64; 3] {
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let problem = straightedge::identify::relative::SeriesProblem {
+        model: straightedge::identify::relative::HeadModel {
+            nominal: &c.robot,
+            set: &set,
+            points_m: straightedge::pipeline::head_points(c),
+            head: Vec::new(),
+        },
+        series,
+    };
+    let res = problem.residuals(robot).unwrap();
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let v: Vec<f64> = res
+            .iter()
+            .filter(|(comp, _)| comp.index() == k)
+            .map(|(_, e)| e * 1e6)
+            .collect();
+        *o = rms(&v);
+    }
+    out
+}
+
 /// [`direction_errors`], each within 3σ; returns the rank and the sum of
 /// squares (a χ² of rank degrees of freedom).
 fn identified_against_truth(
@@ -893,6 +1026,22 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
     assert_eq!((fixed.summary.rank, free.summary.rank), (9, 6));
     // The price: up to offsets only, the drift-free model misses the robot
     // errors that move a line's points linearly along it.
+    // With the yaw and slope free the model's curvature moves the
+    // strongest directions by more than their σ (docs/CAMPAIGN.md): each
+    // within 3σ of the same campaign identified noise-free, their χ² in
+    // its 99.8 % band (the σ's honest with the yaw and slope free).
+    let (rank, chi2) = identified_against_noise_free(&c, &free, &truth.errors);
+    let (lo, hi) = (
+        chi2_quantile(rank as f64, -3.09),
+        chi2_quantile(rank as f64, 3.09),
+    );
+    eprintln!(
+        "drift free: {rank} directions, χ² against the noise-free estimate {chi2:.1} ({lo:.1}–{hi:.1})"
+    );
+    assert!(
+        chi2 >= lo && chi2 <= hi,
+        "χ² {chi2:.1} outside {lo:.1}–{hi:.1}"
+    );
     let e_price = model_vs_actual_um(&c, &fixed, &free.calibrated, &actual);
     eprintln!("drift-free calibration vs the actual robot, offsets only removed: {e_price:.2?} µm");
     assert!(e_price[0].max(e_price[1]) > 1.0, "{e_price:?}");
@@ -985,4 +1134,70 @@ fn a_kr16_plan_from_urdf_identifies_within_3_sigma_end_to_end() {
     );
     assert!((predicted.rank..=predicted.structural_rank).contains(&rank));
     assert!(rank >= 6, "{rank}");
+}
+
+#[test]
+fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
+    // The paper's five lines (800 mm along y) on rulers 200 µrad off their
+    // axes and flats sloping 100 µrad (signs alternating), what a ruler
+    // laid against a fence and a levelled plate give. With each line's yaw
+    // and slope free (`--free-trends`) every gate passes, the frames' χ²
+    // in its band. With offsets only (the default) the misalignment is
+    // 2–5 µm a step against 0.03 µm of noise: the χ² gate fails and no
+    // calibrated robot is written.
+    use straightedge::design::paper_design;
+    let dir = tempfile::tempdir().unwrap();
+    let truth = synthesize(
+        dir.path(),
+        &paper_design(),
+        &SynthOptions {
+            seed: 1,
+            ruler_yaw_urad: 200.0,
+            flat_slope_urad: 100.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    let free = run(
+        &c,
+        &dir.path().join("free"),
+        &RunOptions {
+            free_trends: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let gates: Vec<String> = free.summary.verdict.failed_lines();
+    assert!(free.summary.verdict.passed, "{gates:?}");
+    assert_eq!(
+        free.summary.calibrated_file.as_deref(),
+        Some("calibrated_robot.toml")
+    );
+    // The calibrated model against the actual motion along each line, up
+    // to its offsets, yaw and slope: within 2× the frames' noise (the
+    // actual robot's residuals on the same frames; 0.96 / 0.41 / 0.11 of
+    // it here).
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
+    let pred = model_vs_actual_um(&c, &free, &free.calibrated, &actual);
+    let noise = frame_rms_um(&c, &free.series, &actual);
+    eprintln!(
+        "paper, yawed plate: model vs actual motion {pred:.4?} µm, frames' noise {noise:.4?} µm"
+    );
+    for k in 0..3 {
+        assert!(pred[k] <= 2.0 * noise[k], "{pred:?} vs {noise:?}");
+    }
+    let fixed = run(&c, &dir.path().join("fixed"), &RunOptions::default()).unwrap();
+    assert!(!fixed.summary.verdict.passed);
+    let failed: Vec<&str> = fixed
+        .summary
+        .verdict
+        .failed()
+        .map(|g| g.name.as_str())
+        .collect();
+    eprintln!("offsets only: {:?}", fixed.summary.verdict.failed_lines());
+    assert!(failed.contains(&"chi2"), "{failed:?}");
+    assert_eq!(fixed.summary.calibrated_file, None);
+    assert!(!dir.path().join("fixed/calibrated_robot.toml").exists());
 }

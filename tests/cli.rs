@@ -600,7 +600,7 @@ fn synth_campaign_run_and_observe() {
         (
             &["--free-trends"],
             &[
-                "each line's drift across the ruler and in z free",
+                "each line's ruler yaw and flat slope free",
                 "rank at the measurement noise: 9 of 24",
             ],
         ),

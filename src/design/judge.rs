@@ -52,7 +52,7 @@ pub struct ObserveReport {
     /// Which measurements the design is judged with.
     #[serde(default)]
     pub measured: Rows,
-    /// Whether each line's drift across the ruler and in z was left free.
+    /// Whether each line's ruler yaw and flat slope were left free.
     #[serde(default)]
     pub free_trends: bool,
     /// Unknowns (the 24 DH parameters).
@@ -183,8 +183,8 @@ pub struct ObserveOptions {
     pub graduation_sigma_um: f64,
     /// Which of the head's measurements count.
     pub rows: Rows,
-    /// Each line's drift across the ruler and in z free too (the ruler's
-    /// yaw on the plate, the flat's slope), as `run --free-trends`.
+    /// Each line's ruler yaw on the plate and flat slope free too, as
+    /// `run --free-trends`.
     pub free_trends: bool,
     /// The head's unknowns judged beside the robot's, as `run --free`
     /// (the frames' image parts are not known before a campaign, so the
@@ -788,7 +788,7 @@ pub fn report_text(r: &ObserveReport) -> String {
         r.rows,
         r.measured.describe(),
         if r.free_trends {
-            "; each line's drift across the ruler and in z free"
+            "; each line's ruler yaw and flat slope free"
         } else {
             ""
         },

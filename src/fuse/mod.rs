@@ -91,8 +91,9 @@ pub struct FuseSetup<'a> {
     pub head: &'a Head,
     /// Measured magnification of the lens (campaign median).
     pub magnification: f64,
-    /// Leave each line's straight-line drift across the ruler (its yaw on
-    /// the plate) and in z (the flat's slope) free, as well as its offsets.
+    /// Leave each line's ruler yaw on the plate (a turn of the camera's
+    /// readings) and flat slope (a straight-line drift in z) free, as well
+    /// as its offsets.
     pub free_trends: bool,
     /// The rule's graduations: its grade and certificate.
     pub graduations: Graduations<'a>,

@@ -124,7 +124,7 @@ pub struct RunSummary {
     /// from the camera's nominal one (a wrong ruler pitch, say).
     #[serde(default)]
     pub magnification_warning: Option<String>,
-    /// Whether each line's drift across the ruler and in z was left free.
+    /// Whether each line's ruler yaw and flat slope were left free.
     #[serde(default)]
     pub free_trends: bool,
     /// The rule's uncertified graduations identified with the robot: how
@@ -437,19 +437,24 @@ fn identification_text(s: &RunSummary) -> String {
         s.iterations,
         s.termination.describe(),
         if s.free_trends {
-            "; each line's offsets and its drift across the ruler and in z free"
+            "; each line's offsets, ruler yaw and flat slope free"
         } else {
             "; each line's offsets free"
         }
     );
     let (b, a) = (s.rms_before_um, s.rms_after_um);
+    let steps = if s.rms_after_frames_um.is_some() {
+        "relative error RMS x/y/z of the steps (each line's ruler yaw and flat slope still in them)"
+    } else {
+        "relative error RMS x/y/z"
+    };
     t.push_str(&format!(
-        "relative error RMS x/y/z: before {:.3} / {:.3} / {:.3} µm, after {:.3} / {:.3} / {:.3} µm\n",
+        "{steps}: before {:.3} / {:.3} / {:.3} µm, after {:.3} / {:.3} / {:.3} µm\n",
         b[0], b[1], b[2], a[0], a[1], a[2]
     ));
     if let Some(f) = s.rms_after_frames_um {
         t.push_str(&format!(
-            "the steps keep each line's drift (ruler yaw, flat slope); per frame with each line's offsets and drift removed, after: {:.3} / {:.3} / {:.3} µm\n",
+            "per frame with each line's offsets, yaw and slope removed, after: {:.3} / {:.3} / {:.3} µm\n",
             f[0], f[1], f[2]
         ));
     }

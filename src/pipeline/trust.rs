@@ -183,7 +183,7 @@ fn why_not(c: &Combination, id: &Identification, robot: &Robot) -> String {
         return "constant height: it shifts every pose along axis 1 by the same amount, which no relative move sees".into();
     }
     if joints.iter().all(|&j| j == 1) && kinds.contains(&ParamKind::Phi) {
-        return "a turn about axis 1: it turns every move like a ruler yawed on the plate, which each line's free drift (--free-trends) takes up".into();
+        return "a turn about axis 1: it turns every move like a ruler yawed on the plate, which each line's free ruler yaw takes up".into();
     }
     NOT_EXCITED.into()
 }

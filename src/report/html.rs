@@ -227,7 +227,7 @@ fn trust_section(t: &Trust) -> String {
 /// The summary table.
 fn summary_section(s: &RunSummary) -> String {
     let free = if s.free_trends {
-        "offsets, drift across the ruler and in z"
+        "offsets, ruler yaw and flat slope"
     } else {
         "offsets"
     };
