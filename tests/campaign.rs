@@ -44,11 +44,9 @@ fn direction_errors(
     };
     let estimate = &r.identified.iteration.estimate;
     let f = problem.factor(estimate).unwrap();
-    let opts = straightedge::pipeline::iterate_options(
-        &straightedge::identify::relative::NOISE_RULE,
-        &set,
-    );
-    let sol = straightedge::identify::solve(&f, &opts.rank_rule, &opts.scaling).unwrap();
+    let opts = straightedge::pipeline::iterate_options(&RunOptions::default().rank_rule, &set);
+    let sol =
+        straightedge::identify::solve_at(&f, &opts.rank_rule, &opts.scaling, estimate).unwrap();
     assert_eq!(sol.rank, r.summary.rank);
     let z = (0..sol.rank)
         .map(|k| {
@@ -107,10 +105,7 @@ fn noise_free_estimate(
     let left = clean.residuals_at(truth_errors).unwrap();
     let worst = left.iter().map(|(_, e)| e.abs()).fold(0.0, f64::max);
     assert!(worst < 1e-13, "noise left: {worst:e} m");
-    let opts = straightedge::pipeline::iterate_options(
-        &straightedge::identify::relative::NOISE_RULE,
-        &set,
-    );
+    let opts = straightedge::pipeline::iterate_options(&RunOptions::default().rank_rule, &set);
     let report =
         straightedge::identify::iterate(&vec![0.0; set.len()], |d| clean.factor(d), &opts).unwrap();
     assert!(report.termination.converged());
@@ -1023,7 +1018,10 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
         "{e_fixed:?}"
     );
     assert!(e_fixed[2] > e_free[2], "{e_fixed:?}");
-    assert_eq!((fixed.summary.rank, free.summary.rank), (9, 6));
+    // The ranks: the noise rule's 9 and 6, each with one weak direction
+    // the data carry a signal in (with offsets only, part of the yaw taken
+    // for robot errors).
+    assert_eq!((fixed.summary.rank, free.summary.rank), (10, 7));
     // The price: up to offsets only, the drift-free model misses the robot
     // errors that move a line's points linearly along it.
     // With the yaw and slope free the model's curvature moves the
@@ -1176,7 +1174,7 @@ fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
     );
     // The calibrated model against the actual motion along each line, up
     // to its offsets, yaw and slope: within 2× the frames' noise (the
-    // actual robot's residuals on the same frames; 0.96 / 0.41 / 0.11 of
+    // actual robot's residuals on the same frames; 1.04 / 0.34 / 0.08 of
     // it here).
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let actual = c.robot.perturbed(&set, &truth.errors).unwrap();

@@ -55,7 +55,9 @@ fn demo_runs_with_no_arguments() {
         stdout.contains("frames: 315 measured, 0 failed"),
         "{stdout}"
     );
-    assert!(stdout.contains("not determined (13):"), "{stdout}");
+    // 11 directions at the noise and one weak direction the assigned
+    // errors carry ≥ 3σ of (the evidence rule): 12 determined.
+    assert!(stdout.contains("not determined (12):"), "{stdout}");
     assert!(stdout.contains("VERDICT: PASSED — all 7 gates"), "{stdout}");
     let results = dir.path().join("straightedge-demo/results");
     let mut names: Vec<String> = std::fs::read_dir(&results)

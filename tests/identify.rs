@@ -356,3 +356,100 @@ fn per_measurement_sigmas_weight_the_rows() {
     let err = prob.factor(&[0.0; 7]).unwrap_err().to_string();
     assert!(err.contains("measurement 3"), "{err}");
 }
+
+#[test]
+fn the_evidence_rule_fits_a_weak_direction_that_carries_a_signal() {
+    // Three unknowns, rows of unit σ: column 0 strong (σ of its coefficient
+    // 0.05), columns 1 and 2 weak (σ 0.4), all three orthogonal. The data
+    // carry 10σ along column 1 and nothing along column 2, plus seeded
+    // unit noise.
+    let m = 100;
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let j = DMatrix::from_fn(m, 3, |i, c| match c {
+        0 => 2.0,
+        1 => 0.25 * if i % 2 == 0 { 1.0 } else { -1.0 },
+        _ => 0.25 * if (i / 2) % 2 == 0 { 1.0 } else { -1.0 },
+    });
+    let truth = DVector::from_vec(vec![1.0, 4.0, 0.0]);
+    let noise = DVector::from_fn(m, |_, _| {
+        // A unit normal from two uniforms (Box–Muller).
+        let (u, v): (f64, f64) = (rng.random(), rng.random());
+        (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    });
+    let b = &j * &truth + noise;
+    let f = factor_of(&j, &b);
+    let (noise_rule, evidence) = (
+        RankRule::Noise {
+            sigma: 1.0,
+            max_std: 0.1,
+        },
+        RankRule::Evidence {
+            sigma: 1.0,
+            max_std: 0.1,
+            weak_std: 1.0,
+            min_z: 3.0,
+            max_value: 10.0,
+        },
+    );
+    // The noise rule leaves the signal in the residuals.
+    let cut = solve(&f, &noise_rule, &ColumnScaling::None).unwrap();
+    assert_eq!(cut.rank, 1);
+    // The evidence rule keeps column 1 (its estimate ~10σ), not column 2
+    // (no signal), and its step is the least-squares fit on those two
+    // columns, solved here with nalgebra's SVD.
+    let kept = solve(&f, &evidence, &ColumnScaling::None).unwrap();
+    assert_eq!(kept.rank, 2);
+    let two = j.columns(0, 2).into_owned();
+    let direct = two.clone().svd(true, true).solve(&b, 1e-14).unwrap();
+    for (k, want) in direct.iter().enumerate() {
+        assert!(
+            (kept.delta[k] - want).abs() < 1e-12,
+            "{:?} vs {direct}",
+            kept.delta
+        );
+    }
+    assert!(kept.delta[2].abs() < 1e-12);
+    assert!((kept.delta[1] - 4.0).abs() < 3.0 * 0.4, "{:?}", kept.delta);
+    // Linearised again at that estimate, the step has nothing left along
+    // column 1, but the estimate does: it stays kept (no flip-flop
+    // between iterations).
+    let at = kept.delta.clone();
+    let rest = &b - &j * DVector::from_vec(at.clone());
+    let f_at = factor_of(&j, &rest);
+    let again =
+        straightedge::identify::solve_at(&f_at, &evidence, &ColumnScaling::None, &at).unwrap();
+    assert_eq!(again.rank, 2);
+    assert!(
+        again.delta.iter().all(|d| d.abs() < 1e-12),
+        "{:?}",
+        again.delta
+    );
+    assert_eq!(
+        solve(&f_at, &evidence, &ColumnScaling::None).unwrap().rank,
+        1
+    );
+    // A direction weaker than weak_std is never kept, whatever its signal.
+    let faint = DMatrix::from_fn(m, 2, |i, c| {
+        if c == 0 {
+            2.0
+        } else {
+            0.05 * if i % 2 == 0 { 1.0 } else { -1.0 }
+        }
+    });
+    let bf = &faint * DVector::from_vec(vec![1.0, 100.0]);
+    let sf = solve(&factor_of(&faint, &bf), &evidence, &ColumnScaling::None).unwrap();
+    assert_eq!(sf.rank, 1, "σ 2 > weak_std 1");
+    // A signal beyond max_value is a model error, not a weak direction's.
+    let bw = &j * DVector::from_vec(vec![1.0, 40.0, 0.0]);
+    let wild = solve(&factor_of(&j, &bw), &evidence, &ColumnScaling::None).unwrap();
+    assert_eq!(wild.rank, 1, "40 > max_value 10");
+    // Without an estimate (rank on singular values alone) it is the noise
+    // rule.
+    assert_eq!(evidence.rank(&kept_sorted(&kept.singular_values)), 1);
+}
+
+fn kept_sorted(s: &[f64]) -> Vec<f64> {
+    let mut s = s.to_vec();
+    s.sort_by(|a, b| b.total_cmp(a));
+    s
+}

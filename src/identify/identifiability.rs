@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
 use super::qr::TriangularFactor;
-use super::solve::{ColumnScaling, RankRule, solve};
+use super::solve::{ColumnScaling, RankRule, solve_at};
 
 /// Least identifiability (the share of a parameter's direction that lies
 /// among the determined directions) for a parameter to count as determined
@@ -303,6 +303,20 @@ pub fn identifiability(
     scaling: &ColumnScaling,
     sigma_row: Option<f64>,
 ) -> Result<Identifiability, IdentifyError> {
+    let at = vec![0.0; factor.unknowns()];
+    identifiability_at(factor, names, rule, scaling, sigma_row, &at)
+}
+
+/// [`identifiability`] of a system linearised at nominal + `at`
+/// (parameter units: the estimate, for [`RankRule::Evidence`]).
+pub fn identifiability_at(
+    factor: &TriangularFactor,
+    names: &[String],
+    rule: &RankRule,
+    scaling: &ColumnScaling,
+    sigma_row: Option<f64>,
+    at: &[f64],
+) -> Result<Identifiability, IdentifyError> {
     let n = factor.unknowns();
     if names.len() != n {
         return Err(IdentifyError::NameCount {
@@ -315,7 +329,7 @@ pub fn identifiability(
     {
         return Err(IdentifyError::BadSigma(s));
     }
-    let sol = solve(factor, rule, scaling)?;
+    let sol = solve_at(factor, rule, scaling, at)?;
     let r = sol.rank;
     let dof = factor.rows().saturating_sub(r).max(1);
     let (sigma, estimated) = match sigma_row {
@@ -382,7 +396,7 @@ pub fn identifiability(
         .collect();
 
     let determined_combinations = determined_combinations(v, s, r, sigma, names, &per_parameter);
-    let unit = solve(factor, rule, &ColumnScaling::UnitNorm)?;
+    let unit = solve_at(factor, rule, &ColumnScaling::UnitNorm, at)?;
     let observability =
         Observability::from_singular_values(&unit.singular_values, unit.rank, factor.rows());
     let observability_all =

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
 use super::qr::TriangularFactor;
-use super::solve::{ColumnScaling, LinearSolution, RankRule, solve};
+use super::solve::{ColumnScaling, LinearSolution, RankRule, solve_at};
 
 /// Options of the iteration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -129,7 +129,7 @@ where
     let mut last = None;
     for it in 1..=options.max_iterations {
         let factor = linearize(&rho)?;
-        let sol = solve(&factor, &options.rank_rule, &options.scaling)?;
+        let sol = solve_at(&factor, &options.rank_rule, &options.scaling, &rho)?;
         let first = *first_rhs.get_or_insert(sol.rhs_norm);
         if !sol.rhs_norm.is_finite()
             || sol.rhs_norm > options.divergence_factor * first.max(f64::MIN_POSITIVE)

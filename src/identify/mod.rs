@@ -14,13 +14,14 @@ pub mod series;
 pub mod solve;
 
 pub use identifiability::{
-    Combination, DETERMINED_ALONE, Identifiability, Observability, ParameterReport, identifiability,
+    Combination, DETERMINED_ALONE, Identifiability, Observability, ParameterReport,
+    identifiability, identifiability_at,
 };
 pub use iterate::{IterateOptions, IterateReport, Iteration, Termination, iterate};
 pub use points::{PointMeasurement, PointProblem};
 pub use qr::TriangularFactor;
 pub use relative::{HeadModel, RelativeProblem, RelativeRow, RelativeStep};
-pub use solve::{ColumnScaling, LinearSolution, RankRule, solve};
+pub use solve::{ColumnScaling, LinearSolution, RankRule, solve, solve_at};
 
 use crate::robot::RobotError;
 

@@ -225,6 +225,17 @@ pub const TYPICAL_LENGTH_M: f64 = 1e-4;
 /// measurements fix it to this fraction of a typical error (1σ).
 pub const NOISE_FRACTION: f64 = 0.1;
 
+/// Largest σ (in typical errors) of a direction [`EVIDENCE_RULE`] keeps on
+/// its signal.
+pub const WEAK_FRACTION: f64 = 1.0;
+
+/// Least signal (in σ of the direction) that keeps a weak direction.
+pub const MIN_SIGNAL_Z: f64 = 3.0;
+
+/// Largest estimate (in typical errors) along a weak direction that keeps
+/// it: 10 mrad / 1 mm, beyond any robot's errors.
+pub const MAX_WEAK_VALUE: f64 = 10.0;
+
 /// Relative cut of the structural (exact-arithmetic) rank on unit-norm
 /// columns: the paper's tolerance.
 pub const STRUCTURAL_CUT: f64 = 1e-6;
@@ -279,6 +290,20 @@ pub fn noise_rule_text() -> String {
 pub const NOISE_RULE: RankRule = RankRule::Noise {
     sigma: 1.0,
     max_std: NOISE_FRACTION,
+};
+
+/// The identification's truncation: [`NOISE_RULE`], and past its cut the
+/// directions, up to [`WEAK_FRACTION`] of a typical error, along which the
+/// estimate is at least [`MIN_SIGNAL_Z`] σ (and at most [`MAX_WEAK_VALUE`]
+/// typical errors): where the errors carry a signal
+/// the data see, it is fitted rather than left in the residuals. `observe`
+/// judges designs, which have no estimate, by [`NOISE_RULE`].
+pub const EVIDENCE_RULE: RankRule = RankRule::Evidence {
+    sigma: 1.0,
+    max_std: NOISE_FRACTION,
+    weak_std: WEAK_FRACTION,
+    min_z: MIN_SIGNAL_Z,
+    max_value: MAX_WEAK_VALUE,
 };
 
 /// Every row must name a point of the problem and a position component,

@@ -38,6 +38,32 @@ pub enum RankRule {
         /// coefficient (scaled parameter units).
         max_std: f64,
     },
+    /// [`RankRule::Noise`], and past its cut, up to `weak_std`, the
+    /// directions along which the estimate stands out of its own noise by
+    /// at least `min_z` σ. A truncated direction that the errors carry a
+    /// signal in stays in the residuals otherwise — a truncated SVD's bias,
+    /// which the lasers' z rows read when each line's yaw and slope are
+    /// free. The kept weak directions come after the others in
+    /// [`LinearSolution`] (its first `rank` directions are the kept ones).
+    /// Without an estimate (a design judged before measuring) it is
+    /// [`RankRule::Noise`].
+    Evidence {
+        /// Row noise standard deviation (units of the rows; 1 if weighted).
+        sigma: f64,
+        /// Largest standard deviation of a direction kept on its σ alone
+        /// (scaled parameter units).
+        max_std: f64,
+        /// Largest standard deviation of a direction kept on its signal.
+        weak_std: f64,
+        /// Least signal, in σ of the direction, that keeps a weak one.
+        min_z: f64,
+        /// Largest estimate along a weak direction that keeps it (scaled
+        /// parameter units): beyond it the signal is not an error a robot
+        /// has but a model error (a mirrored camera, a wrong robot file),
+        /// which the gates are there to catch, not the weak directions to
+        /// absorb.
+        max_value: f64,
+    },
     /// Keep exactly this many (clamped to the number of unknowns). For
     /// experiments: it divides by whatever is there.
     Fixed(usize),
@@ -59,6 +85,23 @@ impl RankRule {
                 ok(floor) && min_ratio.is_finite() && min_ratio >= 1.0
             }
             RankRule::Noise { sigma, max_std } => ok(sigma) && max_std.is_finite() && max_std > 0.0,
+            RankRule::Evidence {
+                sigma,
+                max_std,
+                weak_std,
+                min_z,
+                max_value,
+            } => {
+                ok(sigma)
+                    && max_std.is_finite()
+                    && max_std > 0.0
+                    && weak_std.is_finite()
+                    && weak_std >= max_std
+                    && min_z.is_finite()
+                    && min_z > 0.0
+                    && max_value.is_finite()
+                    && max_value > 0.0
+            }
             RankRule::Fixed(_) => true,
         };
         if valid {
@@ -74,6 +117,38 @@ impl RankRule {
     /// Never more than the strictly positive, finite values: no rule
     /// divides by zero.
     pub fn rank(&self, s: &[f64]) -> usize {
+        self.rank_with(s, &[])
+    }
+
+    /// Which directions are kept, for singular values `s` (descending)
+    /// and the estimate's coefficient along each in σ of that direction
+    /// (`z[j]`, for [`RankRule::Evidence`]; missing entries count as no
+    /// signal). Every rule but [`RankRule::Evidence`] keeps a prefix.
+    pub fn kept(&self, s: &[f64], z: &[f64]) -> Vec<bool> {
+        let rank = self.rank_with(s, z);
+        let mut kept: Vec<bool> = (0..s.len()).map(|j| j < rank).collect();
+        if let RankRule::Evidence {
+            sigma,
+            weak_std,
+            min_z,
+            max_value,
+            ..
+        } = *self
+        {
+            for (j, k) in kept.iter_mut().enumerate().skip(rank) {
+                let (x, std) = (s[j], sigma / s[j]);
+                *k = x.is_finite()
+                    && x > 0.0
+                    && std <= weak_std
+                    && z.get(j)
+                        .is_some_and(|z| z.abs() >= min_z && z.abs() * std <= max_value);
+            }
+        }
+        kept
+    }
+
+    /// The prefix [`Self::rank`] keeps, with `z` as in [`Self::kept`].
+    fn rank_with(&self, s: &[f64], _z: &[f64]) -> usize {
         let smax = s.first().copied().unwrap_or(0.0);
         if !(smax.is_finite() && smax > 0.0) {
             return 0;
@@ -84,6 +159,10 @@ impl RankRule {
 
     fn rank_unclamped(&self, s: &[f64], smax: f64) -> usize {
         match *self {
+            RankRule::Evidence { sigma, max_std, .. } => s
+                .iter()
+                .take_while(|&&x| x > 0.0 && sigma / x <= max_std)
+                .count(),
             RankRule::Relative(tol) => s.iter().take_while(|&&x| x > tol * smax).count(),
             RankRule::Absolute(tol) => s.iter().take_while(|&&x| x > tol).count(),
             RankRule::Noise { sigma, max_std } => s
@@ -129,9 +208,11 @@ pub enum ColumnScaling {
 pub struct LinearSolution {
     /// The step Δρ in parameter units.
     pub delta: Vec<f64>,
-    /// Singular values of the (weighted, scaled) Jacobian, descending.
+    /// Singular values of the (weighted, scaled) Jacobian: the `rank` kept
+    /// first, then the others, each group descending (one descending run
+    /// unless [`RankRule::Evidence`] kept a weak direction).
     pub singular_values: Vec<f64>,
-    /// Directions kept.
+    /// Directions kept: the first `rank`.
     pub rank: usize,
     /// Right singular vectors as columns, in the scaled unknowns, ordered as
     /// `singular_values`.
@@ -148,15 +229,34 @@ pub struct LinearSolution {
     pub rows: usize,
 }
 
-/// Solves `J·Δρ ≈ Δx` given the folded factor of `[J | Δx]`.
+/// Solves `J·Δρ ≈ Δx` given the folded factor of `[J | Δx]`, linearised
+/// at the nominal parameters.
 pub fn solve(
     factor: &TriangularFactor,
     rule: &RankRule,
     scaling: &ColumnScaling,
 ) -> Result<LinearSolution, IdentifyError> {
+    solve_at(factor, rule, scaling, &vec![0.0; factor.unknowns()])
+}
+
+/// [`solve`] for a factor linearised at nominal + `at` (parameter units):
+/// [`RankRule::Evidence`] weighs each direction's signal in the estimate
+/// after the step, `at + Δρ`.
+pub fn solve_at(
+    factor: &TriangularFactor,
+    rule: &RankRule,
+    scaling: &ColumnScaling,
+    at: &[f64],
+) -> Result<LinearSolution, IdentifyError> {
     let n = factor.unknowns();
     if n == 0 {
         return Err(IdentifyError::NoUnknowns);
+    }
+    if at.len() != n {
+        return Err(IdentifyError::UnknownCount {
+            expected: n,
+            got: at.len(),
+        });
     }
     rule.validate()?;
     let mut r = factor.r_matrix();
@@ -211,7 +311,7 @@ pub fn solve(
     let s: Vec<f64> = order.iter().map(|&k| svd.singular_values[k]).collect();
     let v = DMatrix::from_fn(n, n, |i, j| vt[(order[j], i)]);
     let coefficients: Vec<f64> = order.iter().map(|&k| u.column(k).dot(&c)).collect();
-    let rank = rule.rank(&s);
+    let (s, v, coefficients, rank) = keep(rule, (s, v, coefficients), at, &scale);
     let mut scaled = DVector::zeros(n);
     for j in 0..rank {
         scaled += v.column(j) * (coefficients[j] / s[j]);
@@ -229,6 +329,41 @@ pub fn solve(
         rhs_norm: factor.rhs_norm(),
         rows: factor.rows(),
     })
+}
+
+/// The directions `rule` keeps, first (each group in descending order):
+/// singular values, right vectors and coefficients reordered, with the
+/// number kept.
+fn keep(
+    rule: &RankRule,
+    (s, v, coefficients): (Vec<f64>, DMatrix<f64>, Vec<f64>),
+    at: &[f64],
+    scale: &[f64],
+) -> (Vec<f64>, DMatrix<f64>, Vec<f64>, usize) {
+    let n = s.len();
+    // The estimate after a full step along each direction, in its σ:
+    // (s_j·v_jᵀ·at_scaled + u_jᵀ·b) / σ_row.
+    let z: Vec<f64> = match *rule {
+        RankRule::Evidence { sigma, .. } if sigma > 0.0 => (0..n)
+            .map(|j| {
+                let along: f64 = (0..n).map(|i| v[(i, j)] * at[i] / scale[i]).sum();
+                (s[j] * along + coefficients[j]) / sigma
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    let kept = rule.kept(&s, &z);
+    let order: Vec<usize> = (0..n)
+        .filter(|&j| kept[j])
+        .chain((0..n).filter(|&j| !kept[j]))
+        .collect();
+    let rank = kept.iter().filter(|k| **k).count();
+    (
+        order.iter().map(|&j| s[j]).collect(),
+        DMatrix::from_fn(n, n, |i, j| v[(i, order[j])]),
+        order.iter().map(|&j| coefficients[j]).collect(),
+        rank,
+    )
 }
 
 #[cfg(test)]

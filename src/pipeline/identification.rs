@@ -14,7 +14,7 @@ use crate::identify::marks::MarkEstimate;
 use crate::identify::relative::{ChiSquare, HeadModel, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
-    RelativeProblem, RelativeStep, identifiability, iterate,
+    RelativeProblem, RelativeStep, identifiability_at, iterate,
 };
 use crate::robot::{ParamSet, Robot};
 use crate::stats::rms3;
@@ -201,12 +201,13 @@ pub(super) fn identify(
     let factor = problem.factor(&report.estimate)?;
     let mut names = set.names();
     names.extend(options.head.iter().map(|p| p.name().to_string()));
-    let ident = identifiability(
+    let ident = identifiability_at(
         &factor,
         &names,
         &options.rank_rule,
         &iopts.scaling,
         Some(1.0),
+        &report.estimate,
     )?;
     let calibrated = problem.robot_at(&report.estimate)?;
     let parameters = identified_parameters(

@@ -51,7 +51,7 @@ pub use summary::{
 
 use crate::campaign::Campaign;
 use crate::fuse::StepRecord;
-use crate::identify::relative::{NOISE_RULE, Series};
+use crate::identify::relative::{EVIDENCE_RULE, Series};
 use crate::identify::{IdentifyError, RankRule};
 use crate::io::folder::{FolderError, OutputFolder};
 use crate::io::{WriteError, create_dir_all, write_atomic};
@@ -168,7 +168,7 @@ impl Default for RunOptions {
         RunOptions {
             overlays: false,
             progress: false,
-            rank_rule: NOISE_RULE,
+            rank_rule: EVIDENCE_RULE,
             free_trends: false,
             gates: gates::GateOptions::default(),
             force: false,

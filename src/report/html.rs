@@ -313,24 +313,54 @@ fn configurations_section(s: &RunSummary) -> String {
     h
 }
 
+/// `s` in descending order (the kept directions come first in the
+/// identification, weak ones kept on their signal among them).
+fn sorted(s: &[f64]) -> Vec<f64> {
+    let mut s = s.to_vec();
+    s.sort_by(|a, b| b.total_cmp(a));
+    s
+}
+
 /// The singular values with the cut.
 fn spectrum_section(dir: &Path, id: &Identifiability) -> Result<String, ReportError> {
-    let cut = match &id.rank_rule {
-        RankRule::Noise { sigma, max_std } => Some((
-            sigma / max_std,
-            format!("cut: fixed to {max_std} typical error"),
-        )),
-        _ => None,
+    let (cut, weak) = match &id.rank_rule {
+        RankRule::Noise { sigma, max_std } => (
+            Some((
+                sigma / max_std,
+                format!("cut: fixed to {max_std} typical error"),
+            )),
+            String::new(),
+        ),
+        RankRule::Evidence {
+            sigma,
+            max_std,
+            weak_std,
+            min_z,
+            ..
+        } => (
+            Some((
+                sigma / max_std,
+                format!("cut: fixed to {max_std} typical error"),
+            )),
+            format!(
+                " Below it, down to {weak_std} typical error, a direction is kept too where the estimate along it stands {min_z}σ out of its noise ({} of {} kept so).",
+                id.rank
+                    .saturating_sub(id.rank_rule.rank(&sorted(&id.singular_values))),
+                id.rank
+            ),
+        ),
+        _ => (None, String::new()),
     };
     let mut h = format!(
-        "<h2>Singular values</h2><p>Columns scaled by typical errors ({}), rows by their σ; directions above the cut are determined.</p>",
-        typical_errors_text()
+        "<h2>Singular values</h2><p>Columns scaled by typical errors ({}), rows by their σ; directions above the cut are determined.{}</p>",
+        typical_errors_text(),
+        esc(&weak)
     );
     h.push_str(&figure_html(
         dir,
         "spectrum",
         &FigureSpec::Spectrum {
-            singular_values: id.singular_values.clone(),
+            singular_values: sorted(&id.singular_values),
             cut,
         },
     )?);
