@@ -32,6 +32,17 @@ fn direction_errors(
     r: &straightedge::pipeline::RunResult,
     truth_errors: &[f64],
 ) -> (usize, Vec<f64>) {
+    let (rank, z, _) = direction_errors_with_cut(c, r, truth_errors);
+    (rank, z)
+}
+
+/// [`direction_errors`], and how many of the directions (the first) are
+/// within the noise cut.
+fn direction_errors_with_cut(
+    c: &campaign::Campaign,
+    r: &straightedge::pipeline::RunResult,
+    truth_errors: &[f64],
+) -> (usize, Vec<f64>, usize) {
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let problem = straightedge::identify::relative::SeriesProblem {
         model: straightedge::identify::relative::HeadModel {
@@ -48,7 +59,7 @@ fn direction_errors(
     let sol =
         straightedge::identify::solve_at(&f, &opts.rank_rule, &opts.scaling, estimate).unwrap();
     assert_eq!(sol.rank, r.summary.rank);
-    let z = (0..sol.rank)
+    let z: Vec<f64> = (0..sol.rank)
         .map(|k| {
             let v = sol.v.column(k);
             let coef =
@@ -56,7 +67,13 @@ fn direction_errors(
             (coef(estimate) - coef(truth_errors)) * sol.singular_values[k]
         })
         .collect();
-    (sol.rank, z)
+    // The kept directions come first, those within the noise cut (σ ≤ 0.1
+    // typical error, rows weighted) before the weak ones.
+    let strong = sol.singular_values[..sol.rank]
+        .iter()
+        .take_while(|s| 1.0 / **s <= straightedge::identify::relative::NOISE_FRACTION)
+        .count();
+    (sol.rank, z, strong)
 }
 
 /// The identification of `r`'s own series with the noise taken out: each
@@ -147,15 +164,26 @@ fn subtract_by_group(
 }
 
 /// [`direction_errors`] against the noise-free estimate of the same series
-/// ([`noise_free_estimate`]), each within 3σ; returns the rank and the sum
-/// of squares (a χ² of rank degrees of freedom): the σ's are honest.
+/// ([`noise_free_estimate`]) on the directions the data fix to 0.1 of a
+/// typical error, each within 3σ; returns their number and the sum of
+/// squares (a χ² of as many degrees of freedom): the σ's are honest. The
+/// weak directions the evidence rule keeps on their signal are chosen by
+/// the data themselves (|z| ≥ 3, the noisy estimate's here, the truth's in
+/// the reference), so no 3σ test applies to them.
 fn identified_against_noise_free(
     c: &campaign::Campaign,
     r: &straightedge::pipeline::RunResult,
     truth_errors: &[f64],
 ) -> (usize, f64) {
     let reference = noise_free_estimate(c, r, truth_errors);
-    identified_against_truth(c, r, &reference)
+    let (_, z, strong) = direction_errors_with_cut(c, r, &reference);
+    for (k, zk) in z[..strong].iter().enumerate() {
+        assert!(
+            zk.abs() <= 3.0,
+            "direction {k}: identified − noise-free = {zk:.2}σ"
+        );
+    }
+    (strong, z[..strong].iter().map(|z| z * z).sum())
 }
 
 /// RMS per component (µm) of `robot`'s residuals on the frames of
@@ -277,6 +305,9 @@ fn synthetic_campaign_end_to_end() {
         r.summary.rms_after_um
     );
     assert!(r.identified.iteration.termination.converged());
+    // The rank reported (decided again at the estimate) is the one the
+    // last step was fitted with.
+    assert_eq!(r.identified.iteration.last.rank, r.summary.rank);
     let (rank, chi2) = identified_against_truth(&c, &r, &truth.errors);
     // What `observe` predicts for the short design from its poses alone.
     let predicted = from_design(&short_design(), &Default::default()).unwrap();

@@ -360,7 +360,8 @@ fn per_measurement_sigmas_weight_the_rows() {
 #[test]
 fn the_evidence_rule_fits_a_weak_direction_that_carries_a_signal() {
     // Three unknowns, rows of unit σ: column 0 strong (σ of its coefficient
-    // 0.05), columns 1 and 2 weak (σ 0.4), all three orthogonal. The data
+    // 0.05), columns 1 and 2 weak (σ 0.4 and 0.5: distinct, so the SVD's
+    // basis is not left to round-off), all three orthogonal. The data
     // carry 10σ along column 1 and nothing along column 2, plus seeded
     // unit noise.
     let m = 100;
@@ -368,7 +369,7 @@ fn the_evidence_rule_fits_a_weak_direction_that_carries_a_signal() {
     let j = DMatrix::from_fn(m, 3, |i, c| match c {
         0 => 2.0,
         1 => 0.25 * if i % 2 == 0 { 1.0 } else { -1.0 },
-        _ => 0.25 * if (i / 2) % 2 == 0 { 1.0 } else { -1.0 },
+        _ => 0.2 * if (i / 2) % 2 == 0 { 1.0 } else { -1.0 },
     });
     let truth = DVector::from_vec(vec![1.0, 4.0, 0.0]);
     let noise = DVector::from_fn(m, |_, _| {
@@ -428,7 +429,30 @@ fn the_evidence_rule_fits_a_weak_direction_that_carries_a_signal() {
         solve(&f_at, &evidence, &ColumnScaling::None).unwrap().rank,
         1
     );
-    // A direction weaker than weak_std is never kept, whatever its signal.
+    // The same with the columns scaled as `run` scales them (parameter =
+    // scale × unknown): the estimate's signal is judged in the scaled
+    // unknowns, at / scale, with the rule's σ bounds in those units.
+    let scaled_rule = RankRule::Evidence {
+        sigma: 1.0,
+        max_std: 0.1 / 1e-4,
+        weak_std: 1.0 / 1e-4,
+        min_z: 3.0,
+        max_value: 10.0 / 1e-4,
+    };
+    let given = ColumnScaling::Given(vec![1e-3, 1e-4, 1e-4]);
+    let solve_scaled = |at: &[f64]| {
+        straightedge::identify::solve_at(&f_at, &scaled_rule, &given, at)
+            .unwrap()
+            .rank
+    };
+    assert_eq!(solve_scaled(&at), 2, "at / scale along column 1: 10σ");
+    assert_eq!(
+        solve_scaled(&[at[0], 0.0, 0.0]),
+        1,
+        "nothing along column 1 in the estimate or the step"
+    );
+    // A direction weaker than weak_std is never kept: 8 along it is 4σ and
+    // within max_value, so only weak_std refuses it.
     let faint = DMatrix::from_fn(m, 2, |i, c| {
         if c == 0 {
             2.0
@@ -436,20 +460,11 @@ fn the_evidence_rule_fits_a_weak_direction_that_carries_a_signal() {
             0.05 * if i % 2 == 0 { 1.0 } else { -1.0 }
         }
     });
-    let bf = &faint * DVector::from_vec(vec![1.0, 100.0]);
+    let bf = &faint * DVector::from_vec(vec![1.0, 8.0]);
     let sf = solve(&factor_of(&faint, &bf), &evidence, &ColumnScaling::None).unwrap();
     assert_eq!(sf.rank, 1, "σ 2 > weak_std 1");
     // A signal beyond max_value is a model error, not a weak direction's.
     let bw = &j * DVector::from_vec(vec![1.0, 40.0, 0.0]);
     let wild = solve(&factor_of(&j, &bw), &evidence, &ColumnScaling::None).unwrap();
     assert_eq!(wild.rank, 1, "40 > max_value 10");
-    // Without an estimate (rank on singular values alone) it is the noise
-    // rule.
-    assert_eq!(evidence.rank(&kept_sorted(&kept.singular_values)), 1);
-}
-
-fn kept_sorted(s: &[f64]) -> Vec<f64> {
-    let mut s = s.to_vec();
-    s.sort_by(|a, b| b.total_cmp(a));
-    s
 }

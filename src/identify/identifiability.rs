@@ -111,7 +111,9 @@ impl Observability {
 pub struct Identifiability {
     /// Parameter names, in column order.
     pub parameters: Vec<String>,
-    /// Singular values (solve's scaling), descending.
+    /// Singular values (solve's scaling): the `rank` kept first, then the
+    /// others, each group descending (one descending run unless
+    /// [`RankRule::Evidence`] kept a weak direction).
     pub singular_values: Vec<f64>,
     /// Numerical rank under the rule.
     pub rank: usize,
@@ -396,7 +398,10 @@ pub fn identifiability_at(
         .collect();
 
     let determined_combinations = determined_combinations(v, s, r, sigma, names, &per_parameter);
-    let unit = solve_at(factor, rule, &ColumnScaling::UnitNorm, at)?;
+    // Unit-norm columns give an estimate's signal no meaning in the
+    // Evidence rule's units: the indices take the rule's cut alone, over
+    // the unit-norm spectrum in descending order.
+    let unit = solve_at(factor, &rule.on_values(), &ColumnScaling::UnitNorm, at)?;
     let observability =
         Observability::from_singular_values(&unit.singular_values, unit.rank, factor.rows());
     let observability_all =

@@ -84,7 +84,7 @@ pub struct Iteration {
     pub step_norm: f64,
     /// Directions kept.
     pub rank: usize,
-    /// Singular values, descending.
+    /// Singular values, the kept first (as [`LinearSolution`]'s).
     pub singular_values: Vec<f64>,
     /// The estimate after the step (before it, when the step was refused
     /// as diverging).

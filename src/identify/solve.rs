@@ -45,8 +45,10 @@ pub enum RankRule {
     /// which the lasers' z rows read when each line's yaw and slope are
     /// free. The kept weak directions come after the others in
     /// [`LinearSolution`] (its first `rank` directions are the kept ones).
-    /// Without an estimate (a design judged before measuring) it is
-    /// [`RankRule::Noise`].
+    /// On singular values alone ([`RankRule::rank`]: a design judged before
+    /// measuring) it is [`RankRule::Noise`]. Weak directions whose
+    /// singular values (nearly) coincide are each judged on the basis the
+    /// SVD happens to give them.
     Evidence {
         /// Row noise standard deviation (units of the rows; 1 if weighted).
         sigma: f64,
@@ -108,16 +110,28 @@ impl RankRule {
             Ok(())
         } else {
             Err(IdentifyError::BadRankRule(format!(
-                "{self:?} has a negative or non-finite parameter"
+                "{self:?} has a negative or non-finite parameter (or weak_std below max_std)"
             )))
         }
     }
 
-    /// The number of directions kept for singular values `s` (descending).
-    /// Never more than the strictly positive, finite values: no rule
-    /// divides by zero.
+    /// The number of directions kept for singular values `s` (descending),
+    /// on the values alone (for [`RankRule::Evidence`] its noise cut, with
+    /// no weak direction). Never more than the strictly positive, finite
+    /// values: no rule divides by zero.
     pub fn rank(&self, s: &[f64]) -> usize {
         self.rank_with(s, &[])
+    }
+
+    /// The rule on singular values alone: [`RankRule::Evidence`] as its
+    /// [`RankRule::Noise`] cut, every other rule itself (for indices whose
+    /// scaling gives the estimate's signal no meaning, as unit-norm
+    /// columns).
+    pub fn on_values(&self) -> RankRule {
+        match *self {
+            RankRule::Evidence { sigma, max_std, .. } => RankRule::Noise { sigma, max_std },
+            ref other => other.clone(),
+        }
     }
 
     /// Which directions are kept, for singular values `s` (descending)

@@ -336,14 +336,14 @@ fn spectrum_section(dir: &Path, id: &Identifiability) -> Result<String, ReportEr
             max_std,
             weak_std,
             min_z,
-            ..
+            max_value,
         } => (
             Some((
                 sigma / max_std,
                 format!("cut: fixed to {max_std} typical error"),
             )),
             format!(
-                " Below it, down to {weak_std} typical error, a direction is kept too where the estimate along it stands {min_z}σ out of its noise ({} of {} kept so).",
+                " Below it, down to {weak_std} typical error, a direction is kept too where the estimate along it stands {min_z}σ out of its noise and is at most {max_value} typical errors ({} of {} kept so).",
                 id.rank
                     .saturating_sub(id.rank_rule.rank(&sorted(&id.singular_values))),
                 id.rank
