@@ -314,6 +314,11 @@ pub struct ValidateArgs {
     /// identification.
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub lines: Vec<String>,
+    /// Leave each line's ruler yaw and flat slope free, as `run
+    /// --free-trends`: the errors-after gate then judges the frames with
+    /// each line's offsets, yaw and slope removed.
+    #[arg(long)]
+    pub free_trends: bool,
     /// Also write the validation as JSON here.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,

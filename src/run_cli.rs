@@ -105,6 +105,7 @@ pub(crate) fn validate(a: &ValidateArgs) -> anyhow::Result<ExitCode> {
     }
     let options = pipeline::RunOptions {
         progress: progress(),
+        free_trends: a.free_trends,
         gates: GateOptions {
             min_rank: None,
             min_kept_fraction: a.min_kept / 100.0,

@@ -204,17 +204,19 @@ fn frame_rms_um(
         },
         series,
     };
-    let res = problem.residuals(robot).unwrap();
-    let mut out = [0.0; 3];
-    for (k, o) in out.iter_mut().enumerate() {
+    component_rms_um(&problem.residuals(robot).unwrap())
+}
+
+/// RMS per component (µm) of residuals (m) tagged with their component.
+fn component_rms_um(res: &[(straightedge::robot::Component, f64)]) -> [f64; 3] {
+    std::array::from_fn(|k| {
         let v: Vec<f64> = res
             .iter()
-            .filter(|(comp, _)| comp.index() == k)
+            .filter(|(c, _)| c.index() == k)
             .map(|(_, e)| e * 1e6)
             .collect();
-        *o = rms(&v);
-    }
-    out
+        rms(&v)
+    })
 }
 
 /// [`direction_errors`], each within 3σ; returns the rank and the sum of
@@ -981,17 +983,7 @@ fn model_vs_actual_um(
         },
         series: &series,
     };
-    let res = problem.residuals(model).unwrap();
-    let mut out = [0.0; 3];
-    for (c, o) in out.iter_mut().enumerate() {
-        let v: Vec<f64> = res
-            .iter()
-            .filter(|(k, _)| k.index() == c)
-            .map(|(_, x)| x * 1e6)
-            .collect();
-        *o = rms(&v);
-    }
-    out
+    component_rms_um(&problem.residuals(model).unwrap())
 }
 
 #[test]

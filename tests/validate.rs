@@ -41,6 +41,18 @@ fn steps(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
         .collect()
 }
 
+/// c/train.toml: c/manifest.toml without the line `name`.
+fn hold_out(d: &Path, name: &str) {
+    let manifest = std::fs::read_to_string(d.join("c/manifest.toml")).unwrap();
+    let mut parts = manifest.split("[[line]]");
+    let mut train = parts.next().unwrap().to_string();
+    for p in parts.filter(|p| !p.contains(&format!("name = \"{name}\""))) {
+        train.push_str("[[line]]");
+        train.push_str(p);
+    }
+    std::fs::write(d.join("c/train.toml"), train).unwrap();
+}
+
 #[test]
 fn a_line_held_out_is_predicted_at_the_noise() {
     let dir = tempfile::tempdir().unwrap();
@@ -53,14 +65,7 @@ fn a_line_held_out_is_predicted_at_the_noise() {
         .output()
         .unwrap());
     // Identify from every line but x2.
-    let manifest = std::fs::read_to_string(d.join("c/manifest.toml")).unwrap();
-    let mut parts = manifest.split("[[line]]");
-    let mut train = parts.next().unwrap().to_string();
-    for p in parts.filter(|p| !p.contains("name = \"x2\"")) {
-        train.push_str("[[line]]");
-        train.push_str(p);
-    }
-    std::fs::write(d.join("c/train.toml"), train).unwrap();
+    hold_out(d, "x2");
     ok(&straightedge()
         .current_dir(d)
         .args(["-q", "run", "c/train.toml", "--out", "r"])
@@ -122,6 +127,107 @@ fn a_line_held_out_is_predicted_at_the_noise() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no line `x9`"));
+}
+
+#[test]
+fn a_line_held_out_of_a_yawed_plate_is_judged_on_its_frames() {
+    // Rulers 100 µrad off their axis, flats sloping 100 µrad: a held-out
+    // line's steps carry its own yaw (1 µm across per 10 mm), which no
+    // robot model predicts. With the yaw and slope free the gate judges
+    // the frames, each line's offsets, yaw and slope removed.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&straightedge()
+        .current_dir(d)
+        .args(["-q", "synth", "campaign", "--out", "c", "--seed", "2"])
+        .args(["--design", "short", "--ruler-yaw-urad", "100"])
+        .args(["--flat-slope-urad", "100"])
+        .output()
+        .unwrap());
+    hold_out(d, "x2");
+    ok(&straightedge()
+        .current_dir(d)
+        .args(["-q", "run", "c/train.toml", "--out", "r", "--free-trends"])
+        .output()
+        .unwrap());
+    let validate = |extra: &[&str], out: &str| {
+        straightedge()
+            .current_dir(d)
+            .args([
+                "-q",
+                "validate",
+                "r/calibrated_robot.toml",
+                "c/manifest.toml",
+            ])
+            .args([
+                "--lines",
+                "x2",
+                "--out",
+                out,
+                "--json",
+                &format!("{out}.json"),
+            ])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    ok(&validate(&["--free-trends"], "v"));
+    let v = json(&d.join("v.json"));
+    assert_eq!(v["verdict"]["passed"], true, "{}", v["verdict"]);
+    let fr = &v["frames"];
+    // The frames' noise across and along x2 from frames.csv's own σ (px,
+    // at each frame's µm per px): the two camera rows, in either order.
+    let frames = steps(&d.join("v/frames.csv"));
+    let px_rms = |col: &str| {
+        let ms = frames
+            .iter()
+            .map(|r| {
+                let um_per_px =
+                    r["x_um"].parse::<f64>().unwrap() / r["u_px"].parse::<f64>().unwrap();
+                (r[col].parse::<f64>().unwrap() * um_per_px).powi(2)
+            })
+            .sum::<f64>()
+            / frames.len() as f64;
+        ms.sqrt()
+    };
+    let (su, sv) = (px_rms("sigma_u_px"), px_rms("sigma_v_px"));
+    let (nx, ny) = (f(&fr["noise_um"][0]), f(&fr["noise_um"][1]));
+    let close = |a: f64, b: f64| (a - b).abs() <= 0.1 * b;
+    assert!(
+        (close(nx, su) && close(ny, sv)) || (close(nx, sv) && close(ny, su)),
+        "noise {nx} / {ny} µm against frames.csv {su} / {sv} µm"
+    );
+    // The calibrated model within twice the frames' noise on every axis;
+    // the nominal one far off along the line.
+    for k in 0..3 {
+        let (cal, noise) = (f(&fr["calibrated_um"][k]), f(&fr["noise_um"][k]));
+        assert!(cal <= 2.0 * noise, "axis {k}: {cal} µm against {noise} µm");
+    }
+    assert!(
+        f(&fr["nominal_um"][0]) > 100.0 * f(&fr["noise_um"][0]),
+        "{fr}"
+    );
+    // The steps keep x2's yaw: across, 100 µrad of each step's length,
+    // hundreds of times the frames' noise.
+    let rows = steps(&d.join("v/steps.csv"));
+    let along: Vec<f64> = rows
+        .iter()
+        .map(|r| r["measured_x_um"].parse::<f64>().unwrap())
+        .collect();
+    let yaw_um =
+        100e-6 * along.iter().map(|x| x * x).sum::<f64>().sqrt() / (along.len() as f64).sqrt();
+    let across = f(&v["rms_calibrated_um"][1]);
+    assert!(
+        across >= 0.5 * yaw_um && across > 100.0 * ny,
+        "{across} µm, yaw {yaw_um} µm"
+    );
+    // With offsets only the same line fails: the yaw and slope are taken
+    // for robot errors the calibration does not have.
+    let out = validate(&[], "v2");
+    assert_eq!(out.status.code(), Some(1));
+    let v2 = json(&d.join("v2.json"));
+    assert_eq!(v2["verdict"]["passed"], false);
+    assert!(v2.get("frames").is_none());
 }
 
 #[test]

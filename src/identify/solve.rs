@@ -120,7 +120,12 @@ impl RankRule {
     /// no weak direction). Never more than the strictly positive, finite
     /// values: no rule divides by zero.
     pub fn rank(&self, s: &[f64]) -> usize {
-        self.rank_with(s, &[])
+        let smax = s.first().copied().unwrap_or(0.0);
+        if !(smax.is_finite() && smax > 0.0) {
+            return 0;
+        }
+        let positive = s.iter().take_while(|&&x| x.is_finite() && x > 0.0).count();
+        self.rank_unclamped(s, smax).min(positive)
     }
 
     /// The rule on singular values alone: [`RankRule::Evidence`] as its
@@ -139,7 +144,7 @@ impl RankRule {
     /// (`z[j]`, for [`RankRule::Evidence`]; missing entries count as no
     /// signal). Every rule but [`RankRule::Evidence`] keeps a prefix.
     pub fn kept(&self, s: &[f64], z: &[f64]) -> Vec<bool> {
-        let rank = self.rank_with(s, z);
+        let rank = self.rank(s);
         let mut kept: Vec<bool> = (0..s.len()).map(|j| j < rank).collect();
         if let RankRule::Evidence {
             sigma,
@@ -161,25 +166,11 @@ impl RankRule {
         kept
     }
 
-    /// The prefix [`Self::rank`] keeps, with `z` as in [`Self::kept`].
-    fn rank_with(&self, s: &[f64], _z: &[f64]) -> usize {
-        let smax = s.first().copied().unwrap_or(0.0);
-        if !(smax.is_finite() && smax > 0.0) {
-            return 0;
-        }
-        let positive = s.iter().take_while(|&&x| x.is_finite() && x > 0.0).count();
-        self.rank_unclamped(s, smax).min(positive)
-    }
-
     fn rank_unclamped(&self, s: &[f64], smax: f64) -> usize {
         match *self {
-            RankRule::Evidence { sigma, max_std, .. } => s
-                .iter()
-                .take_while(|&&x| x > 0.0 && sigma / x <= max_std)
-                .count(),
             RankRule::Relative(tol) => s.iter().take_while(|&&x| x > tol * smax).count(),
             RankRule::Absolute(tol) => s.iter().take_while(|&&x| x > tol).count(),
-            RankRule::Noise { sigma, max_std } => s
+            RankRule::Noise { sigma, max_std } | RankRule::Evidence { sigma, max_std, .. } => s
                 .iter()
                 .take_while(|&&x| x > 0.0 && sigma / x <= max_std)
                 .count(),

@@ -11,12 +11,12 @@ use crate::campaign::Campaign;
 use crate::fuse::StepRecord;
 use crate::identify::head::HeadParam;
 use crate::identify::marks::MarkEstimate;
-use crate::identify::relative::{ChiSquare, HeadModel, SeriesProblem, typical_errors};
+use crate::identify::relative::{ChiSquare, HeadModel, Series, SeriesProblem, typical_errors};
 use crate::identify::{
     ColumnScaling, Identifiability, IdentifyError, IterateOptions, IterateReport, RankRule,
     RelativeProblem, RelativeStep, identifiability_at, iterate,
 };
-use crate::robot::{ParamSet, Robot};
+use crate::robot::{Component, ParamSet, Robot};
 use crate::stats::rms3;
 
 /// One identified parameter.
@@ -346,24 +346,15 @@ pub(super) struct Evaluation {
 /// The noise's mean square per axis (µm²) and its rows, of what the
 /// before/after comparison uses: the steps, or the frames with drift free.
 fn noise_ms(fused: &Fused, used: &[&StepRecord], free_trends: bool) -> ([f64; 3], [usize; 3]) {
-    let mut noise = ([0.0; 3], [0usize; 3]);
     if free_trends {
-        for r in fused
-            .series
-            .iter()
-            .flat_map(|s| &s.frames)
-            .flat_map(|f| &f.rows)
-        {
-            noise.0[r.component.index()] += (r.sigma_m * 1e6).powi(2);
-            noise.1[r.component.index()] += 1;
-        }
-    } else {
-        for s in used {
-            for (k, sig) in s.sigma_um.iter().enumerate() {
-                if let (Some(sig), Some(_)) = (sig, s.error_um[k]) {
-                    noise.0[k] += sig * sig;
-                    noise.1[k] += 1;
-                }
+        return frames_noise_ms(&fused.series);
+    }
+    let mut noise = ([0.0; 3], [0usize; 3]);
+    for s in used {
+        for (k, sig) in s.sigma_um.iter().enumerate() {
+            if let (Some(sig), Some(_)) = (sig, s.error_um[k]) {
+                noise.0[k] += sig * sig;
+                noise.1[k] += 1;
             }
         }
     }
@@ -371,6 +362,28 @@ fn noise_ms(fused: &Fused, used: &[&StepRecord], free_trends: bool) -> ([f64; 3]
         noise.0[k] /= noise.1[k].max(1) as f64;
     }
     noise
+}
+
+/// The frames' rows' mean square σ per axis (µm²) and their count.
+pub(super) fn frames_noise_ms(series: &[Series]) -> ([f64; 3], [usize; 3]) {
+    let mut noise = ([0.0; 3], [0usize; 3]);
+    for r in series.iter().flat_map(|s| &s.frames).flat_map(|f| &f.rows) {
+        noise.0[r.component.index()] += (r.sigma_m * 1e6).powi(2);
+        noise.1[r.component.index()] += 1;
+    }
+    for k in 0..3 {
+        noise.0[k] /= noise.1[k].max(1) as f64;
+    }
+    noise
+}
+
+/// RMS per axis (µm) of residuals (m) tagged with their component.
+pub(super) fn component_rms_um(residuals: Vec<(Component, f64)>) -> [f64; 3] {
+    rms3(residuals.into_iter().map(|(c, x)| {
+        let mut v = [None; 3];
+        v[c.index()] = Some(x * 1e6);
+        v
+    }))
 }
 
 /// The residuals of every used step before and after calibration, per
@@ -413,13 +426,7 @@ pub(super) fn evaluate(
     };
     let chi_square = problem.chi_square_at(id.estimate())?;
     let frames_rms = |delta: &[f64]| -> Result<[f64; 3], IdentifyError> {
-        Ok(rms3(problem.residuals_at(delta)?.into_iter().map(
-            |(c, x)| {
-                let mut v = [None; 3];
-                v[c.index()] = Some(x * 1e6);
-                v
-            },
-        )))
+        Ok(component_rms_um(problem.residuals_at(delta)?))
     };
     let noise = noise_ms(fused, &used, free_trends);
     let (rms_before_frames_um, rms_after_frames_um) = if free_trends {

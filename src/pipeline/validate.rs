@@ -75,6 +75,22 @@ pub struct ModelPair {
     pub calibrated: f64,
 }
 
+/// With each line's ruler yaw and flat slope free (the run's default): how
+/// well each model fits the frames, each line's offsets, yaw and slope
+/// removed. The steps' errors keep the held-out line's own yaw and slope,
+/// which no robot model carries, so the gate judges these.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameFit {
+    /// Rows per axis x, y, z.
+    pub rows: [usize; 3],
+    /// RMS of the nominal model's residuals x, y, z (µm).
+    pub nominal_um: [f64; 3],
+    /// RMS of the calibrated model's residuals x, y, z (µm).
+    pub calibrated_um: [f64; 3],
+    /// RMS of the rows' σ x, y, z (µm): the measurement noise.
+    pub noise_um: [f64; 3],
+}
+
 /// One step's errors, measured − predicted, x, y, z, |D| (µm).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ValidatedStep {
@@ -109,6 +125,10 @@ pub struct Validation {
     pub rms_calibrated_um: [f64; 3],
     /// RMS of the steps' own σ x, y, z (µm): the measurement noise.
     pub noise_um: [f64; 3],
+    /// The frames' fit, with each line's yaw and slope free (`None` with
+    /// them fixed: the steps' figures are then the fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames: Option<FrameFit>,
     /// Per step.
     pub per_step: Vec<ValidatedStep>,
     /// The gates.
@@ -312,46 +332,86 @@ fn predict(
         rms_calibrated_um: rms(|s| s.calibrated_um),
         noise_um,
         lines,
+        frames: None,
         per_step,
         verdict: Verdict::default(),
     };
-    v.verdict = validation_gates(c, calibrated, fused, &set, &v, options)?;
-    Ok(v)
-}
-
-/// The run's gates that apply to a prediction: the controller log, steps
-/// kept, camera rows, the frames' χ² for the calibrated model (no unknowns
-/// solved but each line's offsets), and the errors not worse than nominal.
-fn validation_gates(
-    c: &Campaign,
-    calibrated: &Robot,
-    fused: &fusion::Fused,
-    set: &ParamSet,
-    v: &Validation,
-    options: &RunOptions,
-) -> Result<Verdict, ValidateError> {
     let problem = SeriesProblem {
         model: HeadModel {
             nominal: &c.robot,
-            set,
-            points_m: identification::head_points(c),
+            set: &set,
+            points_m: points,
             head: Vec::new(),
         },
         series: &fused.series,
     };
+    if options.free_trends {
+        v.frames = Some(frame_fit(&problem, calibrated, &fused.series)?);
+    }
+    v.verdict = validation_gates(c, calibrated, fused, &problem, &v, options)?;
+    Ok(v)
+}
+
+/// [`FrameFit`] of the nominal and the `calibrated` model.
+fn frame_fit(
+    problem: &SeriesProblem,
+    calibrated: &Robot,
+    series: &[crate::identify::relative::Series],
+) -> Result<FrameFit, ValidateError> {
+    let rms = |robot: &Robot| -> Result<[f64; 3], ValidateError> {
+        Ok(identification::component_rms_um(
+            problem.residuals(robot).map_err(RunError::from)?,
+        ))
+    };
+    let (ms, rows) = identification::frames_noise_ms(series);
+    Ok(FrameFit {
+        rows,
+        nominal_um: rms(problem.model.nominal)?,
+        calibrated_um: rms(calibrated)?,
+        noise_um: ms.map(f64::sqrt),
+    })
+}
+
+/// The run's gates that apply to a prediction: the controller log, steps
+/// kept, camera rows, the frames' χ² for the calibrated model (no unknowns
+/// solved but each line's offsets, and yaw and slope where free), and the
+/// errors not worse than nominal (the steps', or with yaw and slope free
+/// the frames').
+fn validation_gates(
+    c: &Campaign,
+    calibrated: &Robot,
+    fused: &fusion::Fused,
+    problem: &SeriesProblem,
+    v: &Validation,
+    options: &RunOptions,
+) -> Result<Verdict, ValidateError> {
     let chi = problem.chi_square(calibrated).map_err(RunError::from)?;
-    let noise_ms = v.noise_um.map(|s| s * s);
-    let rows = [v.steps; 3];
+    let (rows, noise, before, after, what) = match &v.frames {
+        Some(f) => (
+            f.rows,
+            f.noise_um,
+            f.nominal_um,
+            f.calibrated_um,
+            " (the frames, each line's offsets, yaw and slope removed; calibrated against nominal)",
+        ),
+        None => (
+            [v.steps; 3],
+            v.noise_um,
+            v.rms_nominal_um,
+            v.rms_calibrated_um,
+            " (calibrated against nominal)",
+        ),
+    };
     let list: Vec<Gate> = vec![
         gates::log_gate(&summary::check_logs(c)),
         gates::kept_gate(c, fused, options.gates.min_kept_fraction),
         gates::camera_gate(fused),
         gates::chi2_gate(&chi, 0),
         gates::after_gate(
-            v.rms_nominal_um,
-            v.rms_calibrated_um,
-            std::array::from_fn(|k| gates::allowance_um2(rows[k], noise_ms[k])),
-            " (calibrated against nominal)",
+            before,
+            after,
+            std::array::from_fn(|k| gates::allowance_um2(rows[k], noise[k] * noise[k])),
+            what,
         ),
     ];
     Ok(Verdict {
@@ -396,6 +456,13 @@ pub fn validation_text(v: &Validation) -> String {
         "RMS measured − predicted x/y/z: nominal {:.3} / {:.3} / {:.3} µm, calibrated {:.3} / {:.3} / {:.3} µm (the steps' noise {:.3} / {:.3} / {:.3} µm)\n",
         n[0], n[1], n[2], c[0], c[1], c[2], s[0], s[1], s[2]
     ));
+    if let Some(f) = &v.frames {
+        let (n, c, s) = (f.nominal_um, f.calibrated_um, f.noise_um);
+        t.push_str(&format!(
+            "RMS of the frames, each line's offsets, ruler yaw and flat slope removed, x/y/z: nominal {:.3} / {:.3} / {:.3} µm, calibrated {:.3} / {:.3} / {:.3} µm (the frames' noise {:.3} / {:.3} / {:.3} µm; the steps above keep each line's own yaw and slope)\n",
+            n[0], n[1], n[2], c[0], c[1], c[2], s[0], s[1], s[2]
+        ));
+    }
     t.push_str(&gates::verdict_text(&v.verdict).replace(
         "no calibrated robot written",
         "the calibration is not confirmed",

@@ -97,6 +97,16 @@ fn figures_table(v: &Validation) -> String {
         v.noise_um[1],
         v.noise_um[2]
     );
+    if let Some(f) = &v.frames {
+        let t = |a: [f64; 3]| format!("{:.3} / {:.3} / {:.3}", a[0], a[1], a[2]);
+        let _ = write!(
+            h,
+            "<p>Each line's ruler yaw and flat slope are free: the steps keep the line's own yaw and slope, which no robot model carries. The frames, each line's offsets, yaw and slope removed, RMS x / y / z: nominal {} µm, calibrated {} µm, against the frames' noise {} µm (the errors-after gate judges these).</p>",
+            t(f.nominal_um),
+            t(f.calibrated_um),
+            t(f.noise_um)
+        );
+    }
     h
 }
 
