@@ -274,13 +274,18 @@ pub struct RunArgs {
     /// Write the overlays into DIR/overlays.
     #[arg(long)]
     pub overlays: bool,
-    /// Leave each line's drift across the ruler (its yaw on the plate)
-    /// and in z (the flat's slope) free, as well as its offsets.
+    /// Fix each line's ruler yaw on the plate and flat slope at zero (a
+    /// ruler aligned with its base axis and a level flat, both known to
+    /// ~1 µrad): only each line's offsets are eliminated. By default the
+    /// yaw and slope are free too.
     #[arg(long)]
+    pub fixed_trends: bool,
+    /// Each line's ruler yaw and flat slope free: the default.
+    #[arg(long, hide = true, conflicts_with = "fixed_trends")]
     pub free_trends: bool,
     /// Identify beside the robot: `head` (camera point, optical axis,
     /// image rotation, lasers' spot and zero, magnification), `cell` (each
-    /// line's ruler yaw and flat slope, as --free-trends), or head unknowns
+    /// line's ruler yaw and flat slope, free by default), or head unknowns
     /// by name (camera_x, axis_y, ...), comma-separated.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub free: Vec<String>,
@@ -314,10 +319,14 @@ pub struct ValidateArgs {
     /// identification.
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub lines: Vec<String>,
-    /// Leave each line's ruler yaw and flat slope free, as `run
-    /// --free-trends`: the errors-after gate then judges the frames with
-    /// each line's offsets, yaw and slope removed.
+    /// Fix each line's ruler yaw and flat slope at zero, as `run
+    /// --fixed-trends`: the errors-after gate then judges the steps. By
+    /// default they are free and it judges the frames, each line's
+    /// offsets, yaw and slope removed (the steps keep the line's own yaw).
     #[arg(long)]
+    pub fixed_trends: bool,
+    /// Each line's ruler yaw and flat slope free: the default.
+    #[arg(long, hide = true, conflicts_with = "fixed_trends")]
     pub free_trends: bool,
     /// Also write the validation as JSON here.
     #[arg(long, value_name = "FILE")]
@@ -371,9 +380,12 @@ pub struct ObserveArgs {
     /// move along each ruler).
     #[arg(long, value_enum, default_value_t = Rows::All)]
     pub rows: Rows,
-    /// Judge with each line's drift across the ruler and in z free, as
-    /// `run --free-trends`.
+    /// Judge with each line's ruler yaw and flat slope fixed at zero, as
+    /// `run --fixed-trends` (by default they are free, as in `run`).
     #[arg(long)]
+    pub fixed_trends: bool,
+    /// Each line's ruler yaw and flat slope free: the default.
+    #[arg(long, hide = true, conflicts_with = "fixed_trends")]
     pub free_trends: bool,
     /// Judge the head's (and the cell's) unknowns beside the robot's, as
     /// `run --free`: `head`, `cell`, or head unknowns by name.

@@ -188,7 +188,7 @@ fn observe(a: &ObserveArgs) -> anyhow::Result<ExitCode> {
     let options = judge::ObserveOptions {
         graduation_sigma_um: a.graduation_um,
         rows: a.rows,
-        free_trends: a.free_trends || cell,
+        free_trends: straightedge::pipeline::free_trends(a.fixed_trends, cell).map_err(usage)?,
         head,
     };
     let report = match (&a.manifest, &a.plan) {

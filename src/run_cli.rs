@@ -20,7 +20,7 @@ pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let (head, cell) = pipeline::parse_free(&a.free).map_err(usage)?;
     let options = pipeline::RunOptions {
         overlays: a.overlays,
-        free_trends: a.free_trends || cell,
+        free_trends: pipeline::free_trends(a.fixed_trends, cell).map_err(usage)?,
         head,
         progress: progress(),
         gates: gate_options(&a.gates),
@@ -81,6 +81,7 @@ pub(crate) fn demo(a: &DemoArgs) -> anyhow::Result<ExitCode> {
         manifest: campaign_dir.join("manifest.toml"),
         out: a.out.join("results"),
         overlays: false,
+        fixed_trends: false,
         free_trends: false,
         free: Vec::new(),
         json: a.json.clone(),
@@ -105,7 +106,7 @@ pub(crate) fn validate(a: &ValidateArgs) -> anyhow::Result<ExitCode> {
     }
     let options = pipeline::RunOptions {
         progress: progress(),
-        free_trends: a.free_trends,
+        free_trends: !a.fixed_trends,
         gates: GateOptions {
             min_rank: None,
             min_kept_fraction: a.min_kept / 100.0,

@@ -3,10 +3,27 @@
 //! the campaign's truth.
 
 use straightedge::campaign::{self, CampaignError};
-use straightedge::design::{from_design, short_design};
+use straightedge::design::{ObserveOptions, from_design, short_design};
 use straightedge::fuse::{Exclusion, ViewProblem};
 use straightedge::pipeline::{RunOptions, residuals_um, run, summary_text};
 use straightedge::synth::campaign::{SynthOptions, synthesize};
+
+/// The run's options with each line's ruler yaw and flat slope fixed
+/// (`--fixed-trends`): only the offsets eliminated.
+fn fixed_trends() -> RunOptions {
+    RunOptions {
+        free_trends: false,
+        ..Default::default()
+    }
+}
+
+/// `observe`'s options to match [`fixed_trends`].
+fn observe_fixed() -> ObserveOptions {
+    ObserveOptions {
+        free_trends: false,
+        ..Default::default()
+    }
+}
 
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
@@ -310,10 +327,20 @@ fn synthetic_campaign_end_to_end() {
     // The rank reported (decided again at the estimate) is the one the
     // last step was fitted with.
     assert_eq!(r.identified.iteration.last.rank, r.summary.rank);
-    let (rank, chi2) = identified_against_truth(&c, &r, &truth.errors);
-    // What `observe` predicts for the short design from its poses alone.
+    // Each line's yaw and slope are free (the default): against the same
+    // campaign identified noise-free, on the directions at the noise.
+    assert!(r.summary.free_trends);
+    let (rank, chi2) = identified_against_noise_free(&c, &r, &truth.errors);
+    // What `observe` predicts for the short design from its poses alone:
+    // at least its rank at the typical noise (the run's rows carry their
+    // own, smaller σ), at most its rank in exact arithmetic.
     let predicted = from_design(&short_design(), &Default::default()).unwrap();
-    assert_eq!(rank, predicted.rank, "the rank observe predicts");
+    assert!(
+        (predicted.rank..=predicted.structural_rank).contains(&rank),
+        "{rank} vs {} / {}",
+        predicted.rank,
+        predicted.structural_rank
+    );
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     // The calibrated robot file reads back and predicts the measured moves
     // as the identification's own model does.
@@ -330,17 +357,26 @@ fn synthetic_campaign_end_to_end() {
     for (p, o) in plotted.iter().zip(&own) {
         assert_eq!(p.after_um, *o, "step {}", p.step);
     }
-    for (c, limit) in [
-        (0, 3.0 * rx.max(0.02)),
-        (1, 3.0 * ry.max(0.02)),
-        (2, 2.0 * laser),
-    ] {
-        let v: Vec<f64> = res.iter().filter_map(|x| x[c]).collect();
-        let after = rms(&v);
-        assert!(
-            after <= limit,
-            "component {c}: {after} µm after calibration (limit {limit})"
-        );
+    // The file predicts the steps as the run's model does (to the file's
+    // digits).
+    for (a, b) in res.iter().zip(&own) {
+        for k in 0..3 {
+            if let (Some(a), Some(b)) = (a[k], b[k]) {
+                assert!((a - b).abs() < 1e-6, "{a} vs {b} µm");
+            }
+        }
+    }
+    // The frames, each line's offsets, yaw and slope removed: the
+    // calibrated file fits them as well as the actual robot does (whose
+    // residuals are the frames' noise alone), to 10 %.
+    let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
+    let (fit, noise) = (
+        frame_rms_um(&c, &r.series, &back),
+        frame_rms_um(&c, &r.series, &actual),
+    );
+    eprintln!("frames after calibration {fit:.4?} µm, the actual robot's {noise:.4?} µm");
+    for k in 0..3 {
+        assert!(fit[k] <= 1.1 * noise[k], "{fit:?} vs {noise:?}");
     }
     let dof = rank as f64;
     let (lo, hi) = (chi2_quantile(dof, -3.09), chi2_quantile(dof, 3.09));
@@ -353,13 +389,20 @@ fn synthetic_campaign_end_to_end() {
     );
 }
 
-#[test]
-fn held_out_line_is_predicted_by_the_calibration() {
-    // Identify from four lines; predict the fifth's moves and compare with
-    // the truth of the campaign, not with the measurement.
-    let dir = tempfile::tempdir().unwrap();
+/// The short design (seed 7) identified from four lines with `options`,
+/// and its fifth (x2) measured alone: the truth, the held-out campaign, the
+/// identification and the held-out line's run.
+fn held_out_runs(
+    dir: &std::path::Path,
+    options: &RunOptions,
+) -> (
+    straightedge::synth::campaign::CampaignTruth,
+    campaign::Campaign,
+    straightedge::pipeline::RunResult,
+    straightedge::pipeline::RunResult,
+) {
     let truth = synthesize(
-        dir.path(),
+        dir,
         &short_design(),
         &SynthOptions {
             seed: 7,
@@ -367,13 +410,54 @@ fn held_out_line_is_predicted_by_the_calibration() {
         },
     )
     .unwrap();
-    let mut c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
-    let held = c.lines.remove(3); // x2
-    let name = held.spec.name.clone();
-    let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
-    let mut all = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    let mut c = campaign::load(&dir.join("manifest.toml")).unwrap();
+    let held = c.lines.remove(3);
+    assert_eq!(held.spec.name, "x2");
+    let r = run(&c, &dir.join("results"), options).unwrap();
+    let mut all = campaign::load(&dir.join("manifest.toml")).unwrap();
     all.lines = vec![held];
-    let r_held = run(&all, &dir.path().join("held"), &RunOptions::default()).unwrap();
+    let r_held = run(&all, &dir.join("held"), options).unwrap();
+    (truth, all, r, r_held)
+}
+
+#[test]
+fn held_out_line_is_predicted_by_the_calibration() {
+    // Identify from four lines, each line's yaw and slope free (the
+    // default); predict the fifth's motion and compare with the actual
+    // robot's, up to the line's own offsets, yaw and slope (which no robot
+    // model carries), against the frames' noise: the actual robot's own
+    // residuals on those frames.
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, all, r, r_held) = held_out_runs(dir.path(), &RunOptions::default());
+    let set = straightedge::robot::ParamSet::geometric(&all.robot);
+    let actual = all.robot.perturbed(&set, &truth.errors).unwrap();
+    let pred = model_vs_actual_um(&all, &r_held.series, &r.calibrated, &actual);
+    let nominal = model_vs_actual_um(&all, &r_held.series, &all.robot, &actual);
+    // The metric itself: the actual robot against itself is 0.
+    let own = model_vs_actual_um(&all, &r_held.series, &actual, &actual);
+    assert!(own.iter().all(|e| e.abs() < 1e-12), "{own:?}");
+    let fit = frame_rms_um(&all, &r_held.series, &r.calibrated);
+    let noise = frame_rms_um(&all, &r_held.series, &actual);
+    eprintln!(
+        "held-out line x2, free trends: nominal vs actual {nominal:.4?} µm, calibrated vs actual {pred:.4?} µm, calibrated vs frames {fit:.4?} µm, frames' noise {noise:.4?} µm"
+    );
+    for k in 0..3 {
+        assert!(pred[k] <= 2.0 * noise[k], "{pred:?} vs {noise:?}");
+        assert!(fit[k] <= 2.0 * noise[k], "{fit:?} vs {noise:?}");
+    }
+    // The nominal model is far off along the line: the calibration did
+    // something.
+    assert!(nominal[0] > 20.0 * noise[0], "{nominal:?} vs {noise:?}");
+}
+
+#[test]
+fn held_out_line_is_predicted_by_the_calibration_with_fixed_trends() {
+    // Identify from four lines, offsets only; predict the fifth's moves
+    // and compare with the truth of the campaign, not with the
+    // measurement.
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, all, r, r_held) = held_out_runs(dir.path(), &fixed_trends());
+    let name = "x2";
     let steps = straightedge::fuse::relative_steps(&r_held.steps, |l| all.focus_q_rad(l));
     let set = straightedge::robot::ParamSet::geometric(&all.robot);
     let points = straightedge::pipeline::head_points(&all);
@@ -815,8 +899,10 @@ fn inclined_plates_measure_like_level_ones() {
     let truth = synthesize(dir.path(), &design, &SynthOptions::default()).unwrap();
     let manifest = std::fs::read_to_string(dir.path().join("manifest.toml")).unwrap();
     assert!(manifest.contains("tilt_deg = 15.0"), "{manifest}");
+    // Offsets only: the plates' axes are the question here, and the
+    // truth itself is then the reference.
     let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
-    let r = run(&c, &dir.path().join("results"), &RunOptions::default()).unwrap();
+    let r = run(&c, &dir.path().join("results"), &fixed_trends()).unwrap();
     assert!(
         r.summary.frames_failed.is_empty(),
         "{:?}",
@@ -889,7 +975,7 @@ fn inclined_plates_measure_like_level_ones() {
     // Against what `observe` predicts from the design's poses alone: at
     // least its rank at the typical noise (the run's rows carry their own,
     // smaller σ), at most its rank in exact arithmetic.
-    let predicted = from_design(&design, &Default::default()).unwrap();
+    let predicted = from_design(&design, &observe_fixed()).unwrap();
     assert!(
         (predicted.rank..=predicted.structural_rank).contains(&rank),
         "{rank} vs {} / {}",
@@ -951,39 +1037,43 @@ fn oblique_views_and_bad_tilts_are_refused_with_the_reason() {
     );
 }
 
-/// RMS (µm) per component of the actual robot's positions along each line
-/// of `r` against what `model` predicts, after eliminating what the run's
-/// series leave free (offsets, and trends where free): how well the
-/// calibrated model reproduces the real motion, not the measurements.
+/// RMS (µm) per component of what `model` predicts against what the
+/// actual robot does, on the frames of `series` after eliminating what they
+/// leave free (each line's offsets, and yaw and slope where free):
+/// `model`'s residuals less the actual robot's on the same rows. The
+/// elimination is linear in the rows for regressors fixed by the measured
+/// places, so the noise cancels exactly and the actual robot scores 0: how
+/// well a model reproduces the real motion, not the measurements.
 fn model_vs_actual_um(
     c: &campaign::Campaign,
-    r: &straightedge::pipeline::RunResult,
+    series: &[straightedge::identify::relative::Series],
     model: &straightedge::robot::Robot,
     actual: &straightedge::robot::Robot,
 ) -> [f64; 3] {
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
-    let points = straightedge::pipeline::head_points(c);
-    let mut series = r.series.clone();
-    for s in &mut series {
-        for f in &mut s.frames {
-            for row in &mut f.rows {
-                let p = s
-                    .axes
-                    .tr_mul(&actual.point(&f.q_rad, &points[row.point]).unwrap());
-                row.measured_m = p[row.component.index()];
-            }
-        }
-    }
     let problem = straightedge::identify::relative::SeriesProblem {
         model: straightedge::identify::relative::HeadModel {
-            nominal: model,
+            nominal: &c.robot,
             set: &set,
-            points_m: points,
+            points_m: straightedge::pipeline::head_points(c),
             head: Vec::new(),
         },
-        series: &series,
+        series,
     };
-    component_rms_um(&problem.residuals(model).unwrap())
+    let (m, a) = (
+        problem.residuals(model).unwrap(),
+        problem.residuals(actual).unwrap(),
+    );
+    assert_eq!(m.len(), a.len());
+    let d: Vec<_> = m
+        .iter()
+        .zip(&a)
+        .map(|((cm, em), (ca, ea))| {
+            assert_eq!(cm, ca);
+            (*cm, em - ea)
+        })
+        .collect();
+    component_rms_um(&d)
 }
 
 #[test]
@@ -1008,32 +1098,24 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
     let laser = laser_step_sigma_um(&c.manifest.head) / 2f64.sqrt();
-    let fixed = run(&c, &dir.path().join("fixed"), &RunOptions::default()).unwrap();
-    let free = run(
-        &c,
-        &dir.path().join("free"),
-        &RunOptions {
-            free_trends: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let fixed = run(&c, &dir.path().join("fixed"), &fixed_trends()).unwrap();
+    let free = run(&c, &dir.path().join("free"), &RunOptions::default()).unwrap();
     // Both models measured the same way: against the actual robot's motion
     // along each line up to the line's offsets and drift (what a line with
     // a free drift cannot tell from the ruler's yaw or the flat's slope).
-    let e_free = model_vs_actual_um(&c, &free, &free.calibrated, &actual);
-    let e_fixed = model_vs_actual_um(&c, &free, &fixed.calibrated, &actual);
-    let e_nominal = model_vs_actual_um(&c, &free, &c.robot, &actual);
+    let e_free = model_vs_actual_um(&c, &free.series, &free.calibrated, &actual);
+    let e_fixed = model_vs_actual_um(&c, &free.series, &fixed.calibrated, &actual);
+    let e_nominal = model_vs_actual_um(&c, &free.series, &c.robot, &actual);
     eprintln!(
         "model vs the actual robot, offsets and drift removed (µm RMS x/y/z): nominal {e_nominal:.3?}, offsets-only calibration {e_fixed:.3?} (rank {}), drift-free calibration {e_free:.3?} (rank {})",
         fixed.summary.rank, free.summary.rank
     );
-    // Within 3× of what docs/CAMPAIGN.md states (0.008 / 0.009 in x, y),
+    // Within 3× of what docs/CAMPAIGN.md states (0.010 / 0.008 in x, y),
     // and in z below a frame's laser noise.
     assert!(e_free[0] <= 0.03 && e_free[1] <= 0.03, "{e_free:?}");
     assert!(e_free[2] <= laser, "{e_free:?} (a frame's laser σ {laser})");
     // The offsets-only calibration took the misalignment for robot errors
-    // (1.31 / 0.15 / 0.86 µm documented): across the plate (x, y together)
+    // (1.45 / 0.31 / 0.70 µm documented): across the plate (x, y together)
     // at least 20× worse, and worse in z.
     let xy = |e: &[f64; 3]| e[0].hypot(e[1]);
     assert!(
@@ -1063,7 +1145,7 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
         chi2 >= lo && chi2 <= hi,
         "χ² {chi2:.1} outside {lo:.1}–{hi:.1}"
     );
-    let e_price = model_vs_actual_um(&c, &fixed, &free.calibrated, &actual);
+    let e_price = model_vs_actual_um(&c, &fixed.series, &free.calibrated, &actual);
     eprintln!("drift-free calibration vs the actual robot, offsets only removed: {e_price:.2?} µm");
     assert!(e_price[0].max(e_price[1]) > 1.0, "{e_price:?}");
     // The run says so too: the frames' residuals with the drift removed.
@@ -1158,14 +1240,14 @@ fn a_kr16_plan_from_urdf_identifies_within_3_sigma_end_to_end() {
 }
 
 #[test]
-fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
+fn the_paper_design_on_a_misaligned_plate_passes_by_default() {
     // The paper's five lines (800 mm along y) on rulers 200 µrad off their
     // axes and flats sloping 100 µrad (signs alternating), what a ruler
     // laid against a fence and a levelled plate give. With each line's yaw
-    // and slope free (`--free-trends`) every gate passes, the frames' χ²
-    // in its band. With offsets only (the default) the misalignment is
-    // 2–5 µm a step against 0.03 µm of noise: the χ² gate fails and no
-    // calibrated robot is written.
+    // and slope free (the default) every gate passes, the frames' χ² in
+    // its band. With offsets only (`--fixed-trends`) the
+    // misalignment is 2–5 µm a step against 0.03 µm of noise: the χ² gate
+    // fails and no calibrated robot is written.
     use straightedge::design::paper_design;
     let dir = tempfile::tempdir().unwrap();
     let truth = synthesize(
@@ -1180,15 +1262,7 @@ fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
     )
     .unwrap();
     let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
-    let free = run(
-        &c,
-        &dir.path().join("free"),
-        &RunOptions {
-            free_trends: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let free = run(&c, &dir.path().join("free"), &RunOptions::default()).unwrap();
     let gates: Vec<String> = free.summary.verdict.failed_lines();
     assert!(free.summary.verdict.passed, "{gates:?}");
     assert_eq!(
@@ -1197,11 +1271,11 @@ fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
     );
     // The calibrated model against the actual motion along each line, up
     // to its offsets, yaw and slope: within 2× the frames' noise (the
-    // actual robot's residuals on the same frames; 1.04 / 0.34 / 0.08 of
+    // actual robot's residuals on the same frames; 0.14 / 0.17 / 0.08 of
     // it here).
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
-    let pred = model_vs_actual_um(&c, &free, &free.calibrated, &actual);
+    let pred = model_vs_actual_um(&c, &free.series, &free.calibrated, &actual);
     let noise = frame_rms_um(&c, &free.series, &actual);
     eprintln!(
         "paper, yawed plate: model vs actual motion {pred:.4?} µm, frames' noise {noise:.4?} µm"
@@ -1209,7 +1283,7 @@ fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
     for k in 0..3 {
         assert!(pred[k] <= 2.0 * noise[k], "{pred:?} vs {noise:?}");
     }
-    let fixed = run(&c, &dir.path().join("fixed"), &RunOptions::default()).unwrap();
+    let fixed = run(&c, &dir.path().join("fixed"), &fixed_trends()).unwrap();
     assert!(!fixed.summary.verdict.passed);
     let failed: Vec<&str> = fixed
         .summary
@@ -1222,3 +1296,4 @@ fn the_paper_design_on_a_misaligned_plate_passes_with_free_trends() {
     assert_eq!(fixed.summary.calibrated_file, None);
     assert!(!dir.path().join("fixed/calibrated_robot.toml").exists());
 }
+

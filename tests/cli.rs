@@ -55,9 +55,18 @@ fn demo_runs_with_no_arguments() {
         stdout.contains("frames: 315 measured, 0 failed"),
         "{stdout}"
     );
-    // 11 directions at the noise and one weak direction the assigned
-    // errors carry ≥ 3σ of (the evidence rule): 12 determined.
-    assert!(stdout.contains("not determined (12):"), "{stdout}");
+    // Each line's yaw and slope free (the default): 9 directions, of which
+    // phi1 is none — it turns every move as a yawed ruler does.
+    assert!(
+        stdout.contains("each line's offsets, ruler yaw and flat slope free"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("not determined (15):"), "{stdout}");
+    let lost = &stdout[stdout.find("not determined (15):").unwrap()..];
+    assert!(
+        lost.contains("phi1") && lost.contains("like a ruler yawed on the plate"),
+        "{stdout}"
+    );
     assert!(stdout.contains("VERDICT: PASSED — all 7 gates"), "{stdout}");
     let results = dir.path().join("straightedge-demo/results");
     let mut names: Vec<String> = std::fs::read_dir(&results)
@@ -457,20 +466,48 @@ fn synth_campaign_run_and_observe() {
             .unwrap()
     };
     let run = |to: &str| run_with(to, &[]);
-    let out = run("r");
+    let summary = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap()
+    };
+    // By default each line's ruler yaw and flat slope are free.
+    let out = run("r-free");
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(summary()["free_trends"], true);
+    assert!(
+        String::from_utf8_lossy(&out.stdout)
+            .contains("each line's offsets, ruler yaw and flat slope free")
+    );
+    // Offsets only (an aligned ruler, a level flat): the short design then
+    // determines parameters alone, whose exports are checked.
+    let out = run_with("r", &["--fixed-trends"]);
     assert_eq!(
         out.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
-            .unwrap();
+    let summary = summary();
+    assert_eq!(summary["free_trends"], false);
+    assert!(
+        String::from_utf8_lossy(&out.stdout)
+            .contains("ruler yaw and flat slope fixed (--fixed-trends)")
+    );
     assert_eq!(summary["frames_measured"], 67);
     assert!(summary["rank"].as_u64().unwrap() >= 8);
     assert!(summary["urdf_refused"].is_null());
     exports_agree(&dir.path().join("r"));
+    // The yaw both freed and fixed: a usage error naming both.
+    for both in [
+        &["--free", "cell", "--fixed-trends"][..],
+        &["--free-trends", "--fixed-trends"],
+    ] {
+        let out = run_with("r-both", both);
+        assert_eq!(out.status.code(), Some(2), "{both:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("--fixed-trends"), "{stderr}");
+        assert!(!dir.path().join("r-both").exists());
+    }
     // A joint gain that is not ±1 (A6 geared 1.000001: the camera point on
     // its axis does not see it, and the log's orientation moves by at most
     // 0.0002°, inside the log gate's 0.001°): no URDF, and the run says why.
@@ -583,14 +620,24 @@ fn synth_campaign_run_and_observe() {
         (
             &[][..],
             &[
-                "rank at the measurement noise: 11 of 24",
+                "each line's ruler yaw and flat slope free",
+                "rank at the measurement noise: 9 of 24",
                 "lines (configuration; least margins to the singularities and limits):",
                 "  x2: S 2 T 34; least margins: wrist",
-                "20 at the noise (20 exact) on level edges",
+                "19 at the noise (19 exact) on level edges",
                 "22 at the noise (22 exact)",
-                "no edge shows (4): ",
+                "no edge shows (5): ",
                 "why d6 and φ6",
             ][..],
+        ),
+        (
+            &["--fixed-trends"],
+            &[
+                "ruler yaw and flat slope fixed (--fixed-trends)",
+                "rank at the measurement noise: 11 of 24",
+                "20 at the noise (20 exact) on level edges",
+                "no edge shows (4): ",
+            ],
         ),
         (
             &["--rows", "along"],
@@ -601,6 +648,13 @@ fn synth_campaign_run_and_observe() {
         ),
         (
             &["--free-trends"],
+            &[
+                "each line's ruler yaw and flat slope free",
+                "rank at the measurement noise: 9 of 24",
+            ],
+        ),
+        (
+            &["--free", "cell"],
             &[
                 "each line's ruler yaw and flat slope free",
                 "rank at the measurement noise: 9 of 24",
@@ -617,15 +671,22 @@ fn synth_campaign_run_and_observe() {
         for e in expect {
             assert!(stdout.contains(e), "{extra:?}: {e} in {stdout}");
         }
-        if extra.is_empty() {
-            // The null space's names, in whatever order the SVD gives them.
+        if extra.is_empty() || extra == ["--fixed-trends"] {
+            // The null space's names, in whatever order the SVD gives them:
+            // with the yaw free, also phi1 (it turns every move as a yawed
+            // ruler does).
             let line = stdout
                 .lines()
-                .find(|l| l.starts_with("no edge shows (4): "))
+                .find(|l| l.starts_with("no edge shows ("))
                 .unwrap();
             for name in ["d6", "phi6", "d1"] {
                 assert!(line.split("; ").any(|n| n.contains(name)), "{line}");
             }
+            assert_eq!(
+                line.split("; ").any(|n| n.contains("phi1")),
+                extra.is_empty(),
+                "{line}"
+            );
         }
     }
     let out = straightedge()

@@ -289,7 +289,17 @@ fn convergence_chi2_and_errors_after_gates_fail_on_their_cases() {
                 "camera_u_axis = [-1.0, 0.0, 0.0]",
             )
     });
-    let out = run(d, "mirrored", &[]);
+    // With each line's yaw and slope free (the default) the frames' fit
+    // improves on nominal, but no model fits them: χ² fails, and nothing is
+    // written.
+    let out = run(d, "mirrored-free", &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(d, "mirrored-free");
+    let failed = failed_gates(&s);
+    assert!(failed.contains(&"chi2".to_string()), "{failed:?}");
+    assert!(!d.join("mirrored-free/calibrated_robot.toml").exists());
+    // With them fixed the steps are compared, and z gets worse.
+    let out = run(d, "mirrored", &["--fixed-trends"]);
     assert_eq!(out.status.code(), Some(1));
     let s = summary(d, "mirrored");
     let failed = failed_gates(&s);

@@ -118,7 +118,11 @@ fn uncertified_graduations_are_identified_with_the_robot_and_a_held_out_line_is_
     assert!(left <= 0.5, "graduations recovered to {left} µm RMS");
     // The held-out line, predicted with the calibrated robot within twice
     // the noise steps.csv states (along the ruler: the frames' and the two
-    // graduations' σ) on every axis.
+    // graduations' σ) along. Across and in z each line's yaw and slope are
+    // free, so the campaign cannot see a turn of every move about the
+    // vertical (phi1 among it) or a tilt along the line: the held-out
+    // steps keep one constant error there (the same 10 mm step turned),
+    // and about it they are within twice the noise.
     assert_ok(
         &straightedge()
             .current_dir(d)
@@ -139,11 +143,32 @@ fn uncertified_graduations_are_identified_with_the_robot_and_a_held_out_line_is_
             .map(|r| r[i].parse::<f64>().unwrap().powi(2))
             .sum::<f64>()
             / records.len() as f64;
-        let rms = f(&v["rms_calibrated_um"][k]);
+        let rms = if k > 0 {
+            let e: Vec<f64> = v["per_step"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| f(&p["calibrated_um"][k]))
+                .collect();
+            let mean = e.iter().sum::<f64>() / e.len() as f64;
+            (e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (e.len() - 1) as f64).sqrt()
+        } else {
+            f(&v["rms_calibrated_um"][k])
+        };
         assert!(
             rms <= 2.0 * ms.sqrt(),
             "{c}: {rms} µm against noise {} µm",
             ms.sqrt()
+        );
+    }
+    // The frames, each line's offsets, yaw and slope removed (what the
+    // errors-after gate judges): within twice their noise on every axis.
+    let fr = &v["frames"];
+    for k in 0..3 {
+        let (cal, noise) = (f(&fr["calibrated_um"][k]), f(&fr["noise_um"][k]));
+        assert!(
+            cal <= 2.0 * noise,
+            "frames, axis {k}: {cal} µm against {noise} µm"
         );
     }
     // Along x2 the noise is the graduations' (8.2 µm a step), across and

@@ -64,16 +64,19 @@ fn a_line_held_out_is_predicted_at_the_noise() {
         ])
         .output()
         .unwrap());
-    // Identify from every line but x2.
+    // Identify from every line but x2, offsets only (an aligned ruler and
+    // a level flat: the steps are then the robot's motion; with the yaw
+    // free see the next test).
     hold_out(d, "x2");
     ok(&straightedge()
         .current_dir(d)
-        .args(["-q", "run", "c/train.toml", "--out", "r"])
+        .args(["-q", "run", "c/train.toml", "--out", "r", "--fixed-trends"])
         .output()
         .unwrap());
     let out = straightedge()
         .current_dir(d)
         .args(["validate", "r/calibrated_robot.toml", "c/manifest.toml"])
+        .args(["--fixed-trends"])
         .args(["--lines", "x2", "--out", "v", "--json", "v.json"])
         .output()
         .unwrap();
@@ -147,7 +150,7 @@ fn a_line_held_out_of_a_yawed_plate_is_judged_on_its_frames() {
     hold_out(d, "x2");
     ok(&straightedge()
         .current_dir(d)
-        .args(["-q", "run", "c/train.toml", "--out", "r", "--free-trends"])
+        .args(["-q", "run", "c/train.toml", "--out", "r"])
         .output()
         .unwrap());
     let validate = |extra: &[&str], out: &str| {
@@ -171,7 +174,7 @@ fn a_line_held_out_of_a_yawed_plate_is_judged_on_its_frames() {
             .output()
             .unwrap()
     };
-    ok(&validate(&["--free-trends"], "v"));
+    ok(&validate(&[], "v"));
     let v = json(&d.join("v.json"));
     assert_eq!(v["verdict"]["passed"], true, "{}", v["verdict"]);
     let fr = &v["frames"];
@@ -223,7 +226,7 @@ fn a_line_held_out_of_a_yawed_plate_is_judged_on_its_frames() {
     );
     // With offsets only the same line fails: the yaw and slope are taken
     // for robot errors the calibration does not have.
-    let out = validate(&[], "v2");
+    let out = validate(&["--fixed-trends"], "v2");
     assert_eq!(out.status.code(), Some(1));
     let v2 = json(&d.join("v2.json"));
     assert_eq!(v2["verdict"]["passed"], false);

@@ -173,7 +173,7 @@ impl Rows {
 }
 
 /// How `observe` judges a design.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObserveOptions {
     /// 1σ of the ruler's graduation positions (µm): 0 for a ruler read with
     /// its calibration certificate. Nonzero, each graduation's error is an
@@ -184,13 +184,26 @@ pub struct ObserveOptions {
     /// Which of the head's measurements count.
     pub rows: Rows,
     /// Each line's ruler yaw on the plate and flat slope free too, as
-    /// `run --free-trends`.
+    /// `run` takes them by default.
     pub free_trends: bool,
     /// The head's unknowns judged beside the robot's, as `run --free`
     /// (the frames' image parts are not known before a campaign, so the
     /// magnification's column is zero here).
     #[serde(default)]
     pub head: Vec<crate::identify::head::HeadParam>,
+}
+
+impl Default for ObserveOptions {
+    /// A certified rule, every row, each line's yaw and slope free (as
+    /// `run` by default), no head unknowns.
+    fn default() -> Self {
+        ObserveOptions {
+            graduation_sigma_um: 0.0,
+            rows: Rows::default(),
+            free_trends: true,
+            head: Vec::new(),
+        }
+    }
 }
 
 /// The components whose drift along a line along `axis` is free.
@@ -790,7 +803,7 @@ pub fn report_text(r: &ObserveReport) -> String {
         if r.free_trends {
             "; each line's ruler yaw and flat slope free"
         } else {
-            ""
+            "; ruler yaw and flat slope fixed (--fixed-trends)"
         },
         r.rank,
         r.unknowns,

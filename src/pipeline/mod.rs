@@ -124,7 +124,7 @@ pub struct RunOptions {
     /// [`typical_errors`](crate::identify::relative::typical_errors).
     pub rank_rule: RankRule,
     /// Leave each line's drift across the ruler and in z free (the ruler's
-    /// yaw on the plate, the flat's slope): see
+    /// yaw on the plate, the flat's slope; the default): see
     /// [`FuseSetup::free_trends`](crate::fuse::FuseSetup::free_trends).
     pub free_trends: bool,
     /// The quality gates' settings.
@@ -159,6 +159,16 @@ pub fn parse_free(
         .map_err(|e| format!("--free: {e}, or cell"))
 }
 
+/// Whether each line's ruler yaw and flat slope are free: by default,
+/// unless `fixed` (`--fixed-trends`); `--free cell` with `--fixed-trends`
+/// asks for both and is refused with the reason.
+pub fn free_trends(fixed: bool, cell: bool) -> Result<bool, String> {
+    if fixed && cell {
+        return Err("--free cell frees each line's ruler yaw and flat slope, which --fixed-trends fixes: give one or the other".into());
+    }
+    Ok(!fixed)
+}
+
 /// Steps the identification takes at most by default: a campaign whose
 /// errors are within the linearisation converges in 3 to 5.
 pub const MAX_ITERATIONS: usize = 10;
@@ -169,7 +179,7 @@ impl Default for RunOptions {
             overlays: false,
             progress: false,
             rank_rule: EVIDENCE_RULE,
-            free_trends: false,
+            free_trends: true,
             gates: gates::GateOptions::default(),
             force: false,
             max_iterations: MAX_ITERATIONS,

@@ -439,7 +439,7 @@ fn identification_text(s: &RunSummary) -> String {
         if s.free_trends {
             "; each line's offsets, ruler yaw and flat slope free"
         } else {
-            "; each line's offsets free"
+            "; each line's offsets free, ruler yaw and flat slope fixed (--fixed-trends)"
         }
     );
     let (b, a) = (s.rms_before_um, s.rms_after_um);

@@ -229,7 +229,7 @@ fn summary_section(s: &RunSummary) -> String {
     let free = if s.free_trends {
         "offsets, ruler yaw and flat slope"
     } else {
-        "offsets"
+        "offsets (ruler yaw and flat slope fixed, --fixed-trends)"
     };
     let frames_after = match s.rms_after_frames_um {
         Some(f) => format!(
