@@ -601,6 +601,13 @@ fn synth_campaign_run_and_observe() {
     }
     assert!(html.contains("Not identifiable from this campaign"));
     assert!(html.contains("not identifiable alone"));
+    // Each series' yaw and slope (free by default): x1's failed frame 4
+    // ends one series of its camera frames and starts another, so six
+    // yaws; the lasers' one series per line, five slopes.
+    assert!(html.contains("<h2>The cell</h2>"));
+    assert_eq!(html.matches("<td>ruler yaw</td>").count(), 6);
+    assert_eq!(html.matches("<tr><td>x1</td><td>ruler yaw</td>").count(), 2);
+    assert_eq!(html.matches("<td>flat slope</td>").count(), 5);
     assert!(html.contains("x1/frame_0004.png") && html.contains("cannot decode"));
     assert!(
         html.contains("<td>x2</td>") && html.contains(&format!("class=\"bad\">{warning}")),

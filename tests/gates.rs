@@ -266,6 +266,7 @@ fn convergence_chi2_and_errors_after_gates_fail_on_their_cases() {
     let s = summary(d, "sigma");
     assert_eq!(failed_gates(&s), ["chi2"]);
     let claimed = chi2_xyz(&gate(&s, "chi2"));
+    eprintln!("lasers' σ halved: χ²/ν x/y/z {honest:.3?} → {claimed:.3?}");
     let ratio = claimed[2] / honest[2];
     assert!(
         (3.0..=4.05).contains(&ratio),

@@ -3,6 +3,7 @@
 //! that answers §8.1's "how do we know which of the parameters have been
 //! accurately identified?".
 
+pub mod drift;
 pub mod head;
 pub mod identifiability;
 pub mod iterate;

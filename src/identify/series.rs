@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::IdentifyError;
+use super::drift::Removed;
 use super::head::{CameraColumns, HeadDelta, camera_lean_columns, head_columns};
 use super::marks::{Elimination, MarkEstimate, eliminate};
 use super::qr::{TriangularFactor, fold_in_parts};
@@ -93,8 +94,8 @@ pub struct SeriesProblem<'a> {
 
 /// One (point, component) group of a series, with its weighted means
 /// eliminated: rows of `[J | Δx]` (unweighted) and their σ.
-struct Group {
-    component: Component,
+pub(super) struct Group {
+    pub(super) component: Component,
     /// The series it belongs to.
     series: usize,
     jac: Vec<Vec<f64>>,
@@ -104,6 +105,9 @@ struct Group {
     /// Unknowns eliminated from the group: its offset, and its drift when
     /// one was removed.
     eliminated: usize,
+    /// The drift removed, counted on this group (the ruler's turn on the
+    /// across group of the camera's).
+    pub(super) drift: Option<Removed>,
 }
 
 /// The frames' weighted residuals, summed.
@@ -165,6 +169,7 @@ fn group_for(
                     sigma: Vec::new(),
                     along: Vec::new(),
                     eliminated: 1,
+                    drift: None,
                 },
             ));
             raw.len() - 1
@@ -223,12 +228,19 @@ fn remove_trend(g: &mut Group, w: &[f64]) {
         *x -= b * tk;
     }
     let n = g.jac.first().map_or(0, |r| r.len());
+    let mut slopes = Vec::with_capacity(n);
     for col in 0..n {
         let b = slope(&mut g.jac.iter().map(|r| r[col]));
         for (r, tk) in g.jac.iter_mut().zip(&t) {
             r[col] -= b * tk;
         }
+        slopes.push(b);
     }
+    g.drift = Some(Removed {
+        value: b,
+        slopes,
+        information: stt,
+    });
 }
 
 /// What a yawed ruler adds to frame `f`'s camera row of `component`, per
@@ -324,15 +336,20 @@ fn remove_turn(groups: &mut [Group], across: Component) {
             }
         }
     }
-    if let Some(g) = (groups.iter_mut()).find(|g| g.component == across) {
+    let drift = Removed {
+        value: b,
+        slopes: bs,
+        information: stt,
+    };
+    let i = (groups.iter().position(|g| g.component == across)).unwrap_or(0);
+    if let Some(g) = groups.get_mut(i) {
         g.eliminated += 1;
-    } else if let Some(g) = groups.first_mut() {
-        g.eliminated += 1;
+        g.drift = Some(drift);
     }
 }
 
 impl SeriesProblem<'_> {
-    fn check(&self) -> Result<(), IdentifyError> {
+    pub(super) fn check(&self) -> Result<(), IdentifyError> {
         for (index, s) in self.series.iter().enumerate() {
             for f in &s.frames {
                 check_rows(index, self.model.points_m.len(), &f.rows)?;
@@ -432,7 +449,7 @@ impl SeriesProblem<'_> {
     /// The groups of series `index` for `robot`, offsets eliminated; their
     /// rows' columns are the model's unknowns, then one per graduation of
     /// `marks`.
-    fn groups(
+    pub(super) fn groups(
         &self,
         (robot, head): (&Robot, &HeadDelta),
         index: usize,
@@ -717,6 +734,7 @@ mod tests {
             sigma: sig.to_vec(),
             along: reg.to_vec(),
             eliminated: 1,
+            drift: None,
         };
         let neg: Vec<f64> = sx.iter().map(|v| -v).collect();
         let col_a = [0.5, -0.1, 0.2, 0.9, -0.3, 0.4];
@@ -741,14 +759,15 @@ mod tests {
             };
             v / sig[k]
         });
-        let residual = |y: &[f64]| {
+        let fit = |y: &[f64]| {
             let b = nalgebra::DVector::from_fn(rows, |i, _| y[i] / sig[i % 6]);
             let x = a.clone().svd(true, true).solve(&b, 1e-12).unwrap();
-            (b - &a * x)
+            let r = (b - &a * &x)
                 .iter()
                 .zip(0..)
                 .map(|(r, i)| r * sig[i % 6])
-                .collect::<Vec<f64>>()
+                .collect::<Vec<f64>>();
+            (r, x[2])
         };
         let dx: Vec<f64> = (0..rows)
             .map(|i| build_dx(i, &t, &neg, psi, &col_a, &col_c))
@@ -756,7 +775,7 @@ mod tests {
         let col: Vec<f64> = (0..rows)
             .map(|i| if i < 6 { col_a[i] } else { col_c[i - 6] })
             .collect();
-        let (rdx, rcol) = (residual(&dx), residual(&col));
+        let ((rdx, turn_dx), (rcol, turn_col)) = (fit(&dx), fit(&col));
         for i in 0..rows {
             let g = &groups[i / 6];
             assert!(
@@ -767,8 +786,23 @@ mod tests {
             );
             assert!((g.jac[i % 6][0] - rcol[i]).abs() < 1e-12, "row {i}");
         }
-        // The turn counts once, on the across group.
+        // The turn counts once, on the across group, which keeps its
+        // coefficients: the direct fit's (ψ + 0.1·the column's), and its
+        // information Σ(t − t̄)²/σ² over both groups.
         assert_eq!((groups[0].eliminated, groups[1].eliminated), (1, 2));
+        assert!(groups[0].drift.is_none());
+        let drift = groups[1].drift.as_ref().unwrap();
+        assert!((drift.value - turn_dx).abs() < 1e-12);
+        assert!((drift.slopes[0] - turn_col).abs() < 1e-12);
+        let centred = |r: &[f64]| {
+            let w: Vec<f64> = sig.iter().map(|s| s.powi(-2)).collect();
+            let mean = r.iter().zip(&w).map(|(r, w)| r * w).sum::<f64>() / w.iter().sum::<f64>();
+            r.iter()
+                .zip(&w)
+                .map(|(r, w)| w * (r - mean).powi(2))
+                .sum::<f64>()
+        };
+        assert!((drift.information - centred(&t) - centred(&neg)).abs() < 1e-9);
     }
 
     /// Row `i` of the turn test's Δx.

@@ -234,6 +234,37 @@ pub struct LinearSolution {
     pub rows: usize,
 }
 
+impl LinearSolution {
+    /// The variance of `g·Δρ` (`g` per parameter unit) over the kept
+    /// directions, for rows weighted to unit σ: `Σₖ (g·(scale∘vₖ)/sₖ)²`.
+    pub fn kept_variance(&self, g: &[f64]) -> f64 {
+        (0..self.rank)
+            .map(|k| (self.scaled_dot(g, k) / self.singular_values[k]).powi(2))
+            .sum()
+    }
+
+    /// How far `g·ρ` moves per unit step (one typical error with given
+    /// scales) along the directions not kept: `‖(I − V_r·V_rᵀ)(scale∘g)‖`.
+    /// Zero when the kept directions determine it.
+    pub fn unkept_norm(&self, g: &[f64]) -> f64 {
+        // The remainder itself, not a difference of squares: that would
+        // leave √(round-off) of a determined quantity.
+        let mut rest =
+            DVector::from_iterator(g.len(), g.iter().zip(&self.scale).map(|(g, s)| g * s));
+        for k in 0..self.rank {
+            rest -= self.v.column(k) * self.scaled_dot(g, k);
+        }
+        rest.norm()
+    }
+
+    /// `(scale∘g)·vₖ`.
+    fn scaled_dot(&self, g: &[f64], k: usize) -> f64 {
+        (g.iter().zip(&self.scale).enumerate())
+            .map(|(j, (g, s))| g * s * self.v[(j, k)])
+            .sum()
+    }
+}
+
 /// Solves `J·Δρ ≈ Δx` given the folded factor of `[J | Δx]`, linearised
 /// at the nominal parameters.
 pub fn solve(
@@ -374,6 +405,60 @@ fn keep(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn propagated_variance_and_unkept_share_match_direct_linear_algebra() {
+        // J (4×3) with columns scaled by given scales; once of full rank,
+        // the variance of g·Δρ is gᵀ(JᵀJ)⁻¹g (nalgebra's inverse); once
+        // with its third column a copy of the first (rank 2), g along the
+        // null direction (1, 0, −1) is not determined at all and g = e₂
+        // is determined exactly.
+        let rows = [
+            [1.0, 0.2, -0.3],
+            [0.5, -1.0, 0.4],
+            [-0.2, 0.7, 1.1],
+            [0.9, 0.1, 0.6],
+        ];
+        let factor_of = |copy: bool| {
+            let mut f = TriangularFactor::new(3);
+            let mut block = vec![0.0; 4 * 4];
+            for (i, r) in rows.iter().enumerate() {
+                for c in 0..3 {
+                    block[c * 4 + i] = if copy && c == 2 { r[0] } else { r[c] };
+                }
+                block[3 * 4 + i] = 0.1 * i as f64;
+            }
+            f.fold_columns(&mut block, 4).unwrap();
+            f
+        };
+        let scaling = ColumnScaling::Given(vec![2.0, 0.5, 3.0]);
+        let full = solve(&factor_of(false), &RankRule::Relative(1e-9), &scaling).unwrap();
+        assert_eq!(full.rank, 3);
+        let j = DMatrix::from_fn(4, 3, |i, c| rows[i][c]);
+        let c = (j.transpose() * &j).try_inverse().unwrap();
+        let g = nalgebra::DVector::from_vec(vec![0.3, -1.2, 0.8]);
+        let expect = (g.transpose() * &c * &g)[(0, 0)];
+        let got = full.kept_variance(g.as_slice());
+        assert!((got - expect).abs() < 1e-12 * expect, "{got} vs {expect}");
+        assert!(full.unkept_norm(g.as_slice()) < 1e-12);
+        let deficient = solve(&factor_of(true), &RankRule::Relative(1e-9), &scaling).unwrap();
+        assert_eq!(deficient.rank, 2);
+        // The null direction: J·u = c₀·(2u₀ + 3u₂) + … in the scaled
+        // unknowns, so (3, 0, −2)/√13 there; g with scale∘g along it.
+        let null = [3.0 / 13f64.sqrt(), 0.0, -2.0 / 13f64.sqrt()];
+        let g_null = [null[0] / 2.0, 0.0, null[2] / 3.0];
+        assert!((deficient.unkept_norm(&g_null) - 1.0).abs() < 1e-12);
+        // ρ₁ is determined: its variance is the reduced problem's, whose
+        // unknowns are ρ₀ + ρ₂ and ρ₁ on the columns c₀, c₁.
+        assert!(deficient.unkept_norm(&[0.0, 1.0, 0.0]) < 1e-12);
+        let a = j.columns(0, 2).into_owned();
+        let reduced = (a.transpose() * &a).try_inverse().unwrap()[(1, 1)];
+        let got = deficient.kept_variance(&[0.0, 1.0, 0.0]);
+        assert!(
+            (got - reduced).abs() < 1e-12 * reduced,
+            "{got} vs {reduced}"
+        );
+    }
 
     #[test]
     fn rank_rules() {

@@ -14,6 +14,8 @@ pub(super) struct Fused {
     pub steps: Vec<StepRecord>,
     /// The frames' series the identification uses.
     pub series: Vec<Series>,
+    /// The line each series belongs to, by name.
+    pub series_lines: Vec<String>,
     /// The used steps as the identification's relative steps, in the
     /// order of `steps`.
     pub relative: Vec<RelativeStep>,
@@ -40,6 +42,7 @@ pub(super) fn fuse_lines(
     };
     let mut steps = Vec::new();
     let mut series = Vec::new();
+    let mut series_lines = Vec::new();
     for (line, range) in campaign.lines.iter().zip(&measured.per_line) {
         let frames: Vec<_> = measured.frames[range.clone()]
             .iter()
@@ -49,6 +52,10 @@ pub(super) fn fuse_lines(
             })
             .collect();
         let (line_steps, line_series) = fuse(&setup, line, &frames);
+        series_lines.extend(std::iter::repeat_n(
+            line.spec.name.clone(),
+            line_series.len(),
+        ));
         series.extend(line_series);
         steps.extend(line_steps);
     }
@@ -57,6 +64,7 @@ pub(super) fn fuse_lines(
     Fused {
         steps,
         series,
+        series_lines,
         relative,
     }
 }

@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use super::cell::LineDrift;
 use super::fusion::Fused;
 use super::{RunError, RunOptions};
 use crate::campaign::Campaign;
@@ -55,6 +56,10 @@ pub struct Identified {
     /// perfect or certified rule.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub graduations: Vec<MarkEstimate>,
+    /// Each line's ruler yaw and flat slope where they were free, at the
+    /// estimate (empty with them fixed, or with free graduations).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cell: Vec<LineDrift>,
 }
 
 /// The iteration settings of a campaign identification.
@@ -152,6 +157,25 @@ impl Identification {
     }
 }
 
+/// Why nothing could be identified: the campaign and one reason (the
+/// rest are in steps.csv).
+fn no_steps(campaign: &Campaign, fused: &Fused) -> RunError {
+    let example = fused
+        .steps
+        .iter()
+        .find_map(|s| {
+            s.excluded
+                .first()
+                .map(|e| format!("; e.g. {} step {}: {e}", s.line, s.step))
+        })
+        .unwrap_or_default();
+    RunError::NoSteps(format!(
+        "{}: {} steps, none measured{example} (steps.csv gives every step's reason)",
+        campaign.path.display(),
+        fused.steps.len()
+    ))
+}
+
 /// Identifies the geometric DH errors from the frames' series (offsets,
 /// and drifts where free, eliminated per line).
 pub(super) fn identify(
@@ -160,21 +184,7 @@ pub(super) fn identify(
     options: &RunOptions,
 ) -> Result<Identification, RunError> {
     if fused.relative.is_empty() {
-        // Name the campaign and one reason: the rest are in steps.csv.
-        let example = fused
-            .steps
-            .iter()
-            .find_map(|s| {
-                s.excluded
-                    .first()
-                    .map(|e| format!("; e.g. {} step {}: {e}", s.line, s.step))
-            })
-            .unwrap_or_default();
-        return Err(RunError::NoSteps(format!(
-            "{}: {} steps, none measured{example} (steps.csv gives every step's reason)",
-            campaign.path.display(),
-            fused.steps.len()
-        )));
+        return Err(no_steps(campaign, fused));
     }
     let set = ParamSet::geometric(&campaign.robot);
     let points = head_points(campaign);
@@ -210,6 +220,12 @@ pub(super) fn identify(
         &report.estimate,
     )?;
     let calibrated = problem.robot_at(&report.estimate)?;
+    let cell = super::cell::at_estimate(
+        (&problem, &factor),
+        (&options.rank_rule, &iopts.scaling),
+        &report.estimate,
+        &fused.series_lines,
+    )?;
     let parameters = identified_parameters(
         campaign,
         (&set, &options.head, &points),
@@ -221,6 +237,7 @@ pub(super) fn identify(
             parameters,
             identifiability: ident,
             graduations: problem.mark_estimates(&report.estimate)?,
+            cell,
             iteration: report,
         },
         calibrated,

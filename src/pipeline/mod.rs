@@ -27,6 +27,7 @@
 //! module's results and computes nothing itself (no kinematics, no
 //! residuals): the data it shows are in [`RunResult`].
 
+pub mod cell;
 mod fusion;
 pub mod gates;
 mod identification;

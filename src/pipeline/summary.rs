@@ -132,6 +132,9 @@ pub struct RunSummary {
     /// about their best line (µm); `None` for a perfect or certified rule.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub graduations: Option<GraduationSummary>,
+    /// Each line's ruler yaw and flat slope where they were free.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cell: Vec<super::cell::LineDrift>,
     /// Rows of the identification.
     pub rows: usize,
     /// Rank reached.
@@ -241,6 +244,7 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
         .map(|w| format!("{}: {w}", o.campaign.path.display())),
         free_trends: o.free_trends,
         graduations: GraduationSummary::of(&id.graduations),
+        cell: id.cell.clone(),
         rows: o.identification.rows,
         rank: id.identifiability.rank,
         unknowns: o.identification.set.len() + o.identification.head.len(),
@@ -464,6 +468,7 @@ fn identification_text(s: &RunSummary) -> String {
             g.marks, g.shared, g.rms_um
         ));
     }
+    t.push_str(&super::cell::cell_text(&s.cell));
     t.push_str(&super::trust::trust_text(&s.trust));
     t
 }

@@ -22,6 +22,7 @@ use crate::fuse::{Exclusion, StepRecord};
 use crate::identify::relative::typical_errors_text;
 use crate::identify::{Identifiability, RankRule};
 use crate::io::{WriteError, create_dir_all, write_atomic};
+use crate::pipeline::cell::{DriftEstimate, LineDrift};
 use crate::pipeline::gates::Verdict;
 use crate::pipeline::trust::Trust;
 use crate::pipeline::{IdentifiedParameter, LineErrors, RunResult, RunSummary};
@@ -101,6 +102,7 @@ pub fn write_report(
     h.push_str(&lines_section(&dir, &result.line_errors)?);
     h.push_str(&trust_section(&result.summary.trust));
     h.push_str(&parameters_section(&result.identified.parameters));
+    h.push_str(&cell_section(&result.identified.cell));
     h.push_str(&blind_spots_section(id, &result.summary.trust));
     h.push_str(&frames_section(result, campaign.camera.size_px));
     h.push_str("</body></html>\n");
@@ -451,6 +453,41 @@ fn parameters_section(parameters: &[IdentifiedParameter]) -> String {
             "<tr><td>{}</td><td>{nominal}</td><td>{value}</td><td>{sigma}</td><td>{:.3}</td></tr>",
             esc(&p.name),
             p.identifiability
+        );
+    }
+    h.push_str("</table>");
+    h
+}
+
+/// Each line's ruler yaw and flat slope, where they were free: alone and
+/// relative to its plate's lines along its axis, in µrad.
+fn cell_section(cell: &[LineDrift]) -> String {
+    if cell.is_empty() {
+        return String::new();
+    }
+    let mut h = String::from(
+        "<h2>The cell</h2><p>Each line's ruler yaw (right hand about the plate's normal) and flat slope (rise along the line's axis), µrad ± 1σ; relative: less the mean of its plate's lines along its axis. A σ marked undetermined is mostly what the campaign does not determine, taken at the parameters' typical errors.</p>\
+         <table><tr><th>line</th><th>quantity</th><th>value</th><th>relative</th></tr>",
+    );
+    let cell_of = |e: &DriftEstimate| {
+        let flag = if e.determined() {
+            String::new()
+        } else {
+            format!(
+                " <span class=\"bad\">(±{:.2} undetermined)</span>",
+                e.undetermined_urad
+            )
+        };
+        format!("{:.2} ± {:.2}{flag}", e.value_urad, e.sigma_urad)
+    };
+    for d in cell {
+        let relative = d.relative.as_ref().map_or("—".to_string(), cell_of);
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{relative}</td></tr>",
+            esc(&d.line),
+            d.quantity.describe(),
+            cell_of(&d.estimate)
         );
     }
     h.push_str("</table>");

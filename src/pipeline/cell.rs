@@ -1,0 +1,214 @@
+//! The cell as the frames show it: where a run frees each line's ruler
+//! yaw and flat slope (the default), their values at the estimate, with
+//! σ's that carry the identified parameters' uncertainty as well as the
+//! frames' noise, and how much of each the data leave undetermined.
+
+use serde::{Deserialize, Serialize};
+
+use crate::identify::drift::DriftFit;
+use crate::identify::relative::{Series, SeriesProblem};
+use crate::identify::{
+    ColumnScaling, IdentifyError, LinearSolution, RankRule, TriangularFactor, solve_at,
+};
+use crate::robot::Component;
+
+/// What a line's free drift is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CellQuantity {
+    /// The ruler's yaw on its plate, right hand about the plate's normal.
+    RulerYaw,
+    /// The flat's rise per unit of travel along the line's axis.
+    FlatSlope,
+}
+
+impl CellQuantity {
+    /// For people.
+    pub fn describe(self) -> &'static str {
+        match self {
+            CellQuantity::RulerYaw => "ruler yaw",
+            CellQuantity::FlatSlope => "flat slope",
+        }
+    }
+}
+
+/// A value with its uncertainty (µrad).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DriftEstimate {
+    /// The value (µrad).
+    pub value_urad: f64,
+    /// 1σ (µrad): the frames' noise, the identified parameters'
+    /// uncertainty through the determined directions, and the directions
+    /// the campaign does not determine at their typical errors (each
+    /// parameter's prior 1σ, as the identification's column scales take
+    /// them).
+    pub sigma_urad: f64,
+    /// The last part alone (µrad): how far the value moves, 1σ, with what
+    /// the campaign does not determine.
+    pub undetermined_urad: f64,
+}
+
+impl DriftEstimate {
+    /// Whether the measurements determine it: what the campaign does not
+    /// determine is at most the measured part of its σ.
+    pub fn determined(&self) -> bool {
+        2.0 * self.undetermined_urad.powi(2) <= self.sigma_urad.powi(2)
+    }
+}
+
+/// One line's ruler yaw or flat slope (one per series: a line whose
+/// frames break into several series has several yaws).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LineDrift {
+    /// The line.
+    pub line: String,
+    /// What it is.
+    pub quantity: CellQuantity,
+    /// Its value.
+    pub estimate: DriftEstimate,
+    /// Its value less the mean of its kind over the lines along the same
+    /// axis of a plate laid the same way; `None` for a line alone. The
+    /// common part is what a turn or tilt of the robot's base also makes
+    /// (the rulers' common yaw is joint 1's offset φ1's, seen only through
+    /// the turn of the image's axes: tens of µrad), the differences the
+    /// frames measure directly.
+    pub relative: Option<DriftEstimate>,
+}
+
+/// A drift as a physical quantity: the sign that turns the rows'
+/// coefficient into it. The across row reads −ψ·along, so a ruler turned
+/// by θ about the plate's normal n reads ψ = θ·((n × e_along)·e_across):
+/// +θ on a line along plate x, −θ along plate y. The laser rows are the
+/// head's height above the flat, which falls as the flat rises.
+fn physical(fit: &DriftFit, along: Component) -> Option<(CellQuantity, f64)> {
+    match (fit.component, along) {
+        (Component::Z, _) => Some((CellQuantity::FlatSlope, -1.0)),
+        (Component::Y, Component::X) => Some((CellQuantity::RulerYaw, 1.0)),
+        (Component::X, Component::Y) => Some((CellQuantity::RulerYaw, -1.0)),
+        _ => None,
+    }
+}
+
+/// One series' drift as its physical quantity, in radians.
+struct Entry<'a> {
+    line: String,
+    quantity: CellQuantity,
+    /// The series, for its plate and axis.
+    series: &'a Series,
+    value: f64,
+    noise_sd: f64,
+    columns: Vec<f64>,
+}
+
+impl Entry<'_> {
+    /// Of one kind with `other`: the same quantity along the same axis of
+    /// a plate laid the same way.
+    fn kin(&self, other: &Entry<'_>) -> bool {
+        self.quantity == other.quantity
+            && self.series.along == other.series.along
+            && (self.series.axes - other.series.axes).abs().max() < 1e-9
+    }
+}
+
+/// `Σ wₖ·driftₖ` with its uncertainty through `sol` (rows of unit σ).
+fn combined(terms: &[(f64, &Entry<'_>)], sol: &LinearSolution) -> DriftEstimate {
+    let n = terms.first().map_or(0, |(_, e)| e.columns.len());
+    let columns: Vec<f64> = (0..n)
+        .map(|j| terms.iter().map(|(w, e)| w * e.columns[j]).sum())
+        .collect();
+    let noise2: f64 = terms.iter().map(|(w, e)| (w * e.noise_sd).powi(2)).sum();
+    let undetermined = sol.unkept_norm(&columns);
+    let sigma2 = noise2 + sol.kept_variance(&columns) + undetermined.powi(2);
+    DriftEstimate {
+        value_urad: 1e6 * terms.iter().map(|(w, e)| w * e.value).sum::<f64>(),
+        sigma_urad: 1e6 * sigma2.sqrt(),
+        undetermined_urad: 1e6 * undetermined,
+    }
+}
+
+/// Every series' drift at `estimate` as its line's yaw or slope (`lines`
+/// naming each series), σ's through the directions `rule` keeps in
+/// `factor`, the problem's factor there.
+pub(super) fn at_estimate(
+    (problem, factor): (&SeriesProblem<'_>, &TriangularFactor),
+    (rule, scaling): (&RankRule, &ColumnScaling),
+    estimate: &[f64],
+    lines: &[String],
+) -> Result<Vec<LineDrift>, IdentifyError> {
+    let sol = solve_at(factor, rule, scaling, estimate)?;
+    let fits = problem.drifts(estimate)?;
+    Ok(line_drifts(&fits, (problem.series, lines), &sol))
+}
+
+/// Every series' drift as its line's yaw or slope: `fits` at the
+/// estimate, `lines` naming each series, `sol` the solution at the
+/// estimate whose kept directions carry the parameters' uncertainty.
+fn line_drifts(
+    fits: &[DriftFit],
+    (series, lines): (&[Series], &[String]),
+    sol: &LinearSolution,
+) -> Vec<LineDrift> {
+    let entries: Vec<Entry<'_>> = fits
+        .iter()
+        .filter_map(|f| {
+            let s = series.get(f.series)?;
+            let (quantity, sign) = physical(f, s.along)?;
+            Some(Entry {
+                line: lines.get(f.series).cloned().unwrap_or_default(),
+                quantity,
+                series: s,
+                value: sign * f.value,
+                noise_sd: f.noise_sd,
+                columns: f.columns.iter().map(|c| sign * c).collect(),
+            })
+        })
+        .collect();
+    (entries.iter().enumerate())
+        .map(|(i, e)| {
+            let kind: Vec<(usize, &Entry<'_>)> = (entries.iter().enumerate())
+                .filter(|(_, k)| e.kin(k))
+                .collect();
+            let n = kind.len() as f64;
+            // Its own weight 1 − 1/n, the others' −1/n.
+            let relative: Vec<(f64, &Entry<'_>)> = (kind.iter())
+                .map(|&(k, x)| (if k == i { 1.0 } else { 0.0 } - 1.0 / n, x))
+                .collect();
+            LineDrift {
+                line: e.line.clone(),
+                quantity: e.quantity,
+                estimate: combined(&[(1.0, e)], sol),
+                relative: (kind.len() > 1).then(|| combined(&relative, sol)),
+            }
+        })
+        .collect()
+}
+
+/// The summary's lines on the cell: each line's yaw and slope, alone and
+/// less the mean of its plate's lines along its axis, with σ's that say
+/// how much of them is what the campaign does not determine.
+pub fn cell_text(drifts: &[LineDrift]) -> String {
+    if drifts.is_empty() {
+        return String::new();
+    }
+    let mut t = String::from(
+        "cell, µrad ± 1σ (ruler yaw: right hand about the plate's normal; flat slope: rise along the line's axis; relative: less the mean of its plate's lines along its axis; undetermined: the part of σ from what the campaign does not determine, at the parameters' typical errors):\n",
+    );
+    let part = |e: &DriftEstimate| {
+        let mut t = format!("{:.2} ± {:.2}", e.value_urad, e.sigma_urad);
+        if !e.determined() {
+            t.push_str(&format!(" (±{:.2} undetermined)", e.undetermined_urad));
+        }
+        t
+    };
+    for d in drifts {
+        let relative =
+            (d.relative.as_ref()).map_or(String::new(), |r| format!(", relative {}", part(r)));
+        t.push_str(&format!(
+            "  {} {} {}{relative}\n",
+            d.line,
+            d.quantity.describe(),
+            part(&d.estimate)
+        ));
+    }
+    t
+}
