@@ -67,6 +67,23 @@ fn demo_runs_with_no_arguments() {
         lost.contains("phi1") && lost.contains("like a ruler yawed on the plate"),
         "{stdout}"
     );
+    // So each ruler's yaw alone is φ1's too, at its typical error
+    // (1 mrad): the cell lines say its σ is what the campaign does not
+    // determine, and give the yaws relative to each other.
+    let y1 = (stdout.lines())
+        .find(|l| l.starts_with("  y1 ruler yaw "))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    let undetermined: f64 = y1
+        .split("(±")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((undetermined - 1000.0).abs() < 1.0, "{y1}");
+    assert!(y1.contains(", relative "), "{y1}");
     assert!(stdout.contains("VERDICT: PASSED — all 7 gates"), "{stdout}");
     let results = dir.path().join("straightedge-demo/results");
     let mut names: Vec<String> = std::fs::read_dir(&results)

@@ -212,3 +212,111 @@ pub fn cell_text(drifts: &[LineDrift]) -> String {
     }
     t
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{DMatrix, Matrix3};
+
+    use super::*;
+
+    /// A series of no frames: only its plate and axis matter here.
+    fn series(along: Component, axes: Matrix3<f64>, trend: Component) -> Series {
+        Series {
+            frames: Vec::new(),
+            axes,
+            trends: vec![trend],
+            along,
+            focus_q_rad: None,
+        }
+    }
+
+    fn fit(series: usize, component: Component, value: f64, columns: [f64; 2]) -> DriftFit {
+        DriftFit {
+            series,
+            component,
+            value,
+            columns: columns.to_vec(),
+            noise_sd: 1e-7 * (1.0 + series as f64),
+        }
+    }
+
+    #[test]
+    fn signs_kinds_and_sigmas_follow_the_geometry_and_the_kept_directions() {
+        // Two unknowns: the first determined with singular value 2 (σ 1/2
+        // in its unit; column scale 1), the second not at all (typical
+        // error 1e-3).
+        let sol = LinearSolution {
+            delta: vec![0.0; 2],
+            singular_values: vec![2.0, 0.0],
+            rank: 1,
+            v: DMatrix::identity(2, 2),
+            scale: vec![1.0, 1e-3],
+            coefficients: vec![0.0; 2],
+            fit_residual: 0.0,
+            rhs_norm: 0.0,
+            rows: 10,
+        };
+        let level = Matrix3::identity();
+        let tilted = crate::robot::frame::rot_x(0.3);
+        let all = [
+            series(Component::X, level, Component::Y),
+            series(Component::X, level, Component::Y),
+            series(Component::Y, level, Component::X),
+            series(Component::X, tilted, Component::Y),
+            series(Component::X, level, Component::Z),
+        ];
+        let lines: Vec<String> = ["a", "b", "c", "d", "a"].map(String::from).to_vec();
+        let fits = [
+            fit(0, Component::Y, 100e-6, [1e-6, 0.0]),
+            fit(1, Component::Y, 40e-6, [3e-6, 2e-3]),
+            fit(2, Component::X, 70e-6, [0.0, 0.0]),
+            fit(3, Component::Y, 5e-6, [0.0, 0.0]),
+            fit(4, Component::Z, 30e-6, [0.0, 1e-3]),
+        ];
+        let out = line_drifts(&fits, (&all, &lines), &sol);
+        assert_eq!(out.len(), 5);
+        let urad = 1e6;
+        // Yaw is +ψ along plate x, −ψ along plate y; the slope is −the
+        // height's drift (the head's height above a rising flat falls).
+        let quantities = [
+            CellQuantity::RulerYaw,
+            CellQuantity::RulerYaw,
+            CellQuantity::RulerYaw,
+            CellQuantity::RulerYaw,
+            CellQuantity::FlatSlope,
+        ];
+        let values = [100.0, 40.0, -70.0, 5.0, -30.0];
+        for (k, d) in out.iter().enumerate() {
+            assert_eq!(
+                (d.line.as_str(), d.quantity),
+                (lines[k].as_str(), quantities[k])
+            );
+            assert!((d.estimate.value_urad - values[k]).abs() < 1e-9, "{k}");
+        }
+        // σ² = noise² + (c₁/2)² + (1e-3·c₂)², the last part undetermined.
+        let sigma = |noise: f64, c: [f64; 2]| {
+            urad * (noise * noise + (c[0] / 2.0).powi(2) + (1e-3 * c[1]).powi(2)).sqrt()
+        };
+        let a = &out[0].estimate;
+        assert!((a.sigma_urad - sigma(1e-7, [1e-6, 0.0])).abs() < 1e-12);
+        assert!(a.undetermined_urad.abs() < 1e-12 && a.determined());
+        let b = &out[1].estimate;
+        assert!((b.sigma_urad - sigma(2e-7, [3e-6, 2e-3])).abs() < 1e-12);
+        assert!((b.undetermined_urad - urad * 2e-6).abs() < 1e-12);
+        assert!(!b.determined(), "{b:?}");
+        // Only a and b are kin (level plate, along x): each less their
+        // mean, weights ±1/2, noises independent.
+        let rel = out[0].relative.unwrap();
+        assert!((rel.value_urad - 30.0).abs() < 1e-9);
+        let half = [0.5 * (1e-6 - 3e-6), 0.5 * (0.0 - 2e-3)];
+        let noise = 0.5 * (1e-7f64.powi(2) + 2e-7f64.powi(2)).sqrt();
+        assert!((rel.sigma_urad - sigma(noise, half)).abs() < 1e-12);
+        assert!((out[1].relative.unwrap().value_urad + 30.0).abs() < 1e-9);
+        // Alone on its axis, its plate or its kind: no relative value.
+        for d in &out[2..] {
+            assert!(d.relative.is_none(), "{}", d.line);
+        }
+        // Undetermined slope: 1e-3 per unit times its typical error.
+        assert!((out[4].estimate.undetermined_urad - 1.0).abs() < 1e-12);
+    }
+}
