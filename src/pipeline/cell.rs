@@ -54,6 +54,15 @@ impl DriftEstimate {
     pub fn determined(&self) -> bool {
         2.0 * self.undetermined_urad.powi(2) <= self.sigma_urad.powi(2)
     }
+
+    /// `value ± σ` for people, and, where it is not determined, the
+    /// undetermined part as `(±u undetermined)`.
+    pub fn texts(&self) -> (String, Option<String>) {
+        let value = format!("{:.2} ± {:.2}", self.value_urad, self.sigma_urad);
+        let undetermined =
+            (!self.determined()).then(|| format!("(±{:.2} undetermined)", self.undetermined_urad));
+        (value, undetermined)
+    }
 }
 
 /// One line's ruler yaw or flat slope (one per series: a line whose
@@ -193,12 +202,9 @@ pub fn cell_text(drifts: &[LineDrift]) -> String {
     let mut t = String::from(
         "cell, µrad ± 1σ (ruler yaw: right hand about the plate's normal; flat slope: rise along the line's axis; relative: less the mean of its plate's lines along its axis; undetermined: the part of σ from what the campaign does not determine, at the parameters' typical errors):\n",
     );
-    let part = |e: &DriftEstimate| {
-        let mut t = format!("{:.2} ± {:.2}", e.value_urad, e.sigma_urad);
-        if !e.determined() {
-            t.push_str(&format!(" (±{:.2} undetermined)", e.undetermined_urad));
-        }
-        t
+    let part = |e: &DriftEstimate| match e.texts() {
+        (value, Some(undetermined)) => format!("{value} {undetermined}"),
+        (value, None) => value,
     };
     for d in drifts {
         let relative =

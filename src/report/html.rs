@@ -469,16 +469,11 @@ fn cell_section(cell: &[LineDrift]) -> String {
         "<h2>The cell</h2><p>Each line's ruler yaw (right hand about the plate's normal) and flat slope (rise along the line's axis), µrad ± 1σ; relative: less the mean of its plate's lines along its axis. A σ marked undetermined is mostly what the campaign does not determine, taken at the parameters' typical errors.</p>\
          <table><tr><th>line</th><th>quantity</th><th>value</th><th>relative</th></tr>",
     );
-    let cell_of = |e: &DriftEstimate| {
-        let flag = if e.determined() {
-            String::new()
-        } else {
-            format!(
-                " <span class=\"bad\">(±{:.2} undetermined)</span>",
-                e.undetermined_urad
-            )
-        };
-        format!("{:.2} ± {:.2}{flag}", e.value_urad, e.sigma_urad)
+    let cell_of = |e: &DriftEstimate| match e.texts() {
+        (value, Some(undetermined)) => {
+            format!("{value} <span class=\"bad\">{undetermined}</span>")
+        }
+        (value, None) => value,
     };
     for d in cell {
         let relative = d.relative.as_ref().map_or("—".to_string(), cell_of);
