@@ -289,6 +289,12 @@ pub struct RunArgs {
     /// by name (camera_x, axis_y, ...), comma-separated.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub free: Vec<String>,
+    /// Hold the robot at the manifest's model and identify only what
+    /// `--free` names (the head procedure: turns about A6 measure the head
+    /// on the flange, not the robot). Writes calibrated_head.toml, no
+    /// calibrated robot.
+    #[arg(long, requires = "free")]
+    pub hold_robot: bool,
     /// Also write the summary as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -391,6 +397,10 @@ pub struct ObserveArgs {
     /// `run --free`: `head`, `cell`, or head unknowns by name.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub free: Vec<String>,
+    /// Judge with the robot held at its model, as `run --hold-robot`:
+    /// only what `--free` names.
+    #[arg(long, requires = "free")]
+    pub hold_robot: bool,
     /// Also write the report as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,

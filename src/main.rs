@@ -185,11 +185,13 @@ fn synth_campaign(
 
 fn observe(a: &ObserveArgs) -> anyhow::Result<ExitCode> {
     let (head, cell) = straightedge::pipeline::parse_free(&a.free).map_err(usage)?;
+    straightedge::pipeline::check_hold(a.hold_robot, &head).map_err(usage)?;
     let options = judge::ObserveOptions {
         graduation_sigma_um: a.graduation_um,
         rows: a.rows,
         free_trends: straightedge::pipeline::free_trends(a.fixed_trends, cell).map_err(usage)?,
         head,
+        hold_robot: a.hold_robot,
     };
     let report = match (&a.manifest, &a.plan) {
         (Some(m), _) => judge::from_manifest(m, &options).map_err(usage)?,

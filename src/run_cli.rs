@@ -11,17 +11,19 @@ use crate::cli::{DemoArgs, GateArgs, RunArgs, ValidateArgs};
 use crate::{exit_code, progress, synth_campaign, usage, write_json};
 
 pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
+    let (head, cell) = pipeline::parse_free(&a.free).map_err(usage)?;
+    pipeline::check_hold(a.hold_robot, &head).map_err(usage)?;
     let c = straightedge::campaign::load(&a.manifest).map_err(usage)?;
     if let Some(j) = &a.json {
         check_outputs(&[j], &c.inputs())
             .and_then(|()| check_not_inside(j, &a.out))
             .map_err(usage)?;
     }
-    let (head, cell) = pipeline::parse_free(&a.free).map_err(usage)?;
     let options = pipeline::RunOptions {
         overlays: a.overlays,
         free_trends: pipeline::free_trends(a.fixed_trends, cell).map_err(usage)?,
         head,
+        hold_robot: a.hold_robot,
         progress: progress(),
         gates: gate_options(&a.gates),
         force: a.gates.force,
@@ -38,6 +40,12 @@ pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let s = &result.summary;
     say!("{}", pipeline::summary_text(s));
     let calibrated = match (&s.calibrated_file, s.verdict.passed) {
+        (Some(f), _) if a.hold_robot => format!("{f} (the head; the robot held at its model), "),
+        (None, _) if a.hold_robot => format!(
+            "NOT {} (a gate failed; --force writes {}), ",
+            pipeline::HEAD_FILE,
+            pipeline::HEAD_UNVERIFIED_FILE
+        ),
         (Some(f), true) => {
             format!("{f} (and its exports calibrated_dh.csv, calibrated_robot.urdf), ")
         }
@@ -84,6 +92,7 @@ pub(crate) fn demo(a: &DemoArgs) -> anyhow::Result<ExitCode> {
         fixed_trends: false,
         free_trends: false,
         free: Vec::new(),
+        hold_robot: false,
         json: a.json.clone(),
         accept_magnification: false,
         max_iterations: pipeline::MAX_ITERATIONS,

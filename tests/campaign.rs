@@ -67,6 +67,7 @@ fn direction_errors_with_cut(
             set: &set,
             points_m: straightedge::pipeline::head_points(c),
             head: Vec::new(),
+            axis_rad: [0.0; 2],
         },
         series: &r.series,
     };
@@ -115,6 +116,7 @@ fn noise_free_estimate(
         set: &set,
         points_m: points.clone(),
         head: Vec::new(),
+        axis_rad: [0.0; 2],
     };
     // A ruler's yaw is regressed on the rows' measured places, so the
     // elimination moves a little with the rows: repeat until the truth
@@ -218,6 +220,7 @@ fn frame_rms_um(
             set: &set,
             points_m: straightedge::pipeline::head_points(c),
             head: Vec::new(),
+            axis_rad: [0.0; 2],
         },
         series,
     };
@@ -347,10 +350,10 @@ fn synthetic_campaign_end_to_end() {
     let back = straightedge::robot::file::load_robot(&out.join("calibrated_robot.toml")).unwrap();
     let steps = straightedge::fuse::relative_steps(&r.steps, |l| c.focus_q_rad(l));
     let points = straightedge::pipeline::head_points(&c);
-    let res = residuals_um(&back, &set, &points, &steps).unwrap();
+    let res = residuals_um(&back, &set, (&points, [0.0; 2]), &steps).unwrap();
     // The per-line errors the report plots are the calibrated model's
     // residuals of the used steps, line by line.
-    let own = residuals_um(&r.calibrated, &set, &points, &steps).unwrap();
+    let own = residuals_um(&r.calibrated, &set, (&points, [0.0; 2]), &steps).unwrap();
     let plotted: Vec<_> = r.line_errors.iter().flat_map(|l| &l.steps).collect();
     assert_eq!(r.line_errors.len(), c.lines.len());
     assert_eq!(plotted.len(), own.len());
@@ -462,8 +465,8 @@ fn held_out_line_is_predicted_by_the_calibration_with_fixed_trends() {
     let set = straightedge::robot::ParamSet::geometric(&all.robot);
     let points = straightedge::pipeline::head_points(&all);
     // measured − predicted, nominal and calibrated (µm).
-    let before = residuals_um(&all.robot, &set, &points, &steps).unwrap();
-    let after = residuals_um(&r.calibrated, &set, &points, &steps).unwrap();
+    let before = residuals_um(&all.robot, &set, (&points, [0.0; 2]), &steps).unwrap();
+    let after = residuals_um(&r.calibrated, &set, (&points, [0.0; 2]), &steps).unwrap();
     let true_err: Vec<[f64; 3]> = r_held
         .steps
         .iter()
@@ -718,7 +721,7 @@ fn observe_the_paper_design_against_a_richer_one() {
         graduation_sigma_um,
         rows,
         free_trends: false,
-        head: Vec::new(),
+        ..Default::default()
     };
     use straightedge::design::{paper_design, rich_design};
     let paper = from_design(&paper_design(), &opts(0.0, Rows::All)).unwrap();
@@ -831,6 +834,7 @@ fn d6_and_phi6_do_not_move_what_the_head_measures_along_one_edge() {
                 wrist_flipped: k % 2 == 1,
                 yaw_swing_deg: 0.0,
                 tilt_deg,
+                height_swing_mm: 0.0,
             };
             qs.extend(line_joints(&robot, &pose).unwrap());
         }
@@ -887,6 +891,7 @@ fn inclined_plates_measure_like_level_ones() {
         wrist_flipped: false,
         yaw_swing_deg: 5.0,
         tilt_deg,
+        height_swing_mm: 0.0,
     };
     let design = Design {
         name: "inclined".into(),
@@ -983,7 +988,7 @@ fn inclined_plates_measure_like_level_ones() {
         predicted.structural_rank
     );
     let steps = straightedge::fuse::relative_steps(&r.steps, |l| c.focus_q_rad(l));
-    let res = residuals_um(&r.calibrated, &set, &head_points, &steps).unwrap();
+    let res = residuals_um(&r.calibrated, &set, (&head_points, [0.0; 2]), &steps).unwrap();
     for (comp, noise) in [(0, rx.max(0.02)), (1, ry.max(0.02)), (2, laser)] {
         let v: Vec<f64> = res.iter().filter_map(|x| x[comp]).collect();
         let after = rms(&v);
@@ -1057,6 +1062,7 @@ fn model_vs_actual_um(
             set: &set,
             points_m: straightedge::pipeline::head_points(c),
             head: Vec::new(),
+            axis_rad: [0.0; 2],
         },
         series,
     };

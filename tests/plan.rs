@@ -180,6 +180,7 @@ fn line(axis: Axis, start_m: [f64; 3], steps: usize) -> LineDesign {
         wrist_flipped: false,
         yaw_swing_deg: 0.0,
         tilt_deg: 0.0,
+        height_swing_mm: 0.0,
     }
 }
 
@@ -276,4 +277,60 @@ fn lines_a_controller_would_refuse_are_refused_with_step_and_reason() {
     let (code, err) = run_plan("robot = \"kr15-2\"\n[[line]]\nname = \"x2\"\nwhat = 1\n");
     assert_eq!(code, Some(2));
     assert!(err.contains("bad.toml") && err.contains("line"), "{err}");
+}
+
+#[test]
+fn the_head_plan_is_the_built_in_head_design_and_its_krl_raises_every_other_pair_of_frames() {
+    use straightedge::design::catalogue::line_poses;
+    use straightedge::design::head_design;
+    let plan_file = testdata("plans/head.toml");
+    let plan = load_plan(&plan_file, None).unwrap();
+    let built_in = head_design();
+    assert_eq!(plan.design.lines.len(), built_in.lines.len());
+    for (a, b) in plan.design.lines.iter().zip(&built_in.lines) {
+        // The plan's mm against the design's m.
+        for k in 0..3 {
+            assert!((a.start_m[k] - b.start_m[k]).abs() < 1e-12, "{}", a.name);
+        }
+        let mut a = a.clone();
+        a.start_m = b.start_m;
+        assert_eq!(&a, b);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = straightedge()
+        .arg("plan")
+        .arg(&plan_file)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let src = std::fs::read_to_string(dir.path().join("head.src")).unwrap();
+    // Each line's LIN_RELs, summed from its start, reach its commanded
+    // poses: the steps along the axis, the rises and falls, the turns.
+    let mut rels = src.lines().map(str::trim).filter_map(|l| {
+        l.strip_prefix("LIN_REL ")
+            .and_then(|r| r.strip_suffix(" #BASE"))
+    });
+    for line in &plan.design.lines {
+        let poses = line_poses(line);
+        let mut at = poses[0].p * 1e3;
+        let mut yaw_deg = 0.0;
+        for (k, pose) in poses.iter().enumerate().skip(1) {
+            let v = aggregate(rels.next().unwrap());
+            at += nalgebra::Vector3::new(v["X"], v["Y"], v["Z"]);
+            yaw_deg += v["A"];
+            assert!((at - pose.p * 1e3).norm() < 1e-9, "{} step {k}", line.name);
+            // Frames 2 and 3 of every four 0.2 mm up.
+            let up = (pose.p.z - poses[0].p.z) * 1e3;
+            let raised = (k / 2) % 2 == 1;
+            assert!((up - if raised { 0.2 } else { 0.0 }).abs() < 1e-9);
+            // The yaw alternates: −20° then back.
+            let want = if k % 2 == 1 { -20.0 } else { 0.0 };
+            assert!((yaw_deg - want).abs() < 1e-9, "{} step {k}", line.name);
+        }
+    }
+    assert!(rels.next().is_none());
+    // The comment says what the line does.
+    assert!(src.contains("raised 0.200 mm"), "{src}");
 }

@@ -39,11 +39,31 @@ pub struct Head {
     /// The image's v axis (down) in the flange frame (unit vector).
     #[serde(deserialize_with = "crate::io::exact")]
     pub camera_v_axis: [f64; 3],
+    /// The optical axis' flange x and y components (mrad): the axis is
+    /// normalize([x·1e-3, y·1e-3, 1]) in the flange frame, tilted off the
+    /// tool axis as `run --hold-robot --free head` measures it (0, 0: along
+    /// the flange's z, the default). The image axes above stay the image's
+    /// directions as seen along the flange's z.
+    #[serde(
+        default,
+        skip_serializing_if = "is_zero_pair",
+        deserialize_with = "crate::io::exact"
+    )]
+    pub optical_axis_mrad: [f64; 2],
     /// The laser sensors (two: their mean gives z, their difference tilt).
     pub lasers: Vec<LaserSpec>,
 }
 
+fn is_zero_pair(v: &[f64; 2]) -> bool {
+    v.iter().all(|x| *x == 0.0)
+}
+
 impl Head {
+    /// The optical axis' tilt (rad), [`Head::optical_axis_mrad`].
+    pub fn optical_axis_rad(&self) -> [f64; 2] {
+        self.optical_axis_mrad.map(|a| a * 1e-3)
+    }
+
     /// The camera point in the flange frame (m).
     pub fn camera_point_m(&self) -> Vector3<f64> {
         Vector3::from(self.camera_point_mm) * 1e-3
@@ -85,13 +105,25 @@ impl Head {
         if dot.abs() > 1e-6 {
             return Err("head: camera_u_axis and camera_v_axis are not perpendicular".into());
         }
-        // The optical axis is the flange's z (the tool axis, along which
-        // the lasers read too): the fusion and the synthesis assume it.
+        // The image axes are seen along the flange's z (the tool axis,
+        // along which the lasers read too): the fusion and the synthesis
+        // assume it. A tilt of the optical axis off it is
+        // `optical_axis_mrad`, which only the camera's lean uses.
         let axis = Vector3::from(self.camera_u_axis).cross(&Vector3::from(self.camera_v_axis));
         if axis.x.hypot(axis.y) > 1e-6 {
             return Err(format!(
                 "head: camera_u_axis × camera_v_axis = {:?} must be the flange's ±z (the optical axis along the tool axis)",
                 [axis.x, axis.y, axis.z]
+            ));
+        }
+        if !self
+            .optical_axis_mrad
+            .iter()
+            .all(|a| a.is_finite() && a.abs() <= 100.0)
+        {
+            return Err(format!(
+                "head.optical_axis_mrad: {:?} must be finite and within ±100 mrad",
+                self.optical_axis_mrad
             ));
         }
         if self.lasers.len() != 2 {
@@ -643,5 +675,34 @@ mod tests {
             check_step(&spec(1.5), &log, 1.0).is_err(),
             "more than a pitch"
         );
+    }
+
+    #[test]
+    fn a_head_holds_its_optical_axis_tilt_and_writes_it_only_when_tilted() {
+        let text = |tilt: &str| {
+            format!(
+                "camera_point_mm = [0.0, 0.0, 200.0]\ncamera_u_axis = [1.0, 0.0, 0.0]\n\
+                 camera_v_axis = [0.0, 1.0, 0.0]\n{tilt}\n\
+                 [[lasers]]\nname = \"L1\"\nmodel = \"M5L/10\"\noffset_mm = 1.0\n\
+                 range_mm = [1.0, 3.0]\nposition_mm = [-30.0, 25.0, 200.0]\n\
+                 [[lasers]]\nname = \"L2\"\nmodel = \"M52L/2\"\noffset_mm = 0.0\n\
+                 range_mm = [0.0, 5.0]\nposition_mm = [30.0, 25.0, 200.0]\n"
+            )
+        };
+        let tilted: Head = toml::from_str(&text("optical_axis_mrad = [1.5, -0.5]")).unwrap();
+        assert!(tilted.check().is_ok());
+        let rad = tilted.optical_axis_rad();
+        assert!((rad[0] - 1.5e-3).abs() < 1e-15 && (rad[1] + 0.5e-3).abs() < 1e-15);
+        let back: Head = toml::from_str(&toml::to_string(&tilted).unwrap()).unwrap();
+        assert_eq!(back, tilted);
+        // Absent: along the flange's z, and not written.
+        let plain: Head = toml::from_str(&text("")).unwrap();
+        assert!(is_zero_pair(&plain.optical_axis_mrad));
+        assert!(!toml::to_string(&plain).unwrap().contains("optical_axis"));
+        // Three values, or a tilt past 100 mrad, are refused.
+        assert!(toml::from_str::<Head>(&text("optical_axis_mrad = [1.0, 2.0, 3.0]")).is_err());
+        let far: Head = toml::from_str(&text("optical_axis_mrad = [150.0, 0.0]")).unwrap();
+        let e = far.check().unwrap_err();
+        assert!(e.contains("head.optical_axis_mrad"), "{e}");
     }
 }

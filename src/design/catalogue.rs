@@ -39,9 +39,25 @@ pub struct LineDesign {
     /// (the tool tilted by as much). 0: level, as in the paper.
     #[serde(default)]
     pub tilt_deg: f64,
+    /// Height swing (mm): frames 2 and 3 of every four are raised by this
+    /// (frames 0, 1 at the line's height), so that turns at two heights
+    /// show the optical axis' tilt, with the yaw swing's alternation
+    /// crossing the height's. 0: one height, as in the paper. Level plates
+    /// only.
+    #[serde(default)]
+    pub height_swing_mm: f64,
 }
 
 impl LineDesign {
+    /// How far frame `k` is raised above the line's height (mm).
+    pub fn raise_mm(&self, k: usize) -> f64 {
+        if (k / 2) % 2 == 1 {
+            self.height_swing_mm
+        } else {
+            0.0
+        }
+    }
+
     /// The plate's axes in the base frame (columns x, y, z).
     pub fn plate_axes(&self) -> Matrix3<f64> {
         self.axis.rotation(self.tilt_deg.to_radians())
@@ -70,6 +86,10 @@ pub enum DesignName {
     Rich,
     /// The paper's lines, shortened to 2 × 16 and 3 × 10 steps.
     Short,
+    /// The head procedure: 12 short lines of turns about A6 (±10°) at two
+    /// heights 0.2 mm apart, at the rich design's starts, for `run
+    /// --hold-robot --free head`.
+    Head,
 }
 
 impl DesignName {
@@ -79,6 +99,7 @@ impl DesignName {
             DesignName::Paper => paper_design(),
             DesignName::Rich => rich_design(),
             DesignName::Short => short_design(),
+            DesignName::Head => head_design(),
         }
     }
 }
@@ -113,6 +134,7 @@ pub fn paper_design() -> Design {
             wrist_flipped: false,
             yaw_swing_deg: 0.0,
             tilt_deg: 0.0,
+            height_swing_mm: 0.0,
         });
     }
     for (i, y) in [-0.25, 0.0, 0.25].iter().enumerate() {
@@ -126,6 +148,7 @@ pub fn paper_design() -> Design {
             wrist_flipped: false,
             yaw_swing_deg: 0.0,
             tilt_deg: 0.0,
+            height_swing_mm: 0.0,
         });
     }
     Design {
@@ -183,6 +206,7 @@ pub fn rich_design() -> Design {
                 wrist_flipped,
                 yaw_swing_deg: 10.0,
                 tilt_deg: 0.0,
+                height_swing_mm: 0.0,
             },
         )
         .collect();
@@ -203,6 +227,59 @@ pub fn short_design() -> Design {
     d
 }
 
+/// The head procedure: turns about A6 at two heights that measure the
+/// head on the flange with the robot held at its model (`run --hold-robot
+/// --free head`). Twelve lines at the [`rich_design`]'s starts (its four
+/// yaws, three heights and both wrists: the same executable
+/// configurations and clearances), each [`HEAD_STEPS`] steps of
+/// [`HEAD_STEP_MM`] with every frame turned ±10° about the optical axis
+/// and frames 2 and 3 of every four raised by [`HEAD_HEIGHT_SWING_MM`].
+///
+/// A turn by ±θ moves the imaged point by 2·sin θ times its offset from
+/// the A6 axis, across both image axes as the yaws go round: the camera
+/// point's x and y on the flange. Raised by Δh, the imaged point moves
+/// Δh times the optical axis' tilt off the camera point, and the turns at
+/// that height show the tilt by as much. The steps along the ruler are
+/// short because the robot's moves are not trusted with it held: with the
+/// paper's errors 1 mm steps left 1 µm residuals (χ²/ν 559) and 0.1 mm
+/// steps 0.1 µm (χ²/ν 9); at 0.01 mm they are below the noise. Each
+/// height's frames are a series of their own ([`crate::identify::held`]),
+/// so the rise's own error, 1e-3 of it, goes into that series' offsets.
+/// The rise is held to 0.2 mm by the depth of field: at 0.3 and 0.5 mm
+/// the synthetic defocus blur (0.06 µm per µm) left χ²/ν 1.36 and 2.7.
+/// A swing of ±20° is not executable here: A6 would change sign on h05
+/// (a Turn change).
+pub fn head_design() -> Design {
+    let rich = rich_design();
+    let lines = rich
+        .lines
+        .iter()
+        .enumerate()
+        .map(|(k, l)| LineDesign {
+            name: format!("h{:02}", k + 1),
+            steps: HEAD_STEPS,
+            step_mm: HEAD_STEP_MM,
+            height_swing_mm: HEAD_HEIGHT_SWING_MM,
+            ..l.clone()
+        })
+        .collect();
+    Design {
+        name: "head".into(),
+        lines,
+    }
+}
+
+/// Steps per line of [`head_design`].
+pub const HEAD_STEPS: usize = 15;
+
+/// Height swing of [`head_design`]'s lines (mm): the camera's axis meets
+/// the ruler `Δh·tilt` from where it would at the focus, 0.2 µm for
+/// 1 mrad here.
+pub const HEAD_HEIGHT_SWING_MM: f64 = 0.2;
+
+/// Step of [`head_design`]'s lines (mm).
+pub const HEAD_STEP_MM: f64 = 0.01;
+
 /// The head of the synthetic campaigns: camera point 0.2 m along z₆ (the
 /// paper's EE point), image u along x₆ and v along y₆, two lasers 30 mm to
 /// either side of the camera on x₆, their spots on the flat beside the
@@ -221,6 +298,7 @@ pub fn default_head() -> Head {
         camera_point_mm: [0.0, 0.0, 200.0],
         camera_u_axis: [1.0, 0.0, 0.0],
         camera_v_axis: [0.0, 1.0, 0.0],
+        optical_axis_mrad: [0.0; 2],
         lasers: vec![
             laser("L1", LaserModel::M5L10, -30.0, 1.0, [1.0, 3.0]),
             laser("L2", LaserModel::M52L2, 30.0, 0.0, [0.0, 5.0]),
@@ -264,7 +342,9 @@ pub fn line_poses(line: &LineDesign) -> Vec<Frame> {
             let swing = if k % 2 == 0 { 1.0 } else { -1.0 } * line.yaw_swing_deg;
             Frame {
                 r: plate * down((line.yaw_deg + swing).to_radians()),
-                p: start + dir * (line.step_mm * 1e-3 * k as f64),
+                p: start
+                    + dir * (line.step_mm * 1e-3 * k as f64)
+                    + Vector3::z() * (line.raise_mm(k) * 1e-3),
             }
         })
         .collect()

@@ -55,6 +55,10 @@ pub struct ObserveReport {
     /// Whether each line's ruler yaw and flat slope were left free.
     #[serde(default)]
     pub free_trends: bool,
+    /// The robot held at its model (`--hold-robot`): only the head's
+    /// unknowns judged.
+    #[serde(default)]
+    pub robot_held: bool,
     /// Unknowns (the 24 DH parameters).
     pub unknowns: usize,
     /// Rank of the design with the noise a real campaign has: directions
@@ -191,6 +195,10 @@ pub struct ObserveOptions {
     /// magnification's column is zero here).
     #[serde(default)]
     pub head: Vec<crate::identify::head::HeadParam>,
+    /// The robot held at its model: only the head's (and the cell's)
+    /// unknowns are judged, as `run --hold-robot`.
+    #[serde(default)]
+    pub hold_robot: bool,
 }
 
 impl Default for ObserveOptions {
@@ -202,6 +210,7 @@ impl Default for ObserveOptions {
             rows: Rows::default(),
             free_trends: true,
             head: Vec::new(),
+            hold_robot: false,
         }
     }
 }
@@ -250,6 +259,7 @@ fn analyse(
             set: &set,
             points_m: points.to_vec(),
             head: Vec::new(),
+            axis_rad: [0.0; 2],
         },
         steps,
     };
@@ -333,11 +343,16 @@ fn analyse_lines_on(
                 axes: *plate,
                 trends: trends(options.free_trends, *axis),
                 along: axis.component(),
-                focus_q_rad: None,
+                // The line's focus, which a series per height keeps.
+                focus_q_rad: options.hold_robot.then(|| qs.first().cloned()).flatten(),
             }
         })
         .collect();
-    analyse_series(robot, points, &series, &options.head)
+    if options.hold_robot {
+        let (held, _) = crate::identify::held::held_series(robot, &points[0], series);
+        return analyse_series(robot, points, &held, options);
+    }
+    analyse_series(robot, points, &series, options)
 }
 
 /// The uncertified graduation each frame of line `line` reads: counted
@@ -508,6 +523,7 @@ fn reachable_series(
                 wrist_flipped: rng.random_range(0.0..1.0) < 0.5,
                 yaw_swing_deg: 0.0,
                 tilt_deg,
+                height_swing_mm: 0.0,
             };
             // Poses out of reach are skipped: the design space is what the
             // arm reaches.
@@ -578,9 +594,10 @@ fn analyse_series(
     robot: &Robot,
     points: &[Vector3<f64>],
     series: &[Series],
-    head: &[crate::identify::head::HeadParam],
+    options: &ObserveOptions,
 ) -> Result<Judged, IdentifyError> {
-    let set = ParamSet::geometric(robot);
+    let head = &options.head;
+    let set = ParamSet::geometric_unless_held(robot, options.hold_robot);
     // A design has no measurements: its rows read the nominal places, for
     // the free drift's turn regresses on the places measured.
     let series = &at_nominal_places(robot, points, series)?;
@@ -590,6 +607,7 @@ fn analyse_series(
             set: &set,
             points_m: points.to_vec(),
             head: head.to_vec(),
+            axis_rad: [0.0; 2],
         },
         series,
     };
@@ -608,8 +626,11 @@ fn report(
     let (id, exact) = analyse_lines(robot, points, lines, options)?;
     let (random, random_exact) = random_pairs(robot, points, rows)?;
     let judge_reach = |max_tilt_deg: f64| -> Result<Judged, ObserveError> {
-        let reach = reachable_series(robot, points, max_tilt_deg, options)?;
-        Ok(analyse_series(robot, points, &reach, &options.head)?)
+        let mut reach = reachable_series(robot, points, max_tilt_deg, options)?;
+        if options.hold_robot {
+            reach = crate::identify::held::held_series(robot, &points[0], reach).0;
+        }
+        Ok(analyse_series(robot, points, &reach, options)?)
     };
     let (reach, reach_exact) = judge_reach(MAX_TILT_DEG)?;
     let reachable_rank = [reach.rank, reach_exact.rank];
@@ -621,6 +642,7 @@ fn report(
         steps: lines.iter().map(|l| l.2.len().saturating_sub(1)).sum(),
         graduation_sigma_um: options.graduation_sigma_um,
         free_trends: options.free_trends,
+        robot_held: options.hold_robot,
         rows: id.rows,
         unknowns: id.parameters.len(),
         rank: id.rank,

@@ -74,13 +74,16 @@ fn frame_krl(f: &Frame) -> String {
 }
 
 /// The relative move of step `k` (frame k−1 → k) of a line: base-frame
-/// translation (mm) and turn about the vertical (deg).
+/// translation (mm) and turn about the vertical (deg); `k` ≥ 1.
 pub fn step_move(line: &LineDesign, k: usize) -> ([f64; 3], f64) {
     let mut d = [0.0; 3];
     d[match line.axis {
         Axis::X => 0,
         Axis::Y => 1,
     }] = line.step_mm;
+    d[2] = k
+        .checked_sub(1)
+        .map_or(0.0, |j| line.raise_mm(k) - line.raise_mm(j));
     // Frame k is at yaw + swing for even k, yaw − swing for odd k.
     let turn = if k % 2 == 1 { -2.0 } else { 2.0 } * line.yaw_swing_deg;
     (d, turn)
@@ -118,8 +121,15 @@ pub fn program(plan: &Plan, starts: &[Vec<f64>]) -> (String, String) {
                 format!(", frames yawed ±{:.3}°", line.yaw_swing_deg)
             } else {
                 String::new()
-            }
+            },
         );
+        if line.height_swing_mm != 0.0 {
+            let _ = writeln!(
+                src,
+                "  ; frames 2 and 3 of every four raised {:.3} mm",
+                line.height_swing_mm
+            );
+        }
         let _ = writeln!(src, "  PTP {}", start_var(line));
         let _ = writeln!(src, "  SE_OPEN(\"{}_controller.csv\")", line.name);
         for k in 0..=line.steps {

@@ -8,7 +8,7 @@ pub mod krl;
 pub mod plan;
 
 pub use catalogue::{
-    Design, DesignName, LineDesign, default_head, design_joints, down, line_joints, paper_design,
-    rich_design, short_design,
+    Design, DesignName, LineDesign, default_head, design_joints, down, head_design, line_joints,
+    paper_design, rich_design, short_design,
 };
 pub use judge::{ObserveError, ObserveOptions, ObserveReport, Rows, from_design, from_manifest};

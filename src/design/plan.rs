@@ -94,6 +94,10 @@ pub struct PlanLine {
     /// The plate's inclination about the line's axis (deg).
     #[serde(default)]
     pub tilt_deg: f64,
+    /// Frames 2 and 3 of every four raised by this (mm): turns at two
+    /// heights, for the optical axis' tilt (level plates only).
+    #[serde(default)]
+    pub height_swing_mm: f64,
 }
 
 #[derive(Deserialize)]
@@ -268,6 +272,15 @@ fn design_of(path: &Path, file: &PlanFile) -> Result<Design, PlanError> {
                 "a yaw swing on an inclined plate turns about the plate's normal, which a LIN_REL in base coordinates cannot express: use one or the other",
             ));
         }
+        if !finite(l.height_swing_mm, 5.0) {
+            return Err(at("height_swing_mm", "must lie within ±5 mm"));
+        }
+        if l.tilt_deg != 0.0 && l.height_swing_mm != 0.0 {
+            return Err(at(
+                "height_swing_mm",
+                "a height swing on an inclined plate would leave the plate's plane: use one or the other",
+            ));
+        }
         lines.push(LineDesign {
             name: l.name.clone(),
             axis: l.axis,
@@ -282,6 +295,7 @@ fn design_of(path: &Path, file: &PlanFile) -> Result<Design, PlanError> {
             wrist_flipped: l.wrist == Wrist::Flipped,
             yaw_swing_deg: l.yaw_swing_deg,
             tilt_deg: l.tilt_deg,
+            height_swing_mm: l.height_swing_mm,
         });
     }
     Ok(Design {
@@ -303,7 +317,7 @@ pub fn plan_toml(design: &Design) -> String {
             Axis::Y => "y",
         };
         s.push_str(&format!(
-            "\n[[line]]\nname = \"{}\"\naxis = \"{axis}\"\nstart_mm = [{:?}, {:?}]\nheight_mm = {:?}\nsteps = {}\nstep_mm = {:?}\nyaw_deg = {:?}\nwrist = \"{}\"\nyaw_swing_deg = {:?}\ntilt_deg = {:?}\n",
+            "\n[[line]]\nname = \"{}\"\naxis = \"{axis}\"\nstart_mm = [{:?}, {:?}]\nheight_mm = {:?}\nsteps = {}\nstep_mm = {:?}\nyaw_deg = {:?}\nwrist = \"{}\"\nyaw_swing_deg = {:?}\ntilt_deg = {:?}\nheight_swing_mm = {:?}\n",
             l.name,
             l.start_m[0] * 1e3,
             l.start_m[1] * 1e3,
@@ -313,7 +327,8 @@ pub fn plan_toml(design: &Design) -> String {
             l.yaw_deg,
             if l.wrist_flipped { "flipped" } else { "normal" },
             l.yaw_swing_deg,
-            l.tilt_deg
+            l.tilt_deg,
+            l.height_swing_mm
         ));
     }
     s

@@ -639,6 +639,7 @@ mod tests {
             wrist_flipped: false,
             yaw_swing_deg: 0.0,
             tilt_deg: 20.0,
+            height_swing_mm: 0.0,
         };
         let q = &line_joints(&robot, &line).unwrap()[0];
         let level = Matrix3::identity();

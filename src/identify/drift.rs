@@ -156,6 +156,7 @@ mod tests {
                 set: &set,
                 points_m: points.clone(),
                 head: HeadParam::ALL.to_vec(),
+                axis_rad: [0.0; 2],
             },
             series: &series,
         };

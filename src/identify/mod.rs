@@ -5,6 +5,7 @@
 
 pub mod drift;
 pub mod head;
+pub mod held;
 pub mod identifiability;
 pub mod iterate;
 pub mod marks;

@@ -78,6 +78,9 @@ pub struct HeadModel<'a> {
     /// its (see [`super::head`]: point 0 is the camera point, point 1 the
     /// lasers' mean spot). Empty: the head as described.
     pub head: Vec<HeadParam>,
+    /// The optical axis' described flange x, y components (rad), which the
+    /// head's `axis_x/y` unknowns correct ([`crate::campaign::Head::optical_axis_mrad`]).
+    pub axis_rad: [f64; 2],
 }
 
 impl HeadModel<'_> {
@@ -100,8 +103,11 @@ impl HeadModel<'_> {
 
     /// The head's unknowns' values in `delta` (its tail).
     pub(crate) fn head_at(&self, delta: &[f64]) -> HeadDelta {
-        HeadDelta::new(&self.head, delta.get(self.set.len()..).unwrap_or(&[]))
-            .on_flange(self.nominal.flange.frame().r)
+        let mut d = HeadDelta::new(&self.head, delta.get(self.set.len()..).unwrap_or(&[]));
+        for (a, n) in d.axis_rad.iter_mut().zip(self.axis_rad) {
+            *a += n;
+        }
+        d.on_flange(self.nominal.flange.frame().r)
     }
 
     /// [`Self::robot_at`] for a problem of `rows` rows: none is an error.
@@ -540,6 +546,7 @@ mod tests {
                 points_m: vec![robot.in_last_frame(&Vector3::new(0.01, -0.02, 0.2))],
                 // Every head unknown beside the robot's.
                 head: HeadParam::ALL.to_vec(),
+                axis_rad: [0.0; 2],
             },
             steps: &steps,
         };

@@ -21,12 +21,15 @@ pub(super) struct Fused {
     pub relative: Vec<RelativeStep>,
 }
 
-/// Fuses every line at the campaign's magnification.
+/// Fuses every line at the campaign's magnification. With the robot held
+/// (`camera_only`) the series and relative steps keep the camera's rows
+/// only (steps.csv keeps every measurement), a series per line and height:
+/// see [`crate::identify::held`].
 pub(super) fn fuse_lines(
     campaign: &Campaign,
     measured: &Measured,
     magnification: &MagnificationUsed,
-    free_trends: bool,
+    (free_trends, camera_only): (bool, bool),
 ) -> Fused {
     let setup = FuseSetup {
         robot: &campaign.robot,
@@ -60,7 +63,26 @@ pub(super) fn fuse_lines(
         steps.extend(line_steps);
     }
     // Each line's ruler was focused at its first frame.
-    let relative = relative_steps(&steps, |name| campaign.focus_q_rad(name));
+    let mut relative = relative_steps(&steps, |name| campaign.focus_q_rad(name));
+    if camera_only {
+        for s in &mut relative {
+            s.rows.retain(|r| r.point == 0);
+        }
+        let points = crate::campaign::default_points(&campaign.robot, &campaign.manifest.head);
+        let (held, parts) = crate::identify::held::held_series(&campaign.robot, &points[0], series);
+        series = held;
+        // A raised part is named by its height: `h01 +0.200 mm`.
+        series_lines = (parts.iter())
+            .map(|p| {
+                let line = series_lines.get(p.from).cloned().unwrap_or_default();
+                if p.height_m.abs() < crate::identify::held::SAME_HEIGHT_M {
+                    line
+                } else {
+                    format!("{line} {:+.3} mm", p.height_m * 1e3)
+                }
+            })
+            .collect();
+    }
     Fused {
         steps,
         series,

@@ -398,6 +398,7 @@ pub(super) fn judge_run(
                 rows: crate::design::Rows::All,
                 free_trends: options.free_trends,
                 head: options.head.clone(),
+                hold_robot: options.hold_robot,
             };
             crate::design::judge::predicted_rank(campaign, &o).map_err(|e| e.to_string())
         }

@@ -81,11 +81,13 @@ pub fn head_points(c: &Campaign) -> Vec<Vector3<f64>> {
     crate::campaign::default_points(&c.robot, &c.manifest.head)
 }
 
-/// Residuals measured − predicted by `robot` per step, x, y, z (µm).
+/// Residuals measured − predicted by `robot` per step, x, y, z (µm), for
+/// the head's `points` and its optical axis' tilt `axis_rad`
+/// ([`crate::campaign::Head::optical_axis_rad`]).
 pub fn residuals_um(
     robot: &Robot,
     set: &ParamSet,
-    points: &[Vector3<f64>],
+    (points, axis_rad): (&[Vector3<f64>], [f64; 2]),
     steps: &[RelativeStep],
 ) -> Result<Vec<[Option<f64>; 3]>, IdentifyError> {
     let model = HeadModel {
@@ -93,6 +95,7 @@ pub fn residuals_um(
         set,
         points_m: points.to_vec(),
         head: Vec::new(),
+        axis_rad,
     };
     residuals_at_um(&model, &vec![0.0; set.len()], steps)
 }
@@ -137,6 +140,8 @@ pub(super) struct Identification {
     /// The head's unknowns identified beside the robot's (their columns
     /// follow `set`'s).
     pub head: Vec<HeadParam>,
+    /// The manifest's optical axis tilt (rad), the head unknowns' nominal.
+    pub axis_rad: [f64; 2],
 }
 
 impl Identification {
@@ -148,6 +153,7 @@ impl Identification {
             set: &self.set,
             points_m: self.points.clone(),
             head: self.head.clone(),
+            axis_rad: self.axis_rad,
         }
     }
 
@@ -186,7 +192,7 @@ pub(super) fn identify(
     if fused.relative.is_empty() {
         return Err(no_steps(campaign, fused));
     }
-    let set = ParamSet::geometric(&campaign.robot);
+    let set = ParamSet::geometric_unless_held(&campaign.robot, options.hold_robot);
     let points = head_points(campaign);
     // The frames, not the steps: two steps share a frame, so their errors
     // are correlated; each frame's are its own.
@@ -196,6 +202,7 @@ pub(super) fn identify(
             set: &set,
             points_m: points.clone(),
             head: options.head.clone(),
+            axis_rad: campaign.manifest.head.optical_axis_rad(),
         },
         series: &fused.series,
     };
@@ -245,6 +252,7 @@ pub(super) fn identify(
         set,
         points,
         head: options.head.clone(),
+        axis_rad: campaign.manifest.head.optical_axis_rad(),
     })
 }
 
@@ -257,7 +265,8 @@ fn identified_parameters(
     ident: &Identifiability,
 ) -> Result<Vec<IdentifiedParameter>, IdentifyError> {
     let mut nominal_values = campaign.robot.values(set)?;
-    nominal_values.extend(head.iter().map(|p| head_nominal(*p, points)));
+    let tilt = campaign.manifest.head.optical_axis_rad();
+    nominal_values.extend(head.iter().map(|p| head_nominal(*p, points, tilt)));
     Ok(names
         .iter()
         .zip(nominal_values.iter().zip(estimate))
@@ -298,8 +307,9 @@ fn units(set: &ParamSet, head: &[HeadParam]) -> Vec<&'static str> {
 }
 
 /// The described value of a head unknown (m, rad; the magnification's
-/// factor on the measured one, 1).
-fn head_nominal(p: HeadParam, points: &[Vector3<f64>]) -> f64 {
+/// factor on the measured one, 1), with the manifest's optical axis tilt
+/// `tilt` (rad).
+fn head_nominal(p: HeadParam, points: &[Vector3<f64>], tilt: [f64; 2]) -> f64 {
     let (camera, laser) = (
         points.first().copied().unwrap_or_default(),
         points.get(1).copied().unwrap_or_default(),
@@ -311,9 +321,9 @@ fn head_nominal(p: HeadParam, points: &[Vector3<f64>]) -> f64 {
         HeadParam::LaserX => laser.x,
         HeadParam::LaserY => laser.y,
         HeadParam::Magnification => 1.0,
-        HeadParam::AxisX | HeadParam::AxisY | HeadParam::ImageRotation | HeadParam::LaserZero => {
-            0.0
-        }
+        HeadParam::AxisX => tilt[0],
+        HeadParam::AxisY => tilt[1],
+        HeadParam::ImageRotation | HeadParam::LaserZero => 0.0,
     }
 }
 
@@ -411,7 +421,21 @@ pub(super) fn evaluate(
     id: &Identification,
     free_trends: bool,
 ) -> Result<Evaluation, RunError> {
-    let used: Vec<_> = fused.steps.iter().filter(|s| s.used()).collect();
+    // With the robot held the lasers' heights are not used (the
+    // identification has the camera's rows only): before as after.
+    let held: Vec<StepRecord> = fused
+        .steps
+        .iter()
+        .filter(|s| s.used())
+        .map(|s| {
+            let mut s = s.clone();
+            if id.set.is_empty() {
+                s.error_um[2] = None;
+            }
+            s
+        })
+        .collect();
+    let used: Vec<&StepRecord> = held.iter().collect();
     // One residual per used step, in the same order (relative_steps keeps
     // the used steps in order).
     let model = id.model(&campaign.robot);

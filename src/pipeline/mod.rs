@@ -33,6 +33,7 @@ pub mod gates;
 mod identification;
 mod measure;
 mod outputs;
+pub use outputs::{HEAD_FILE, HEAD_UNVERIFIED_FILE};
 mod summary;
 pub mod trust;
 pub mod validate;
@@ -139,6 +140,10 @@ pub struct RunOptions {
     /// The head's unknowns identified beside the robot's (none: the head as
     /// the manifest describes it).
     pub head: Vec<crate::identify::head::HeadParam>,
+    /// The robot held at the manifest's model: only the head's unknowns
+    /// are identified (`run --hold-robot`), and no calibrated robot is
+    /// written.
+    pub hold_robot: bool,
 }
 
 /// What `--free` frees beside the robot's parameters: `head` (every head
@@ -158,6 +163,18 @@ pub fn parse_free(
     crate::identify::head::parse_head(&head)
         .map(|h| (h, cell))
         .map_err(|e| format!("--free: {e}, or cell"))
+}
+
+/// Checks `--hold-robot` against what `--free` names: a held robot leaves
+/// only the head's unknowns to identify, so at least one must be named.
+pub fn check_hold(
+    hold_robot: bool,
+    head: &[crate::identify::head::HeadParam],
+) -> Result<(), String> {
+    if hold_robot && head.is_empty() {
+        return Err("--hold-robot leaves only the head to identify: give --free head or head unknowns by name (camera_x, axis_y, ...)".into());
+    }
+    Ok(())
 }
 
 /// Whether each line's ruler yaw and flat slope are free: by default,
@@ -185,6 +202,7 @@ impl Default for RunOptions {
             force: false,
             max_iterations: MAX_ITERATIONS,
             head: Vec::new(),
+            hold_robot: false,
         }
     }
 }
@@ -334,7 +352,12 @@ fn stages(
     let measured = measure::measure_lines(campaign, out, options)?;
     times.measure_s = lap.next();
     let magnification = measure::magnification(campaign, &measured);
-    let fused = fusion::fuse_lines(campaign, &measured, &magnification, options.free_trends);
+    let fused = fusion::fuse_lines(
+        campaign,
+        &measured,
+        &magnification,
+        (options.free_trends, options.hold_robot),
+    );
     times.fuse_s = lap.next();
     outputs::write_measurements(out, &measured.frames, &fused.steps)?;
     *measurements_written = true;

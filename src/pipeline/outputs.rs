@@ -42,6 +42,9 @@ pub(super) fn write_identification(
         source: std::io::Error::other(e),
     })?;
     write_atomic(&json_path, json.as_bytes())?;
+    if id.set.is_empty() {
+        return write_held_head(campaign, out, id, verdict, force);
+    }
     let name = match (verdict.passed, force) {
         (true, _) => CALIBRATED_FILE,
         (false, true) => UNVERIFIED_FILE,
@@ -49,13 +52,7 @@ pub(super) fn write_identification(
     };
     let mut header = String::new();
     if !verdict.passed {
-        header.push_str(
-            "# UNVERIFIED: this run FAILED its quality gates and was written only because\n\
-             # --force was given. Do not use it to compensate a robot. Failed gates:\n",
-        );
-        for line in verdict.failed_lines() {
-            header.push_str(&format!("#   {line}\n"));
-        }
+        header.push_str(&unverified(verdict, "Do not use it to compensate a robot."));
     }
     header.push_str(&calibrated_header(campaign, id));
     if !id.head.is_empty() {
@@ -68,12 +65,7 @@ pub(super) fn write_identification(
             "# Identified together with the head: use it with {head_file}, not with the\n\
              # manifest's head (the head's and the robot's unknowns are partly seen only together).\n"
         ));
-        let path = out.join(head_file);
-        let text = calibrated_head_toml(campaign, id, verdict).map_err(|e| WriteError {
-            path: path.clone(),
-            source: std::io::Error::other(e),
-        })?;
-        write_atomic(&path, text.as_bytes())?;
+        write_head(campaign, &out.join(head_file), id, verdict)?;
     }
     write_atomic(
         &out.join(name),
@@ -82,15 +74,62 @@ pub(super) fn write_identification(
     Ok(Some(name.to_string()))
 }
 
+/// The header of a file written past failed gates: what it is, `advice`,
+/// and every failed gate.
+fn unverified(verdict: &Verdict, advice: &str) -> String {
+    let mut h = format!(
+        "# UNVERIFIED: this run FAILED its quality gates and was written only because\n\
+         # --force was given. {advice} Failed gates:\n"
+    );
+    for line in verdict.failed_lines() {
+        h.push_str(&format!("#   {line}\n"));
+    }
+    h
+}
+
+/// With the robot held (`run --hold-robot`): the head alone, as
+/// [`HEAD_FILE`] when the gates passed or [`HEAD_UNVERIFIED_FILE`] when
+/// forced past them (the failed gates in its header); no robot file, the
+/// robot being the manifest's.
+fn write_held_head(
+    campaign: &Campaign,
+    out: &Path,
+    id: &Identification,
+    verdict: &Verdict,
+    force: bool,
+) -> Result<Option<String>, WriteError> {
+    let name = match (verdict.passed, force) {
+        (true, _) => HEAD_FILE,
+        (false, true) => HEAD_UNVERIFIED_FILE,
+        (false, false) => return Ok(None),
+    };
+    write_head(campaign, &out.join(name), id, verdict)?;
+    Ok(Some(name.to_string()))
+}
+
+/// Writes [`calibrated_head_toml`] to `path`, atomically.
+fn write_head(
+    campaign: &Campaign,
+    path: &Path,
+    id: &Identification,
+    verdict: &Verdict,
+) -> Result<(), WriteError> {
+    let text = calibrated_head_toml(campaign, id, verdict).map_err(|e| WriteError {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    })?;
+    write_atomic(path, text.as_bytes())
+}
+
 /// The head identified with the robot (`run --free head`), beside the
-/// calibrated robot file.
+/// calibrated robot file; with the robot held (`--hold-robot`), alone.
 pub const HEAD_FILE: &str = "calibrated_head.toml";
 
 /// [`HEAD_FILE`] of a run that failed a gate, written only with `--force`.
 pub const HEAD_UNVERIFIED_FILE: &str = "calibrated_head.UNVERIFIED.toml";
 
-/// The manifest's `[head]` with the identified head's camera point, lasers'
-/// spots and zeros; the optical axis' tilt and the magnification, which a
+/// The manifest's `[head]` with the identified head's camera point, optical
+/// axis' tilt, lasers' spots and zeros; the magnification, which a
 /// manifest's head cannot hold, in the header comment.
 fn calibrated_head_toml(
     campaign: &Campaign,
@@ -102,31 +141,46 @@ fn calibrated_head_toml(
     for (k, v) in head.camera_point_mm.iter_mut().enumerate() {
         *v += d.camera_m[k] * 1e3;
     }
+    // The manifest's tilt and the identified change of it, together.
+    head.optical_axis_mrad = d.axis_rad.map(|a| a * 1e3);
     for l in &mut head.lasers {
         l.position_mm[0] += d.laser_m.x * 1e3;
         l.position_mm[1] += d.laser_m.y * 1e3;
         // The sensor reads the height plus its zero: take it off.
         l.offset_mm -= d.laser_zero_m * 1e3;
     }
+    let held = id.set.is_empty();
     let mut h = String::new();
-    if !verdict.passed {
+    if !verdict.passed && held {
+        h.push_str(&unverified(verdict, "Do not use it."));
+    } else if !verdict.passed {
         h.push_str(
             "# UNVERIFIED: this run FAILED its quality gates (see calibrated_robot.UNVERIFIED.toml).\n",
         );
     }
+    let with = if held {
+        format!("on {} held at its model", campaign.robot.name)
+    } else {
+        format!("with {}", campaign.robot.name)
+    };
     h.push_str(&format!(
-        "# The measuring head identified with {} from {} (minimum-norm, like the\n\
+        "# The measuring head identified {with} from {} (minimum-norm, like the\n\
          # robot's values: only the determined combinations carry information; see identified.json).\n\
          # Not expressible as a manifest's head, identified as:\n\
-         #   optical axis' flange x, y components: {:+.4} / {:+.4} mrad\n\
-         #   magnification: the measured one × (1 {:+.2} ppm)\n\
-         [head]\n",
-        campaign.robot.name,
+         #   magnification: the measured one × (1 {:+.2} ppm)\n",
         campaign.path.display(),
-        d.axis_rad[0] * 1e3,
-        d.axis_rad[1] * 1e3,
         d.magnification * 1e6,
     ));
+    if held {
+        h.push_str("# Determined:\n");
+        for line in super::trust::trust(id, &campaign.robot).header_lines() {
+            h.push_str(&format!("#   {line}\n"));
+        }
+        h.push_str(
+            "# The rest is the minimum-norm solution's: the manifest's, moved only along the determined directions.\n",
+        );
+    }
+    h.push_str("[head]\n");
     let body = toml::to_string(&head)?;
     // Lasers as [[head.lasers]] under [head].
     h.push_str(&body.replace("[[lasers]]", "[[head.lasers]]"));

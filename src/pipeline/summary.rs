@@ -127,6 +127,11 @@ pub struct RunSummary {
     /// Whether each line's ruler yaw and flat slope were left free.
     #[serde(default)]
     pub free_trends: bool,
+    /// Whether the robot was held at the manifest's model (`--hold-robot`):
+    /// only the head was identified, from the camera's rows, a series per
+    /// line and height.
+    #[serde(default)]
+    pub robot_held: bool,
     /// The rule's uncertified graduations identified with the robot: how
     /// many, how many of them more than one series read, and their RMS
     /// about their best line (µm); `None` for a perfect or certified rule.
@@ -243,6 +248,7 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
         )
         .map(|w| format!("{}: {w}", o.campaign.path.display())),
         free_trends: o.free_trends,
+        robot_held: o.identification.set.is_empty(),
         graduations: GraduationSummary::of(&id.graduations),
         cell: id.cell.clone(),
         rows: o.identification.rows,
@@ -446,6 +452,12 @@ fn identification_text(s: &RunSummary) -> String {
             "; each line's offsets free, ruler yaw and flat slope fixed (--fixed-trends)"
         }
     );
+    if s.robot_held {
+        t.push_str(
+            "robot held at the manifest's model (--hold-robot): the head alone, from the camera's rows, \
+             each line's frames at each height a series of their own (the robot's moves untrusted, its turns about A6 trusted)\n",
+        );
+    }
     let (b, a) = (s.rms_before_um, s.rms_after_um);
     let steps = if s.rms_after_frames_um.is_some() {
         "relative error RMS x/y/z of the steps (each line's ruler yaw and flat slope still in them)"

@@ -223,7 +223,7 @@ pub fn validate(
     crate::io::create_dir_all(dir).map_err(RunError::from)?;
     let measured = measure::measure_lines(&c, dir, options).map_err(RunError::from)?;
     let magnification = measure::magnification(&c, &measured);
-    let fused = fusion::fuse_lines(&c, &measured, &magnification, options.free_trends);
+    let fused = fusion::fuse_lines(&c, &measured, &magnification, (options.free_trends, false));
     super::outputs::write_measurements(dir, &measured.frames, &fused.steps)
         .map_err(RunError::from)?;
     let v = predict(&c, calibrated, &fused, options)?;
@@ -271,6 +271,23 @@ fn step_errors(
     (per_step, noise)
 }
 
+/// Each step's residuals with the calibrated robot (µm), on the manifest's
+/// head and its optical axis' tilt.
+fn after_um(
+    c: &Campaign,
+    calibrated: &Robot,
+    (set, points): (&ParamSet, &[nalgebra::Vector3<f64>]),
+    fused: &fusion::Fused,
+) -> Result<Vec<[Option<f64>; 3]>, RunError> {
+    let tilt = c.manifest.head.optical_axis_rad();
+    Ok(identification::residuals_um(
+        calibrated,
+        set,
+        (points, tilt),
+        &fused.relative,
+    )?)
+}
+
 /// The predictions, the ISO 9283 figures and the gates.
 fn predict(
     c: &Campaign,
@@ -280,8 +297,7 @@ fn predict(
 ) -> Result<Validation, ValidateError> {
     let set = ParamSet::geometric(&c.robot);
     let points = identification::head_points(c);
-    let after = identification::residuals_um(calibrated, &set, &points, &fused.relative)
-        .map_err(RunError::from)?;
+    let after = after_um(c, calibrated, (&set, &points), fused)?;
     let (per_step, noise) = step_errors(fused, &after);
     let lines: Vec<LineValidation> = c
         .lines
@@ -342,6 +358,7 @@ fn predict(
             set: &set,
             points_m: points,
             head: Vec::new(),
+            axis_rad: c.manifest.head.optical_axis_rad(),
         },
         series: &fused.series,
     };

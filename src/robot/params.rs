@@ -205,6 +205,21 @@ impl ParamSet {
         Ok(ParamSet { ids })
     }
 
+    /// No parameter: the robot held at its model while other unknowns (the
+    /// head's) are identified.
+    pub fn none() -> Self {
+        ParamSet { ids: Vec::new() }
+    }
+
+    /// [`ParamSet::geometric`], or [`ParamSet::none`] with the robot held.
+    pub fn geometric_unless_held(robot: &Robot, held: bool) -> Self {
+        if held {
+            ParamSet::none()
+        } else {
+            ParamSet::geometric(robot)
+        }
+    }
+
     /// The geometric parameters in the paper's order: φ₁…φₙ, α₁…αₙ, a₁…aₙ,
     /// then d for the joints that have it, then β for the joints that have
     /// it. For an all-DH six-axis robot these are the paper's 24.

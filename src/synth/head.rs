@@ -198,17 +198,15 @@ impl ActualHead {
     pub fn new(nominal: &Head, errors: &HeadErrors) -> Result<ActualHead, String> {
         errors.check(nominal.lasers.len())?;
         let nominal_axes = CameraAxes::of_head(nominal);
-        let angles = [
-            errors.optical_axis_mrad[0],
-            errors.optical_axis_mrad[1],
-            errors.image_rotation_mrad,
-        ];
+        // The manifest's own tilt, if it states one, and the error on it.
+        let tilt_mrad = [0, 1].map(|k| nominal.optical_axis_mrad[k] + errors.optical_axis_mrad[k]);
+        let angles = [tilt_mrad[0], tilt_mrad[1], errors.image_rotation_mrad];
         let axes = if angles.iter().all(|a| *a == 0.0) {
             nominal_axes
         } else {
             nominal_axes
                 .tilted(
-                    errors.optical_axis_mrad.map(|a| a * 1e-3),
+                    tilt_mrad.map(|a| a * 1e-3),
                     errors.image_rotation_mrad * 1e-3,
                 )
                 .ok_or("head_errors: the optical axis is not a direction")?
@@ -219,6 +217,8 @@ impl ActualHead {
         }
         head.camera_u_axis = axes.u_f.into();
         head.camera_v_axis = axes.v_f.into();
+        // The tilted axes carry the tilt, the manifest's and the error.
+        head.optical_axis_mrad = [0.0; 2];
         for (l, s) in head.lasers.iter_mut().zip(&errors.laser_spot_um) {
             l.position_mm[0] += s[0] * 1e-3;
             l.position_mm[1] += s[1] * 1e-3;

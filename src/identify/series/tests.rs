@@ -182,6 +182,7 @@ fn check_series(
             points_m: points.to_vec(),
             // Every head unknown beside the robot's.
             head: crate::identify::head::HeadParam::ALL.to_vec(),
+            axis_rad: [0.0; 2],
         },
         series,
     };

@@ -1,0 +1,343 @@
+//! The head procedure (`--design head`, `run --hold-robot --free head`):
+//! turns about A6 at two heights measure the camera point and the optical
+//! axis' tilt on the flange with the robot held at its model, and the head
+//! so measured lets a DH campaign on the same perturbed head pass its
+//! gates and predict a held-out line at the noise.
+
+mod common;
+
+use common::{assert_ok, straightedge};
+use straightedge::campaign;
+use straightedge::design::head_design;
+use straightedge::identify::head::HeadParam;
+use straightedge::pipeline::{RunOptions, run};
+use straightedge::synth::campaign::{SynthOptions, synthesize};
+use straightedge::synth::head::HeadErrors;
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Every head quantity 100 µm / 1 mrad off the manifest's (signs from seed
+/// 1), as `synth campaign --head-error-um 100 --head-error-mrad 1`.
+fn perturbed() -> HeadErrors {
+    HeadErrors::seeded(1, 2, 100.0, 1.0)
+}
+
+/// The identified error and σ of head unknown `name` in identified.json.
+fn identified(id: &serde_json::Value, name: &str) -> (f64, f64, bool) {
+    let p = id["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("{name} not identified"));
+    (
+        p["error"].as_f64().unwrap(),
+        p["sigma"].as_f64().unwrap(),
+        p["identifiable"].as_bool().unwrap(),
+    )
+}
+
+#[test]
+fn the_head_procedure_recovers_the_camera_point_and_the_axis_tilt_on_an_exact_robot() {
+    // A robot exactly its model, so that the head's truth is truth.json's
+    // errors themselves (with the paper's DH errors the procedure measures
+    // the head about the actual A6 axis: the next test).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let truth = synthesize(
+        &d.join("c"),
+        &head_design(),
+        &SynthOptions {
+            errors: vec![0.0; 24],
+            head_errors: perturbed(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", "c/manifest.toml", "--out", "held", "--hold-robot"])
+        .args(["--free", "head", "--json", "held.json"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("robot held at the manifest's model"),
+        "{text}"
+    );
+    assert_eq!(json(&d.join("held.json"))["verdict"]["passed"], true);
+    // The head alone: no robot file beside it.
+    assert!(d.join("held/calibrated_head.toml").exists());
+    assert!(!d.join("held/calibrated_robot.toml").exists());
+    assert!(!d.join("held/calibrated_dh.csv").exists());
+    let id = json(&d.join("held/identified.json"));
+    // Exactly these four are determined; every other head unknown is
+    // reported as not, and no robot parameter is an unknown.
+    let names: Vec<&str> = id["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), HeadParam::ALL.len(), "{names:?}");
+    let e = &truth.head_errors;
+    let want = [
+        ("camera_x", e.camera_point_um[0] * 1e-6),
+        ("camera_y", e.camera_point_um[1] * 1e-6),
+        ("axis_x", e.optical_axis_mrad[0] * 1e-3),
+        ("axis_y", e.optical_axis_mrad[1] * 1e-3),
+    ];
+    for name in &names {
+        let (_, _, determined) = identified(&id, name);
+        assert_eq!(
+            determined,
+            want.iter().any(|(n, _)| n == name),
+            "{name} determined: {determined}"
+        );
+    }
+    for (name, t) in want {
+        let (v, s, _) = identified(&id, name);
+        eprintln!("{name}: {v:.4e} ± {s:.1e}, truth {t:.4e}");
+        assert!((v - t).abs() <= 3.0 * s, "{name}: {v} ± {s} against {t}");
+    }
+    // The σ's: the camera point to a few hundredths of a micrometre, the
+    // tilt to a fifth of a milliradian.
+    assert!(identified(&id, "camera_x").1 < 0.05e-6);
+    assert!(identified(&id, "axis_x").1 < 0.2e-3);
+    // The file holds them as a manifest's head: the camera point and the
+    // tilt moved by the identified errors.
+    let head: toml::Value =
+        toml::from_str(&std::fs::read_to_string(d.join("held/calibrated_head.toml")).unwrap())
+            .unwrap();
+    let tilt = head["head"]["optical_axis_mrad"].as_array().unwrap();
+    for (k, name) in ["axis_x", "axis_y"].into_iter().enumerate() {
+        let (v, _, _) = identified(&id, name);
+        assert!(
+            (tilt[k].as_float().unwrap() - v * 1e3).abs() < 1e-9,
+            "{name}"
+        );
+    }
+    let point = head["head"]["camera_point_mm"].as_array().unwrap();
+    let described = [0.0, 0.0, 200.0];
+    for (k, name) in ["camera_x", "camera_y", "camera_z"].into_iter().enumerate() {
+        let (v, _, _) = identified(&id, name);
+        let at = point[k].as_float().unwrap();
+        assert!((at - described[k] - v * 1e3).abs() < 1e-9, "{name}");
+    }
+}
+
+/// The manifest at `from` with its `[head]` replaced by `head`'s and only
+/// the lines `keep` accepts, written to `to` beside it.
+fn with_head(
+    from: &std::path::Path,
+    head: &std::path::Path,
+    to: &std::path::Path,
+    keep: &dyn Fn(&str) -> bool,
+) {
+    let mut m: toml::Value = toml::from_str(&std::fs::read_to_string(from).unwrap()).unwrap();
+    let h: toml::Value = toml::from_str(&std::fs::read_to_string(head).unwrap()).unwrap();
+    m["head"] = h["head"].clone();
+    let lines = m["line"].as_array_mut().unwrap();
+    lines.retain(|l| keep(l["name"].as_str().unwrap()));
+    std::fs::write(to, toml::to_string(&m).unwrap()).unwrap();
+}
+
+#[test]
+fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line() {
+    // The paper's DH errors and every head quantity 100 µm / 1 mrad off:
+    // the head procedure, then the rich design with line r05 held out.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let options = SynthOptions {
+        head_errors: perturbed(),
+        ..Default::default()
+    };
+    synthesize(&d.join("head"), &head_design(), &options).unwrap();
+    let truth = synthesize(
+        &d.join("rich"),
+        &straightedge::design::rich_design(),
+        &options,
+    )
+    .unwrap();
+    let held = run(
+        &campaign::load(&d.join("head/manifest.toml")).unwrap(),
+        &d.join("held"),
+        &RunOptions {
+            hold_robot: true,
+            head: HeadParam::ALL.to_vec(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        held.summary.verdict.passed,
+        "{:?}",
+        held.summary.verdict.failed_lines()
+    );
+    // What it measured is the camera point about the actual A6 axis: the
+    // head's error and the last link's, a6 along flange x and the tilt
+    // α6 of the 200 mm tool about it (first order; the robot's other
+    // errors turn it by about 1 mrad, 0.2 µm of 0.16 mm).
+    let id = json(&d.join("held/identified.json"));
+    let err = |name: &str| {
+        let i = truth.parameters.iter().position(|p| p == name).unwrap();
+        truth.errors[i]
+    };
+    let e = &truth.head_errors;
+    let tool_m = 0.2;
+    for (name, t) in [
+        ("camera_x", e.camera_point_um[0] * 1e-6 + err("a6")),
+        (
+            "camera_y",
+            e.camera_point_um[1] * 1e-6 - tool_m * err("alpha6"),
+        ),
+    ] {
+        let (v, s, _) = identified(&id, name);
+        eprintln!("{name}: {v:.4e} ± {s:.1e}, head and last link {t:.4e}");
+        assert!((v - t).abs() <= 3.0 * s + 0.3e-6, "{name}: {v} against {t}");
+    }
+    let rich = d.join("rich");
+    let head_file = d.join("held/calibrated_head.toml");
+    with_head(
+        &rich.join("manifest.toml"),
+        &head_file,
+        &rich.join("measured_head.toml"),
+        &|_| true,
+    );
+    with_head(
+        &rich.join("manifest.toml"),
+        &head_file,
+        &rich.join("eleven.toml"),
+        &|n| n != "r05",
+    );
+    // Without the head measured the eleven lines fail the χ² gate: the
+    // camera point's offset the DH errors take (a6, α6), the axis' tilt
+    // they cannot.
+    let mut plain = campaign::load(&rich.join("manifest.toml")).unwrap();
+    plain.lines.retain(|l| l.spec.name != "r05");
+    let bare = run(&plain, &d.join("bare"), &RunOptions::default()).unwrap();
+    let failed: Vec<&str> = bare
+        .summary
+        .verdict
+        .failed()
+        .map(|g| g.name.as_str())
+        .collect();
+    assert!(failed.contains(&"chi2"), "{failed:?}");
+    // With it they pass, and the held-out line is predicted at the noise.
+    let eleven = campaign::load(&rich.join("eleven.toml")).unwrap();
+    let calibrated = run(&eleven, &d.join("eleven"), &RunOptions::default()).unwrap();
+    assert!(
+        calibrated.summary.verdict.passed,
+        "{:?}",
+        calibrated.summary.verdict.failed_lines()
+    );
+    let all = campaign::load(&rich.join("measured_head.toml")).unwrap();
+    let v = straightedge::pipeline::validate::validate(
+        &all,
+        &calibrated.calibrated,
+        &["r05".to_string()],
+        &d.join("validate"),
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let frames = v.frames.as_ref().unwrap();
+    eprintln!(
+        "held-out r05: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
+        frames.calibrated_um, frames.noise_um
+    );
+    for k in 0..3 {
+        assert!(
+            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
+            "{frames:?}"
+        );
+    }
+    // The rich campaign sees the axis' tilt too (its lines' camera heights
+    // drift by up to 0.36 mm): freed there, its change from the
+    // procedure's is within 3σ of the two.
+    let rich_free = run(
+        &all,
+        &d.join("free"),
+        &RunOptions {
+            head: vec![HeadParam::AxisX, HeadParam::AxisY],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(rich_free.summary.verdict.passed);
+    let free = json(&d.join("free/identified.json"));
+    for name in ["axis_x", "axis_y"] {
+        let (change, s_rich, determined) = identified(&free, name);
+        let (_, s_head, _) = identified(&id, name);
+        eprintln!(
+            "{name}: the rich campaign moves it by {:.3} ± {:.3} mrad (procedure ± {:.3})",
+            change * 1e3,
+            s_rich * 1e3,
+            s_head * 1e3
+        );
+        assert!(determined, "{name}");
+        assert!(change.abs() <= 3.0 * s_rich.hypot(s_head), "{name}");
+    }
+}
+
+#[test]
+fn hold_robot_needs_a_head_unknown_and_observe_judges_the_procedure_as_run_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Nothing left to identify: a usage error naming what to give, before
+    // any manifest is read.
+    for args in [
+        &[
+            "run",
+            "none.toml",
+            "--out",
+            "o",
+            "--hold-robot",
+            "--free",
+            "cell",
+        ][..],
+        &[
+            "observe",
+            "--design",
+            "head",
+            "--hold-robot",
+            "--free",
+            "cell",
+        ][..],
+    ] {
+        let out = straightedge().current_dir(d).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--hold-robot leaves only the head"), "{err}");
+    }
+    // observe on the built-in procedure with the robot held: the camera
+    // point determined at the noise, and rank 4 in exact arithmetic, the
+    // count of what `run` determines (the tilt's σ, 0.1 mrad, is at the
+    // noise rule's cut of 0.1 of a typical error).
+    let out = straightedge()
+        .current_dir(d)
+        .args([
+            "observe",
+            "--design",
+            "head",
+            "--hold-robot",
+            "--free",
+            "head",
+        ])
+        .args(["--json", "o.json"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("determined alone: camera_x, camera_y"),
+        "{text}"
+    );
+    assert!(text.contains("exact arithmetic (cut 1e-6): 4"), "{text}");
+    // The JSON report says the robot was held: the head's ten unknowns.
+    let report = json(&d.join("o.json"));
+    assert_eq!(report["robot_held"], true);
+    assert_eq!(report["unknowns"], 10);
+}
