@@ -341,3 +341,112 @@ fn hold_robot_needs_a_head_unknown_and_observe_judges_the_procedure_as_run_does(
     assert_eq!(report["robot_held"], true);
     assert_eq!(report["unknowns"], 10);
 }
+
+#[test]
+fn robot_and_head_in_one_run_pass_with_the_head_freed_and_fail_without() {
+    // The rich design and the head procedure's lines in one campaign
+    // (`--design rich-head`), the paper's DH errors, every head quantity
+    // 100 µm / 1 mrad off; line r05 held out.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let truth = synthesize(
+        &d.join("c"),
+        &straightedge::design::catalogue::rich_head_design(),
+        &SynthOptions {
+            head_errors: perturbed(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut c = campaign::load(&d.join("c/manifest.toml")).unwrap();
+    c.lines.retain(|l| l.spec.name != "r05");
+    // The robot alone: the χ² gate fails, nothing is written.
+    let robot_only = run(&c, &d.join("robot"), &RunOptions::default()).unwrap();
+    let failed: Vec<&str> = (robot_only.summary.verdict.failed())
+        .map(|g| g.name.as_str())
+        .collect();
+    assert!(failed.contains(&"chi2"), "{failed:?}");
+    assert_eq!(robot_only.summary.calibrated_file, None);
+    // Robot and head: every gate passes (χ² in its 99.8 % band).
+    let both = run(
+        &c,
+        &d.join("both"),
+        &RunOptions {
+            head: HeadParam::ALL.to_vec(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        both.summary.verdict.passed,
+        "{:?}",
+        both.summary.verdict.failed_lines()
+    );
+    // Each unknown determined alone is the truth's within 3σ: the DH
+    // parameters and the optical axis' tilt about the flange's y, which
+    // the procedure's rises see beside the robot (the camera point's x, y
+    // stay in combination with a6, alpha6: no turn about A6 tells them
+    // apart).
+    let id = json(&d.join("both/identified.json"));
+    let mut alone = Vec::new();
+    for p in id["parameters"].as_array().unwrap() {
+        let name = p["name"].as_str().unwrap();
+        if !p["identifiable"].as_bool().unwrap() {
+            continue;
+        }
+        let t = match truth.parameters.iter().position(|n| n == name) {
+            Some(i) => truth.errors[i],
+            None if name == "axis_x" => truth.head_errors.optical_axis_mrad[0] * 1e-3,
+            None => panic!("{name} determined alone"),
+        };
+        let (v, s, _) = identified(&id, name);
+        assert!((v - t).abs() <= 3.0 * s, "{name}: {v} ± {s} against {t}");
+        alone.push(name.to_string());
+    }
+    eprintln!("determined alone, each within 3σ: {alone:?}");
+    assert!(alone.len() >= 16, "{alone:?}");
+    for n in ["camera_x", "camera_y", "a6", "alpha6"] {
+        assert!(!alone.iter().any(|a| a == n), "{n} alone");
+    }
+    // The robot's part: its directions alone and those shared with the
+    // head add up to what observe gives the same lines with the head known.
+    let mut known = straightedge::design::catalogue::rich_head_design();
+    known.lines.retain(|l| l.name != "r05");
+    let known = straightedge::design::from_design(&known, &Default::default()).unwrap();
+    let [robot, head, shared] = both.summary.trust.robot_head.unwrap();
+    eprintln!(
+        "directions: robot {robot}, head {head}, together {shared}; with the head known {}",
+        known.rank
+    );
+    assert_eq!(robot + shared, known.rank);
+    assert_eq!(shared, 2, "a6 with camera_x, alpha6 with camera_y");
+    assert!(head >= 1);
+    // The held-out line on the identified robot and head.
+    let rich = d.join("c");
+    with_head(
+        &rich.join("manifest.toml"),
+        &d.join("both/calibrated_head.toml"),
+        &rich.join("identified_head.toml"),
+        &|_| true,
+    );
+    let all = campaign::load(&rich.join("identified_head.toml")).unwrap();
+    let v = straightedge::pipeline::validate::validate(
+        &all,
+        &both.calibrated,
+        &["r05".to_string()],
+        &d.join("validate"),
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let frames = v.frames.as_ref().unwrap();
+    eprintln!(
+        "held-out r05: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
+        frames.calibrated_um, frames.noise_um
+    );
+    for k in 0..3 {
+        assert!(
+            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
+            "{frames:?}"
+        );
+    }
+}

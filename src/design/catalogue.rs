@@ -90,6 +90,9 @@ pub enum DesignName {
     /// heights 0.2 mm apart, at the rich design's starts, for `run
     /// --hold-robot --free head`.
     Head,
+    /// The rich design and the head procedure's lines together, for one
+    /// run of robot and head (`run --free head`).
+    RichHead,
 }
 
 impl DesignName {
@@ -100,6 +103,7 @@ impl DesignName {
             DesignName::Rich => rich_design(),
             DesignName::Short => short_design(),
             DesignName::Head => head_design(),
+            DesignName::RichHead => rich_head_design(),
         }
     }
 }
@@ -265,6 +269,17 @@ pub fn head_design() -> Design {
         .collect();
     Design {
         name: "head".into(),
+        lines,
+    }
+}
+
+/// [`rich_design`]'s lines, then [`head_design`]'s: robot and head in one
+/// campaign.
+pub fn rich_head_design() -> Design {
+    let mut lines = rich_design().lines;
+    lines.extend(head_design().lines);
+    Design {
+        name: "rich-head".into(),
         lines,
     }
 }

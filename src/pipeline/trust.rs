@@ -45,6 +45,11 @@ pub struct Trust {
     pub combinations: Vec<Determined>,
     /// What is not determined.
     pub undetermined: Vec<Undetermined>,
+    /// With robot and head both identified: of the determined directions,
+    /// how many are the robot's alone, the head's alone, and the two
+    /// together (each counted by its coefficients of 0.1 or more).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot_head: Option<[usize; 3]>,
 }
 
 impl Trust {
@@ -282,7 +287,33 @@ pub(super) fn trust(id: &Identification, robot: &Robot) -> Trust {
         alone,
         combinations,
         undetermined,
+        robot_head: robot_head_split(id),
     }
+}
+
+/// Of the determined directions, how many are the robot's alone, the
+/// head's alone and the two together; `None` unless both were identified.
+fn robot_head_split(id: &Identification) -> Option<[usize; 3]> {
+    let n = id.set.len();
+    if n == 0 || id.head.is_empty() {
+        return None;
+    }
+    let params = &id.identified.parameters;
+    let mut split = [0usize; 3];
+    for (j, _) in params.iter().enumerate().filter(|(_, p)| p.identifiable) {
+        split[usize::from(j >= n)] += 1;
+    }
+    for c in &id.identified.identifiability.determined_combinations {
+        let big = |range: std::ops::Range<usize>| {
+            (c.coefficients.get(range).unwrap_or(&[]).iter()).any(|k| k.abs() >= 0.1)
+        };
+        match (big(0..n), big(n..c.coefficients.len())) {
+            (true, true) => split[2] += 1,
+            (false, true) => split[1] += 1,
+            _ => split[0] += 1,
+        }
+    }
+    Some(split)
 }
 
 /// The trust list as text for people.
@@ -306,6 +337,12 @@ pub fn trust_text(t: &Trust) -> String {
         s.push_str(&format!(
             "  {} = {:+.4} ± {:.4} {}\n",
             d.name, d.value, d.sigma, d.unit
+        ));
+    }
+    if let Some([robot, head, both]) = t.robot_head {
+        s.push_str(&format!(
+            "robot and head: of the {} directions determined, {robot} are the robot's alone, {head} the head's alone and {both} the two together (no turn about A6 tells the last link from the camera point)\n",
+            robot + head + both
         ));
     }
     s.push_str(&format!("not determined ({}):\n", t.undetermined.len()));
