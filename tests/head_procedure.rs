@@ -145,6 +145,35 @@ fn with_head(
     std::fs::write(to, toml::to_string(&m).unwrap()).unwrap();
 }
 
+/// `validate` of `robot` on line r05 of `all`, into `out`: the frames,
+/// each line's offsets, yaw and slope removed, within 2× their noise on
+/// every axis.
+fn held_out_at_noise(
+    all: &campaign::Campaign,
+    robot: &straightedge::robot::Robot,
+    out: &std::path::Path,
+) {
+    let v = straightedge::pipeline::validate::validate(
+        all,
+        robot,
+        &["r05".to_string()],
+        out,
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let frames = v.frames.as_ref().unwrap();
+    eprintln!(
+        "held-out r05: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
+        frames.calibrated_um, frames.noise_um
+    );
+    for k in 0..3 {
+        assert!(
+            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
+            "{frames:?}"
+        );
+    }
+}
+
 #[test]
 fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line() {
     // The paper's DH errors and every head quantity 100 µm / 1 mrad off:
@@ -235,25 +264,7 @@ fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line()
         calibrated.summary.verdict.failed_lines()
     );
     let all = campaign::load(&rich.join("measured_head.toml")).unwrap();
-    let v = straightedge::pipeline::validate::validate(
-        &all,
-        &calibrated.calibrated,
-        &["r05".to_string()],
-        &d.join("validate"),
-        &RunOptions::default(),
-    )
-    .unwrap();
-    let frames = v.frames.as_ref().unwrap();
-    eprintln!(
-        "held-out r05: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
-        frames.calibrated_um, frames.noise_um
-    );
-    for k in 0..3 {
-        assert!(
-            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
-            "{frames:?}"
-        );
-    }
+    held_out_at_noise(&all, &calibrated.calibrated, &d.join("validate"));
     // The rich campaign sees the axis' tilt too (its lines' camera heights
     // drift by up to 0.36 mm): freed there, its change from the
     // procedure's is within 3σ of the two.
@@ -430,23 +441,5 @@ fn robot_and_head_in_one_run_pass_with_the_head_freed_and_fail_without() {
         &|_| true,
     );
     let all = campaign::load(&rich.join("identified_head.toml")).unwrap();
-    let v = straightedge::pipeline::validate::validate(
-        &all,
-        &both.calibrated,
-        &["r05".to_string()],
-        &d.join("validate"),
-        &RunOptions::default(),
-    )
-    .unwrap();
-    let frames = v.frames.as_ref().unwrap();
-    eprintln!(
-        "held-out r05: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
-        frames.calibrated_um, frames.noise_um
-    );
-    for k in 0..3 {
-        assert!(
-            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
-            "{frames:?}"
-        );
-    }
+    held_out_at_noise(&all, &both.calibrated, &d.join("validate"));
 }
