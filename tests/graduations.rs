@@ -178,6 +178,109 @@ fn uncertified_graduations_are_identified_with_the_robot_and_a_held_out_line_is_
 }
 
 #[test]
+fn with_uncertified_graduations_each_lines_yaw_and_slope_are_reported_within_3_sigma() {
+    // Graduations 5.8 µm off, rulers 100 µrad off their axes, flats
+    // sloping 100 µrad: the graduations are estimated jointly with the
+    // yaws (both are read from the along rows), and each line's yaw and
+    // slope, alone and less its plate's mean, is within 3σ of the laid
+    // one, the graduations' share in the σ.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert_ok(
+        &straightedge()
+            .current_dir(d)
+            .args(["-q", "synth", "campaign", "--out", "c", "--seed", "2"])
+            .args(["--design", "short", "--graduation-um", "5.8"])
+            .args(["--ruler-yaw-urad", "100", "--flat-slope-urad", "100"])
+            .output()
+            .unwrap(),
+    );
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", "c/manifest.toml", "--out", "r", "--json", "r.json"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("graduations: 17 uncertified") && stdout.contains("y1 ruler yaw "),
+        "{stdout}"
+    );
+    let s = json(&d.join("r.json"));
+    assert_eq!(s["verdict"]["passed"], true, "{}", s["verdict"]);
+    let cell: Vec<straightedge::pipeline::cell::LineDrift> =
+        serde_json::from_value(s["cell"].clone()).unwrap();
+    let truth: straightedge::synth::campaign::CampaignTruth =
+        serde_json::from_value(json(&d.join("c/truth.json"))).unwrap();
+    let c = straightedge::campaign::load(&d.join("c/manifest.toml")).unwrap();
+    common::cell::check_cell(&cell, (&truth, &c.lines));
+    // The graduations' share of the σ's, from the run's own series at its
+    // estimate: every ruler yaw carries some of the graduations' noise
+    // (the along rows read +ψ·across) and no flat slope does (the lasers
+    // read no graduation). The share is small: the yaw is read from the
+    // across rows (−ψ·along, over the whole line), where no graduation
+    // is, while across varies by microns only along a line.
+    let result = straightedge::pipeline::run(
+        &c,
+        &d.join("lib"),
+        &straightedge::pipeline::RunOptions::default(),
+    )
+    .unwrap();
+    let set = straightedge::robot::ParamSet::geometric(&c.robot);
+    let problem = straightedge::identify::relative::SeriesProblem {
+        model: straightedge::identify::HeadModel {
+            nominal: &c.robot,
+            set: &set,
+            points_m: straightedge::pipeline::head_points(&c),
+            head: Vec::new(),
+            axis_rad: c.manifest.head.optical_axis_rad(),
+        },
+        series: &result.series,
+    };
+    let fits = problem
+        .drifts(&result.identified.iteration.estimate)
+        .unwrap();
+    assert_eq!(fits.len(), 10);
+    for f in &fits {
+        let marks = f.mark_noise.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if f.component == straightedge::robot::Component::Z {
+            assert!(f.mark_noise.is_empty());
+        } else {
+            assert!(
+                marks > 0.0 && marks < 0.01 * f.noise_sd,
+                "series {}: graduations {marks:e} rad against the frames' {:e}",
+                f.series,
+                f.noise_sd
+            );
+        }
+    }
+    // What freeing the cell cost, in words: among it φ1, the turn about
+    // the vertical the rulers' common yaw reads like, which the run then
+    // does not determine alone; the summary and the report say it.
+    let cost: Vec<String> = serde_json::from_value(s["cell_cost"].clone()).unwrap();
+    let phi1 = cost
+        .iter()
+        .find(|c| c.starts_with("0.9") && (c.contains("·phi1 ") || c.ends_with("·phi1")))
+        .unwrap_or_else(|| panic!("{cost:?}"));
+    let id = json(&d.join("r/identified.json"));
+    let alone = |name: &str| {
+        (id["parameters"].as_array().unwrap().iter())
+            .any(|p| p["name"] == name && p["identifiable"] == true)
+    };
+    assert!(!alone("phi1"));
+    let line = format!(
+        "freeing each line's ruler yaw and flat slope costs {} direction",
+        cost.len()
+    );
+    assert!(
+        stdout.contains(&line) && stdout.contains(phi1.as_str()),
+        "{stdout}"
+    );
+    let html = std::fs::read_to_string(d.join("r/report/index.html")).unwrap();
+    assert!(html.contains(&line) && html.contains(&format!("<li>{phi1}</li>")));
+}
+
+#[test]
 fn a_rule_taken_as_perfect_fails_the_chi2_gate_and_a_certificate_makes_it_pass() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

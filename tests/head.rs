@@ -120,6 +120,54 @@ fn observe_says_which_head_unknowns_a_design_confounds_with_the_robot() {
     }
 }
 
+#[test]
+fn observe_says_in_words_what_freeing_the_cell_costs() {
+    // The short design judged with each line's ruler yaw and flat slope
+    // free (the default) and fixed: the directions freeing them costs are
+    // as many as the two ranks differ by, and among them is φ1, the turn
+    // about the vertical that every ruler's common yaw reads like.
+    use straightedge::design::{ObserveOptions, from_design, short_design};
+    let free = from_design(&short_design(), &ObserveOptions::default()).unwrap();
+    let fixed = from_design(
+        &short_design(),
+        &ObserveOptions {
+            free_trends: false,
+            ..ObserveOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(free.free_trends && fixed.cell_cost.is_empty());
+    assert!(fixed.rank > free.rank, "{} vs {}", fixed.rank, free.rank);
+    assert_eq!(
+        free.cell_cost.len(),
+        fixed.rank - free.rank,
+        "{:?}",
+        free.cell_cost
+    );
+    assert!(
+        free.cell_cost
+            .iter()
+            .any(|c| c.starts_with("0.9") && (c.contains("·phi1 ") || c.ends_with("·phi1"))),
+        "{:?}",
+        free.cell_cost
+    );
+    let out = straightedge()
+        .args(["observe", "--design", "short"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = format!(
+        "freeing each line's ruler yaw and flat slope costs {} directions the lines determine with them fixed",
+        free.cell_cost.len()
+    );
+    assert!(stdout.contains(&line), "{stdout}");
+    assert!(
+        stdout.contains(&format!("\n  {}\n", free.cell_cost[0])),
+        "{stdout}"
+    );
+}
+
 /// `synth campaign --design rich --seed 1 --out OUT` with `extra` options.
 fn synth_rich(dir: &std::path::Path, out: &str, extra: &[&str]) {
     let o = straightedge()

@@ -68,6 +68,11 @@ fn the_head_procedure_recovers_the_camera_point_and_the_axis_tilt_on_an_exact_ro
         text.contains("robot held at the manifest's model"),
         "{text}"
     );
+    // No height enters a held run: its z RMS is a dash, not a zero.
+    let after = (text.lines())
+        .find(|l| l.starts_with("per frame with each line's offsets"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(after.ends_with(" / — µm"), "{after}");
     assert_eq!(json(&d.join("held.json"))["verdict"]["passed"], true);
     // The head alone: no robot file beside it.
     assert!(d.join("held/calibrated_head.toml").exists());
@@ -347,6 +352,13 @@ fn hold_robot_needs_a_head_unknown_and_observe_judges_the_procedure_as_run_does(
         "{text}"
     );
     assert!(text.contains("exact arithmetic (cut 1e-6): 4"), "{text}");
+    // Its rows are the camera's (12 lines of 16 frames, x and y), and the
+    // robot's random pose pairs are not its concern.
+    assert!(
+        text.contains("384 rows (x, y of the camera point; no heights, the robot held"),
+        "{text}"
+    );
+    assert!(text.contains("any orientation): not judged"), "{text}");
     // The JSON report says the robot was held: the head's ten unknowns.
     let report = json(&d.join("o.json"));
     assert_eq!(report["robot_held"], true);

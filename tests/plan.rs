@@ -19,6 +19,21 @@ fn testdata(p: &str) -> std::path::PathBuf {
         .join(p)
 }
 
+/// `straightedge plan PLAN --out <a fresh folder>`, which must succeed:
+/// the folder.
+fn plan_into_temp(plan: &Path) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = straightedge()
+        .arg("plan")
+        .arg(plan)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    dir
+}
+
 /// `{X 1.0,Y 2.0,…}` → the numbers by key.
 fn aggregate(text: &str) -> std::collections::HashMap<String, f64> {
     let inner = text.trim().trim_start_matches('{').trim_end_matches('}');
@@ -33,16 +48,8 @@ fn aggregate(text: &str) -> std::collections::HashMap<String, f64> {
 
 #[test]
 fn the_paper_plans_krl_has_one_step_one_wait_and_one_log_per_frame() {
-    let dir = tempfile::tempdir().unwrap();
     let plan_file = testdata("plans/paper.toml");
-    let out = straightedge()
-        .arg("plan")
-        .arg(&plan_file)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert_ok(&out);
+    let dir = plan_into_temp(&plan_file);
     let plan = load_plan(&plan_file, None).unwrap();
     let src = std::fs::read_to_string(dir.path().join("paper.src")).unwrap();
     let dat = std::fs::read_to_string(dir.path().join("paper.dat")).unwrap();
@@ -296,15 +303,7 @@ fn the_head_plan_is_the_built_in_head_design_and_its_krl_raises_every_other_pair
         a.start_m = b.start_m;
         assert_eq!(&a, b);
     }
-    let dir = tempfile::tempdir().unwrap();
-    let out = straightedge()
-        .arg("plan")
-        .arg(&plan_file)
-        .arg("--out")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert_ok(&out);
+    let dir = plan_into_temp(&plan_file);
     let src = std::fs::read_to_string(dir.path().join("head.src")).unwrap();
     // Each line's LIN_RELs, summed from its start, reach its commanded
     // poses: the steps along the axis, the rises and falls, the turns.

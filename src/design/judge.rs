@@ -12,11 +12,11 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{Axis, CampaignError, default_points, load};
-use crate::design::catalogue::{Design, LineError, default_head};
+use crate::design::catalogue::{Design, default_head};
 use crate::design::plan::{Plan, solve_plan};
 use crate::identify::relative::{
     HeadModel, NOISE_RULE, STRUCTURAL_CUT, Series, SeriesFrame, SeriesProblem, SeriesRow,
-    base_axes, noise_rule_text, typical_errors,
+    base_axes, typical_errors,
 };
 use crate::identify::{
     ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
@@ -24,6 +24,8 @@ use crate::identify::{
 };
 use crate::robot::config::{Clearance, PathCheck, check_path};
 use crate::robot::{Component, ParamSet, Robot, preset};
+
+pub use super::describe::{refusal_text, report_text};
 
 /// Largest inclination of a fixture the head is assumed to work on (deg).
 pub const MAX_TILT_DEG: f64 = 20.0;
@@ -93,6 +95,12 @@ pub struct ObserveReport {
     pub identified: Vec<String>,
     /// What it cannot see, by name.
     pub null_space: Vec<String>,
+    /// With each line's ruler yaw and flat slope free: the directions the
+    /// same lines determine at the noise with them fixed and not with them
+    /// free — what freeing the cell costs, confounded with the lines' yaws
+    /// and slopes (empty with them fixed).
+    #[serde(default)]
+    pub cell_cost: Vec<String>,
     /// O1–O5 over the kept directions.
     pub observability: Observability,
     /// Singular values of the design (typical-error columns, rows in σ),
@@ -636,6 +644,18 @@ fn report(
     let reachable_rank = [reach.rank, reach_exact.rank];
     let (level, level_exact) = judge_reach(0.0)?;
     let level_rank = [level.rank, level_exact.rank];
+    let cell_cost = if options.free_trends {
+        let fixed = ObserveOptions {
+            free_trends: false,
+            ..options.clone()
+        };
+        let (fixed, _) = analyse_lines(robot, points, lines, &fixed)?;
+        (crate::identify::lost_directions(&fixed, &id)?.into_iter())
+            .map(|c| c.text)
+            .collect()
+    } else {
+        Vec::new()
+    };
     Ok(ObserveReport {
         design: name.to_string(),
         measured: rows,
@@ -659,6 +679,7 @@ fn report(
             .map(|s| s.to_string())
             .collect(),
         null_space: id.null_space.iter().map(|c| c.text.clone()).collect(),
+        cell_cost,
         observability: id.observability,
         singular_values: id.singular_values.clone(),
         lines: Vec::new(),
@@ -702,20 +723,6 @@ pub fn from_design(
         clearance: Clearance::default(),
     };
     from_plan(&plan, options)
-}
-
-/// Every line that cannot be executed, one per line of text.
-pub fn refusal_text(plan: &Plan, refused: &[(String, LineError)]) -> String {
-    refused
-        .iter()
-        .map(|(line, e)| {
-            format!(
-                "design {}: line `{line}` cannot be executed by the {}: {e}",
-                plan.design.name, plan.robot.name
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
 }
 
 /// A plan on its own robot and head: every line solved and checked at
@@ -809,73 +816,4 @@ pub fn predicted_rank(
             .0
             .rank,
     )
-}
-
-/// The report for people.
-pub fn report_text(r: &ObserveReport) -> String {
-    let mut t = format!(
-        "design {}: {} steps, {} rows ({}{})\n\
-         rank at the measurement noise: {} of {} (graduations ±{:.1} µm 1σ; a direction counts when {}); exact arithmetic (cut {STRUCTURAL_CUT:e}): {}\n\
-         what this head can reach, {RANDOM_EDGES} random edges with {POSES_PER_EDGE} random poses along each (any place, height, yaw, wrist; moves measured along one edge): {} at the noise ({} exact) on level edges, {} ({} exact) with edges also on fixtures inclined up to ±{MAX_TILT_DEG}°\n\
-         what relative moves of the two head points would reach if any two poses could be compared ({RANDOM_PAIRS} random pose pairs of any orientation): {} at the noise ({} exact)\n",
-        r.design,
-        r.steps,
-        r.rows,
-        r.measured.describe(),
-        if r.free_trends {
-            "; each line's ruler yaw and flat slope free"
-        } else {
-            "; ruler yaw and flat slope fixed (--fixed-trends)"
-        },
-        r.rank,
-        r.unknowns,
-        r.graduation_sigma_um,
-        noise_rule_text(),
-        r.structural_rank,
-        r.level_rank[0],
-        r.level_rank[1],
-        r.reachable_rank[0],
-        r.reachable_rank[1],
-        r.max_rank,
-        r.structural_max_rank,
-    );
-    t.push_str(&format!(
-        "no edge shows ({}): {}\n",
-        r.reachable_null_space.len(),
-        r.reachable_null_space.join("; ")
-    ));
-    let hidden = |n: &str| r.reachable_null_space.iter().any(|c| c == n);
-    if r.measured == Rows::All && r.camera_on_axis && hidden("d6") && hidden("phi6") {
-        t.push_str(
-            "  why d6 and φ6: along one edge every pose looks square at the plate, so all share the tool axis (up to a turn about it); \
-             d6 shifts the head along that axis, which moves nothing the camera sees (its optical axis) and adds one constant to every laser reading, like the plate's own height; \
-             φ6 turns the head about it, which moves neither the camera point on the axis nor the heights. \
-             Random pairs of any orientation compare different tool axes, which this head never does; even then d6 could not be told from the head's own distance along the axis (the camera's focus, the lasers' zero), which the tool takes as known\n",
-        );
-    }
-    t.push_str(&format!(
-        "determined alone: {}\n",
-        if r.identified.is_empty() {
-            "none".to_string()
-        } else {
-            r.identified.join(", ")
-        }
-    ));
-    t.push_str(&format!(
-        "not identifiable at the noise ({} combinations):\n",
-        r.null_space.len()
-    ));
-    for c in &r.null_space {
-        t.push_str(&format!("  {c}\n"));
-    }
-    if !r.lines.is_empty() {
-        t.push_str("lines (configuration; least margins to the singularities and limits):\n");
-        for l in &r.lines {
-            t.push_str(&format!("  {}: {}\n", l.name, l.check.summary()));
-            for (step, why) in &l.check.problems {
-                t.push_str(&format!("    warning: step {step}: {why}\n"));
-            }
-        }
-    }
-    t
 }

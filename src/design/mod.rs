@@ -3,6 +3,7 @@
 //! identify, against what any edges the head can measure allow.
 
 pub mod catalogue;
+pub mod describe;
 pub mod judge;
 pub mod krl;
 pub mod plan;

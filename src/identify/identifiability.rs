@@ -42,6 +42,25 @@ pub struct Combination {
     pub std: Option<f64>,
 }
 
+impl Combination {
+    /// `coefficients` on `names`, with its words.
+    fn new(
+        names: &[String],
+        coefficients: Vec<f64>,
+        singular_value: f64,
+        std: Option<f64>,
+    ) -> Combination {
+        let terms = terms_of(names, coefficients.iter().copied());
+        Combination {
+            coefficients,
+            text: combination_text(&terms),
+            terms,
+            singular_value,
+            std,
+        }
+    }
+}
+
 /// One parameter's line in the report.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ParameterReport {
@@ -283,15 +302,79 @@ fn determined_combinations(
                     (dot / s[k]).powi(2)
                 })
                 .sum();
-            let terms = terms_of(names, coefficients.iter().copied());
-            Combination {
-                coefficients,
-                text: combination_text(&terms),
-                terms,
-                singular_value: 0.0,
-                std: Some(sigma * var.sqrt()),
-            }
+            Combination::new(names, coefficients, 0.0, Some(sigma * var.sqrt()))
         })
+        .collect()
+}
+
+/// Orthonormal rows spanning the rows of `b` (none for an empty `b`).
+fn orthonormal_rows(b: &DMatrix<f64>) -> DMatrix<f64> {
+    if b.nrows() == 0 {
+        return DMatrix::zeros(0, b.ncols());
+    }
+    let svd = b.clone().svd(false, true);
+    let Some(v_t) = svd.v_t else {
+        return DMatrix::zeros(0, b.ncols());
+    };
+    let top = svd.singular_values.iter().fold(0.0f64, |m, &x| m.max(x));
+    let kept: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&i| svd.singular_values[i] > 1e-9 * top)
+        .collect();
+    DMatrix::from_fn(kept.len(), b.ncols(), |r, c| v_t[(kept[r], c)])
+}
+
+/// Share of a direction that must leave the determined directions for it
+/// to count as lost.
+const LOST: f64 = 0.5;
+
+/// What freeing more unknowns cost: the directions among the same
+/// parameters that `fixed` determines and `free` does not — directions of
+/// `free`'s null space whose part outside `fixed`'s is more than half
+/// ([`LOST`], in squared norm) — as a readable basis in the null spaces'
+/// units. Both must be judged with the same parameters (else
+/// [`IdentifyError::OtherParameters`]) and the same given column scales (the
+/// callers' typical errors: the null spaces are compared in them).
+pub fn lost_directions(
+    fixed: &Identifiability,
+    free: &Identifiability,
+) -> Result<Vec<Combination>, IdentifyError> {
+    let n = free.parameters.len();
+    if fixed.parameters != free.parameters {
+        return Err(IdentifyError::OtherParameters);
+    }
+    let rows = |c: &[Combination]| DMatrix::from_fn(c.len(), n, |r, j| c[r].coefficients[j]);
+    let (nf, nx) = (
+        orthonormal_rows(&rows(&free.null_space)),
+        orthonormal_rows(&rows(&fixed.null_space)),
+    );
+    if nf.nrows() == 0 {
+        return Ok(Vec::new());
+    }
+    // The free null space with the fixed one projected out: its left
+    // singular vectors u give the free null directions nfᵀ·u, whose part
+    // outside the fixed null space is the singular value.
+    let outside = &nf - (&nf * nx.transpose()) * &nx;
+    let svd = outside.svd(true, false);
+    let Some(u) = svd.u else {
+        return Err(IdentifyError::SvdFailed);
+    };
+    let lost: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&i| svd.singular_values[i].powi(2) > LOST)
+        .collect();
+    if lost.is_empty() {
+        return Ok(Vec::new());
+    }
+    let directions =
+        nf.transpose() * DMatrix::from_fn(u.nrows(), lost.len(), |r, k| u[(r, lost[k])]);
+    Ok(unseen(directions.transpose(), &free.parameters))
+}
+
+/// The rows of `b` (directions no measurement fixes) as combinations, in
+/// a readable basis.
+fn unseen(b: DMatrix<f64>, names: &[String]) -> Vec<Combination> {
+    let b = readable_basis(b);
+    (0..b.nrows())
+        .map(|row| Combination::new(names, b.row(row).iter().copied().collect(), 0.0, None))
         .collect()
 }
 
@@ -346,14 +429,7 @@ pub fn identifiability_at(
         .map(|k| {
             // Value of the combination = Σ (V_jk/scale_j)·ρ_j.
             let coefficients: Vec<f64> = (0..n).map(|j| v[(j, k)] / scale[j]).collect();
-            let terms = terms_of(names, coefficients.iter().copied());
-            Combination {
-                coefficients,
-                text: combination_text(&terms),
-                terms,
-                singular_value: s[k],
-                std: Some(sigma / s[k]),
-            }
+            Combination::new(names, coefficients, s[k], Some(sigma / s[k]))
         })
         .collect();
 
@@ -366,20 +442,7 @@ pub fn identifiability_at(
         let b = DMatrix::from_fn(n - r, n, |row, j| {
             v[(j, r + row)] * if given { 1.0 } else { scale[j] }
         });
-        let b = readable_basis(b);
-        (0..n - r)
-            .map(|row| {
-                let coefficients: Vec<f64> = (0..n).map(|j| b[(row, j)]).collect();
-                let terms = terms_of(names, coefficients.iter().copied());
-                Combination {
-                    coefficients,
-                    text: combination_text(&terms),
-                    terms,
-                    singular_value: 0.0,
-                    std: None,
-                }
-            })
-            .collect()
+        unseen(b, names)
     } else {
         Vec::new()
     };
@@ -421,4 +484,100 @@ pub fn identifiability_at(
         observability,
         observability_all,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The identifiability of rows `rows` (on parameters a, b, …; unit
+    /// σ; N ≤ 4).
+    fn judged<const N: usize>(rows: &[[f64; N]]) -> Identifiability {
+        let k = rows.len();
+        let mut block = vec![0.0; k * (N + 1)];
+        for (i, r) in rows.iter().enumerate() {
+            for c in 0..N {
+                block[c * k + i] = r[c];
+            }
+        }
+        let mut f = TriangularFactor::new(N);
+        f.fold_columns(&mut block, k).unwrap();
+        let names: Vec<String> = ["a", "b", "c", "d"][..N]
+            .iter()
+            .map(|n| n.to_string())
+            .collect();
+        identifiability(
+            &f,
+            &names,
+            &RankRule::Relative(1e-6),
+            &ColumnScaling::Given(vec![1.0; N]),
+            Some(1.0),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn what_freeing_costs_is_the_free_null_space_outside_the_fixed_one() {
+        // With the nuisance fixed every parameter is seen; freed, only
+        // a − b and c are: a + b is lost.
+        let fixed = judged(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        let free = judged(&[[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]]);
+        let lost = lost_directions(&fixed, &free).unwrap();
+        assert_eq!(lost.len(), 1);
+        assert_eq!(lost[0].text, "0.71·a + 0.71·b");
+        // A system that already could not see a + b loses nothing more.
+        let blind = judged(&[[1.0, -1.0, 0.0], [0.0, 0.0, 2.0], [0.0, 0.0, 1.0]]);
+        assert!(lost_directions(&blind, &free).unwrap().is_empty());
+        // Nor does a system from itself; other parameters are refused.
+        assert!(lost_directions(&fixed, &fixed).unwrap().is_empty());
+        let mut other = free.clone();
+        other.parameters[0] = "x".into();
+        assert!(lost_directions(&fixed, &other).is_err());
+    }
+
+    #[test]
+    fn what_freeing_costs_is_found_in_skewed_and_unnested_null_spaces() {
+        // Four parameters. Fixed sees all but a − d; freed, it sees only
+        // c: its null space (a, b, d) is given by skewed readable rows.
+        // Lost: the part of span(a, b, d) outside a − d, i.e. b and
+        // a + d — two directions, found whatever basis the rows are in.
+        let fixed = judged(&[
+            [1.0, 0.0, 0.0, 1.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ]);
+        let free = judged(&[[0.0, 0.0, 1.0, 0.0]]);
+        let lost = lost_directions(&fixed, &free).unwrap();
+        assert_eq!(
+            lost.len(),
+            2,
+            "{:?}",
+            lost.iter().map(|c| &c.text).collect::<Vec<_>>()
+        );
+        // Each lost direction is in free's null space (no c) and
+        // orthogonal to fixed's null direction (a − d)/√2.
+        for c in &lost {
+            let v = &c.coefficients;
+            assert!(v[2].abs() < 1e-9, "{}", c.text);
+            assert!((v[0] - v[3]).abs() < 1e-9, "{}", c.text);
+        }
+        // Not nested: fixed blind to 2a + b, free blind to a alone, of
+        // which only 1/5 (squared) is outside 2a + b: not lost. Blind to
+        // a and b freed, a − 2b is outside 2a + b wholly and is lost.
+        let fixed = judged(&[
+            [1.0, -2.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ]);
+        let only_a = judged(&[
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ]);
+        assert!(lost_directions(&fixed, &only_a).unwrap().is_empty());
+        let a_and_b = judged(&[[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]);
+        let lost = lost_directions(&fixed, &a_and_b).unwrap();
+        assert_eq!(lost.len(), 1);
+        assert_eq!(lost[0].text, "−0.45·a + 0.89·b");
+    }
 }

@@ -42,6 +42,13 @@ pub(crate) struct Elimination {
     pub rank_xyz: [usize; 3],
     /// The estimates, by graduation.
     pub estimates: Vec<MarkEstimate>,
+    /// The graduations' errors as the rows' columns give them (marks ×
+    /// columns of `a`, m per unit of each column; the last: from Δx): the
+    /// minimum-norm least-squares solution `g⁺·a`, before the projection.
+    pub solution: DMatrix<f64>,
+    /// `V·S⁻¹` over the determined directions (marks × rank, m): the
+    /// estimates' covariance from the rows' σ is `spread·spreadᵀ`.
+    pub spread: DMatrix<f64>,
 }
 
 /// Relative singular value below which a combination of graduations
@@ -71,9 +78,11 @@ pub(crate) fn eliminate(
     let top = s.iter().fold(0.0f64, |m, &x| m.max(x));
     let kept: Vec<usize> = (0..s.len()).filter(|&i| s[i] > RANK_CUT * top).collect();
     let ur = DMatrix::from_fn(g.nrows(), kept.len(), |r, k| u[(r, kept[k])]);
-    // Estimates from Δx before it is projected: g⁺·(Δx/σ).
-    let dx = a.column(a.ncols() - 1).into_owned();
-    let coef: DVector<f64> = ur.transpose() * &dx;
+    let spread = DMatrix::from_fn(g.ncols(), kept.len(), |j, k| v_t[(kept[k], j)] / s[kept[k]]);
+    // Estimates from every column before it is projected: g⁺·a, the last
+    // from Δx.
+    let solution = &spread * (ur.transpose() * &*a);
+    let coef: DVector<f64> = ur.transpose() * a.column(a.ncols() - 1);
     // A graduation whose column is nothing once the offsets are out (every
     // row of its series reads it) is not estimated.
     let estimates = (0..g.ncols())
@@ -123,6 +132,8 @@ pub(crate) fn eliminate(
         rank,
         rank_xyz,
         estimates,
+        solution,
+        spread,
     }
 }
 
@@ -204,6 +215,7 @@ mod tests {
         }
         let comps = vec![0; 2 * n];
         let series: Vec<usize> = (0..2 * n).map(|r| r / n).collect();
+        let a0 = a.clone();
         let el = eliminate(&g, &mut a, &comps, &series, &[0, 1, 2, 3, 4]);
         // The constant is the offsets': rank 4, the estimates mean-free.
         assert_eq!(el.rank, 4);
@@ -217,6 +229,23 @@ mod tests {
                 1e6 * ((1.0 - 1.0 / n as f64) / 2.0).sqrt(),
                 epsilon = 1e-6
             );
+        }
+        // The solution's Δx column is the estimates (in m), the spread's
+        // rows their σ; the robot column's solution is g⁺ of it, found
+        // again here by least squares on the normal equations with the
+        // common part (the offsets') pinned: errors relative to mark 0.
+        for (j, (est, ej)) in el.estimates.iter().zip(&e).enumerate() {
+            approx::assert_abs_diff_eq!(el.solution[(j, 1)], 1e-6 * (ej - mean_e), epsilon = 1e-15);
+            let sd = el.spread.row(j).norm();
+            approx::assert_abs_diff_eq!(1e6 * sd, est.sigma_um, epsilon = 1e-9);
+        }
+        let col = a0.column(0).into_owned();
+        let pinned = g.columns(1, n - 1).into_owned();
+        let fit =
+            (pinned.transpose() * &pinned).try_inverse().unwrap() * (pinned.transpose() * &col);
+        for j in 1..n {
+            let rel = el.solution[(j, 0)] - el.solution[(0, 0)];
+            approx::assert_abs_diff_eq!(rel, fit[j - 1], epsilon = 1e-9);
         }
         // The Δx column is taken whole; what is left of the robot column
         // is orthogonal to every graduation column.

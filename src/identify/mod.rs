@@ -17,7 +17,7 @@ pub mod solve;
 
 pub use identifiability::{
     Combination, DETERMINED_ALONE, Identifiability, Observability, ParameterReport,
-    identifiability, identifiability_at,
+    identifiability, identifiability_at, lost_directions,
 };
 pub use iterate::{IterateOptions, IterateReport, Iteration, Termination, iterate};
 pub use points::{PointMeasurement, PointProblem};
@@ -111,4 +111,7 @@ pub enum IdentifyError {
         /// Names.
         got: usize,
     },
+    /// Two judgments compared that are not of the same parameters.
+    #[error("the two judgments compared are of different parameters")]
+    OtherParameters,
 }

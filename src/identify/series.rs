@@ -377,7 +377,7 @@ impl SeriesProblem<'_> {
     /// Every series' groups for `robot`, offsets (and drifts) eliminated,
     /// then the shared graduations (see [`super::marks`]); the model's
     /// columns only.
-    fn all_groups(
+    pub(super) fn all_groups(
         &self,
         (robot, head): (&Robot, &HeadDelta),
     ) -> Result<(Vec<Vec<Group>>, Elimination), IdentifyError> {

@@ -260,9 +260,10 @@ impl OutputFolder {
             Err(e) => return Err(self.failed(e)),
         };
         self.committed = true;
-        // A failure here leaves the old contents in a folder the next run
-        // removes (it holds the holder file): the result is in place.
-        let _ = std::fs::remove_dir_all(&old);
+        // A failure or a kill here leaves the old contents in a folder the
+        // next run removes (it holds the holder file to the last): the
+        // result is in place.
+        remove_holder_last(&old);
         // The holder is named only while it holds the folder.
         let _ = std::fs::remove_file(self.path.join(HOLDER_FILE));
         Ok(())
@@ -294,7 +295,7 @@ fn unsupported(e: &std::io::Error) -> bool {
 impl Drop for OutputFolder {
     fn drop(&mut self) {
         if !self.committed && !self.keep_staging {
-            let _ = std::fs::remove_dir_all(&self.staging);
+            remove_holder_last(&self.staging);
             let _ = std::fs::remove_file(self.path.join(HOLDER_FILE));
         }
     }
@@ -562,6 +563,34 @@ fn nested_foreign(
     Ok(())
 }
 
+/// Removes a staging or old folder, its holder file last: killed at any
+/// point, what is left still holds the holder file or nothing, which
+/// [`remove_stale`] knows for a run's and removes.
+fn remove_holder_last(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut left = false;
+    for e in entries.flatten() {
+        if e.file_name() == HOLDER_FILE {
+            continue;
+        }
+        let p = e.path();
+        let removed = if p.is_dir() && !p.is_symlink() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        left |= removed.is_err();
+    }
+    // Anything that would not go keeps the holder file beside it, for
+    // the next run to try again.
+    if !left {
+        let _ = std::fs::remove_file(dir.join(HOLDER_FILE));
+        let _ = std::fs::remove_dir(dir);
+    }
+}
+
 /// Removes staging and old folders of runs into `parent/name` that were
 /// killed (their locks are free; a live run's are held).
 fn remove_stale(parent: &Path, name: &str) {
@@ -634,6 +663,31 @@ fn exchange(_: &Path, _: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn old_contents_go_holder_last_and_a_part_left_by_a_kill_is_cleaned() {
+        let dir = tempfile::tempdir().unwrap();
+        let old = dir.path().join(".r.staging-999999");
+        let fill = |d: &Path| {
+            std::fs::create_dir_all(d.join("report/plots")).unwrap();
+            std::fs::write(d.join("report/plots/a.svg"), "x").unwrap();
+            std::fs::write(d.join("steps.csv"), "x").unwrap();
+            std::fs::write(d.join(HOLDER_FILE), "pid 999999").unwrap();
+        };
+        fill(&old);
+        remove_holder_last(&old);
+        assert!(!old.exists());
+        // Killed part-way, the holder file is still there (it goes last):
+        // the next claim of `r` knows the folder for a run's and removes it.
+        fill(&old);
+        std::fs::remove_file(old.join("steps.csv")).unwrap();
+        let out = dir.path().join("r");
+        let f = OutputFolder::claim(&out, (&["a.csv"], &[]), &[]).unwrap();
+        assert!(!old.exists());
+        drop(f);
+        let beside: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(beside.len(), 1, "only the folder itself: {beside:?}");
+    }
 
     #[test]
     fn a_commit_replaces_the_whole_folder_and_leaves_nothing_beside_it() {

@@ -6,9 +6,11 @@
 use serde::{Deserialize, Serialize};
 
 use crate::identify::drift::DriftFit;
+use crate::identify::relative::NOISE_RULE;
 use crate::identify::relative::{Series, SeriesProblem};
 use crate::identify::{
-    ColumnScaling, IdentifyError, LinearSolution, RankRule, TriangularFactor, solve_at,
+    ColumnScaling, IdentifyError, LinearSolution, RankRule, TriangularFactor, identifiability_at,
+    lost_directions, solve_at,
 };
 use crate::robot::Component;
 
@@ -106,6 +108,8 @@ struct Entry<'a> {
     series: &'a Series,
     value: f64,
     noise_sd: f64,
+    /// The graduations' part of its noise ([`DriftFit::mark_noise`]).
+    mark_noise: Vec<f64>,
     columns: Vec<f64>,
 }
 
@@ -125,7 +129,23 @@ fn combined(terms: &[(f64, &Entry<'_>)], sol: &LinearSolution) -> DriftEstimate 
     let columns: Vec<f64> = (0..n)
         .map(|j| terms.iter().map(|(w, e)| w * e.columns[j]).sum())
         .collect();
-    let noise2: f64 = terms.iter().map(|(w, e)| (w * e.noise_sd).powi(2)).sum();
+    // The rows' noise is each drift's own; the graduations' is shared by
+    // the drifts that read them, so it adds as one vector.
+    let own2: f64 = terms.iter().map(|(w, e)| (w * e.noise_sd).powi(2)).sum();
+    let k = terms
+        .iter()
+        .map(|(_, e)| e.mark_noise.len())
+        .max()
+        .unwrap_or(0);
+    let marks2: f64 = (0..k)
+        .map(|i| {
+            (terms.iter())
+                .map(|(w, e)| w * e.mark_noise.get(i).copied().unwrap_or(0.0))
+                .sum::<f64>()
+                .powi(2)
+        })
+        .sum();
+    let noise2 = own2 + marks2;
     let undetermined = sol.unkept_norm(&columns);
     let sigma2 = noise2 + sol.kept_variance(&columns) + undetermined.powi(2);
     DriftEstimate {
@@ -137,16 +157,51 @@ fn combined(terms: &[(f64, &Entry<'_>)], sol: &LinearSolution) -> DriftEstimate 
 
 /// Every series' drift at `estimate` as its line's yaw or slope (`lines`
 /// naming each series), σ's through the directions `rule` keeps in
-/// `factor`, the problem's factor there.
+/// `factor`, the problem's factor there; and the lines whose drift was
+/// left out (graduations the frames do not determine read like it).
 pub(super) fn at_estimate(
     (problem, factor): (&SeriesProblem<'_>, &TriangularFactor),
     (rule, scaling): (&RankRule, &ColumnScaling),
     estimate: &[f64],
     lines: &[String],
-) -> Result<Vec<LineDrift>, IdentifyError> {
+) -> Result<(Vec<LineDrift>, Vec<String>), IdentifyError> {
     let sol = solve_at(factor, rule, scaling, estimate)?;
-    let fits = problem.drifts(estimate)?;
-    Ok(line_drifts(&fits, (problem.series, lines), &sol))
+    let (fits, left_out) = problem.drifts_and_left_out(estimate)?;
+    let mut names: Vec<String> = (left_out.iter())
+        .filter_map(|&i| lines.get(i).cloned())
+        .collect();
+    names.dedup();
+    Ok((line_drifts(&fits, (problem.series, lines), &sol), names))
+}
+
+/// What freeing the lines' yaws and slopes costs `problem` at
+/// `estimate`: the directions its series determine at the noise
+/// ([`NOISE_RULE`], the same for both) with the drifts fixed and not with
+/// them free (`factor`, the problem's factor there), in words; `names`
+/// the unknowns', `scaling` their columns'. Empty where no drift is free.
+pub(super) fn cost(
+    (problem, factor): (&SeriesProblem<'_>, &TriangularFactor),
+    (names, scaling): (&[String], &ColumnScaling),
+    estimate: &[f64],
+) -> Result<Vec<String>, IdentifyError> {
+    if problem.series.iter().all(|s| s.trends.is_empty()) {
+        return Ok(Vec::new());
+    }
+    let fixed: Vec<Series> = (problem.series.iter())
+        .map(|s| Series {
+            trends: Vec::new(),
+            ..s.clone()
+        })
+        .collect();
+    let fixed = SeriesProblem {
+        model: problem.model.clone(),
+        series: &fixed,
+    };
+    let judge = |f: &TriangularFactor| {
+        identifiability_at(f, names, &NOISE_RULE, scaling, Some(1.0), estimate)
+    };
+    let lost = lost_directions(&judge(&fixed.factor(estimate)?)?, &judge(factor)?)?;
+    Ok(lost.into_iter().map(|c| c.text).collect())
 }
 
 /// Every series' drift as its line's yaw or slope: `fits` at the
@@ -168,6 +223,7 @@ fn line_drifts(
                 series: s,
                 value: sign * f.value,
                 noise_sd: f.noise_sd,
+                mark_noise: f.mark_noise.iter().map(|c| sign * c).collect(),
                 columns: f.columns.iter().map(|c| sign * c).collect(),
             })
         })
@@ -192,14 +248,27 @@ fn line_drifts(
         .collect()
 }
 
+/// What the run says of lines whose drift it left out, if any.
+pub fn left_out_text(lines: &[String]) -> Option<String> {
+    (!lines.is_empty()).then(|| {
+        format!(
+            "not reported for {}: combinations of the graduations that the frames do not determine read like its ruler yaw or flat slope",
+            lines.join(", ")
+        )
+    })
+}
+
 /// The summary's lines on the cell: each line's yaw and slope, alone and
 /// less the mean of its plate's lines along its axis, with σ's that say
 /// how much of them is what the campaign does not determine.
-pub fn cell_text(drifts: &[LineDrift]) -> String {
+pub fn cell_text(drifts: &[LineDrift], left_out: &[String]) -> String {
+    let mut t = left_out_text(left_out)
+        .map(|w| format!("cell: {w}\n"))
+        .unwrap_or_default();
     if drifts.is_empty() {
-        return String::new();
+        return t;
     }
-    let mut t = String::from(
+    t.push_str(
         "cell, µrad ± 1σ (ruler yaw: right hand about the plate's normal; flat slope: rise along the line's axis; relative: less the mean of its plate's lines along its axis; undetermined: the part of σ from what the campaign does not determine, at the parameters' typical errors):\n",
     );
     let part = |e: &DriftEstimate| match e.texts() {
@@ -243,6 +312,7 @@ mod tests {
             value,
             columns: columns.to_vec(),
             noise_sd: 1e-7 * (1.0 + series as f64),
+            mark_noise: Vec::new(),
         }
     }
 

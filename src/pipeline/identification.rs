@@ -57,9 +57,19 @@ pub struct Identified {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub graduations: Vec<MarkEstimate>,
     /// Each line's ruler yaw and flat slope where they were free, at the
-    /// estimate (empty with them fixed, or with free graduations).
+    /// estimate, uncertified graduations estimated with them (empty with
+    /// them fixed).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cell: Vec<LineDrift>,
+    /// With the yaws and slopes free: the directions the same frames
+    /// determine at the noise with them fixed and not with them free, in
+    /// words — what freeing the cell cost (empty with them fixed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cell_cost: Vec<String>,
+    /// Lines whose yaw or slope is not reported: combinations of
+    /// uncertified graduations the frames do not determine read like it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cell_left_out: Vec<String>,
 }
 
 /// The iteration settings of a campaign identification.
@@ -227,11 +237,16 @@ pub(super) fn identify(
         &report.estimate,
     )?;
     let calibrated = problem.robot_at(&report.estimate)?;
-    let cell = super::cell::at_estimate(
+    let (cell, cell_left_out) = super::cell::at_estimate(
         (&problem, &factor),
         (&options.rank_rule, &iopts.scaling),
         &report.estimate,
         &fused.series_lines,
+    )?;
+    let cell_cost = super::cell::cost(
+        (&problem, &factor),
+        (&names, &iopts.scaling),
+        &report.estimate,
     )?;
     let parameters = identified_parameters(
         campaign,
@@ -245,6 +260,8 @@ pub(super) fn identify(
             identifiability: ident,
             graduations: problem.mark_estimates(&report.estimate)?,
             cell,
+            cell_cost,
+            cell_left_out,
             iteration: report,
         },
         calibrated,

@@ -140,6 +140,14 @@ pub struct RunSummary {
     /// Each line's ruler yaw and flat slope where they were free.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cell: Vec<super::cell::LineDrift>,
+    /// What freeing them cost, in words (see
+    /// [`Identified::cell_cost`](super::identification::Identified::cell_cost)).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cell_cost: Vec<String>,
+    /// Lines whose yaw or slope was left out (see
+    /// [`Identified::cell_left_out`](super::identification::Identified::cell_left_out)).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cell_left_out: Vec<String>,
     /// Rows of the identification.
     pub rows: usize,
     /// Rank reached.
@@ -251,6 +259,8 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
         robot_held: o.identification.set.is_empty(),
         graduations: GraduationSummary::of(&id.graduations),
         cell: id.cell.clone(),
+        cell_cost: id.cell_cost.clone(),
+        cell_left_out: id.cell_left_out.clone(),
         rows: o.identification.rows,
         rank: id.identifiability.rank,
         unknowns: o.identification.set.len() + o.identification.head.len(),
@@ -437,6 +447,19 @@ fn inputs_text(s: &RunSummary) -> String {
     t
 }
 
+impl RunSummary {
+    /// `x / y / z` of an RMS (µm) to three decimals; z as `—` when the
+    /// robot was held, whose run uses no height.
+    pub fn xyz_text(&self, v: [f64; 3]) -> String {
+        let z = if self.robot_held {
+            "—".to_string()
+        } else {
+            format!("{:.3}", v[2])
+        };
+        format!("{:.3} / {:.3} / {z}", v[0], v[1])
+    }
+}
+
 /// The identification: rank, RMS before and after, what it cannot see.
 fn identification_text(s: &RunSummary) -> String {
     let mut t = format!(
@@ -465,13 +488,14 @@ fn identification_text(s: &RunSummary) -> String {
         "relative error RMS x/y/z"
     };
     t.push_str(&format!(
-        "{steps}: before {:.3} / {:.3} / {:.3} µm, after {:.3} / {:.3} / {:.3} µm\n",
-        b[0], b[1], b[2], a[0], a[1], a[2]
+        "{steps}: before {} µm, after {} µm\n",
+        s.xyz_text(b),
+        s.xyz_text(a)
     ));
     if let Some(f) = s.rms_after_frames_um {
         t.push_str(&format!(
-            "per frame with each line's offsets, yaw and slope removed, after: {:.3} / {:.3} / {:.3} µm\n",
-            f[0], f[1], f[2]
+            "per frame with each line's offsets, yaw and slope removed, after: {} µm\n",
+            s.xyz_text(f)
         ));
     }
     if let Some(g) = &s.graduations {
@@ -480,7 +504,10 @@ fn identification_text(s: &RunSummary) -> String {
             g.marks, g.shared, g.rms_um
         ));
     }
-    t.push_str(&super::cell::cell_text(&s.cell));
+    t.push_str(&super::cell::cell_text(&s.cell, &s.cell_left_out));
+    if s.free_trends && !s.cell.is_empty() {
+        t.push_str(&crate::design::describe::cell_cost_text(&s.cell_cost));
+    }
     t.push_str(&super::trust::trust_text(&s.trust));
     t
 }

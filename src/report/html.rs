@@ -22,7 +22,7 @@ use crate::fuse::{Exclusion, StepRecord};
 use crate::identify::relative::typical_errors_text;
 use crate::identify::{Identifiability, RankRule};
 use crate::io::{WriteError, create_dir_all, write_atomic};
-use crate::pipeline::cell::{DriftEstimate, LineDrift};
+use crate::pipeline::cell::DriftEstimate;
 use crate::pipeline::gates::Verdict;
 use crate::pipeline::trust::Trust;
 use crate::pipeline::{IdentifiedParameter, LineErrors, RunResult, RunSummary};
@@ -102,7 +102,7 @@ pub fn write_report(
     h.push_str(&lines_section(&dir, &result.line_errors)?);
     h.push_str(&trust_section(&result.summary.trust));
     h.push_str(&parameters_section(&result.identified.parameters));
-    h.push_str(&cell_section(&result.identified.cell));
+    h.push_str(&cell_section(&result.identified));
     h.push_str(&blind_spots_section(id, &result.summary.trust));
     h.push_str(&frames_section(result, campaign.camera.size_px));
     h.push_str("</body></html>\n");
@@ -235,8 +235,8 @@ fn summary_section(s: &RunSummary) -> String {
     };
     let frames_after = match s.rms_after_frames_um {
         Some(f) => format!(
-            " (the steps keep each line's drift; per frame, each line's offsets and drift removed: {:.3} / {:.3} / {:.3} µm)",
-            f[0], f[1], f[2]
+            " (the steps keep each line's drift; per frame, each line's offsets and drift removed: {} µm)",
+            s.xyz_text(f)
         ),
         None => String::new(),
     };
@@ -263,8 +263,8 @@ fn summary_section(s: &RunSummary) -> String {
          <tr><th>steps used</th><td>{} ({} exclusions)</td></tr>\
          <tr><th>rank</th><td>{} of {} directions determined (per line free: {free})</td></tr>\
          <tr><th>iterations</th><td>{} — {}</td></tr>\
-         <tr><th>relative error RMS x / y / z, before</th><td>{:.3} / {:.3} / {:.3} µm</td></tr>\
-         <tr><th>relative error RMS x / y / z, after</th><td>{:.3} / {:.3} / {:.3} µm{frames_after}</td></tr>\
+         <tr><th>relative error RMS x / y / z, before</th><td>{} µm</td></tr>\
+         <tr><th>relative error RMS x / y / z, after</th><td>{} µm{frames_after}</td></tr>\
          <tr><th>magnification</th><td>{magnification}</td></tr>{graduations}</table>",
         s.frames_measured,
         s.frames_failed.len(),
@@ -274,12 +274,8 @@ fn summary_section(s: &RunSummary) -> String {
         s.unknowns,
         s.iterations,
         esc(s.termination.describe()),
-        b[0],
-        b[1],
-        b[2],
-        a[0],
-        a[1],
-        a[2],
+        s.xyz_text(b),
+        s.xyz_text(a),
     )
 }
 
@@ -461,9 +457,13 @@ fn parameters_section(parameters: &[IdentifiedParameter]) -> String {
 
 /// Each line's ruler yaw and flat slope, where they were free: alone and
 /// relative to its plate's lines along its axis, in µrad.
-fn cell_section(cell: &[LineDrift]) -> String {
+fn cell_section(identified: &crate::pipeline::Identified) -> String {
+    let (cell, cost) = (&identified.cell, &identified.cell_cost);
+    let left_out = crate::pipeline::cell::left_out_text(&identified.cell_left_out)
+        .map(|w| format!("<p class=\"bad\">{}</p>", esc(&w)))
+        .unwrap_or_default();
     if cell.is_empty() {
-        return String::new();
+        return left_out;
     }
     let mut h = String::from(
         "<h2>The cell</h2><p>Each line's ruler yaw (right hand about the plate's normal) and flat slope (rise along the line's axis), µrad ± 1σ; relative: less the mean of its plate's lines along its axis. A σ marked undetermined is mostly what the campaign does not determine, taken at the parameters' typical errors.</p>\
@@ -486,6 +486,17 @@ fn cell_section(cell: &[LineDrift]) -> String {
         );
     }
     h.push_str("</table>");
+    h.push_str(&left_out);
+    // What freeing them cost: the summary's sentence, its list as items.
+    let text = crate::design::describe::cell_cost_text(cost);
+    let mut lines = text.lines();
+    let _ = write!(h, "<p>{}</p>", esc(lines.next().unwrap_or_default()));
+    let items: Vec<String> = lines
+        .map(|l| format!("<li>{}</li>", esc(l.trim())))
+        .collect();
+    if !items.is_empty() {
+        let _ = write!(h, "<ul>{}</ul>", items.concat());
+    }
     h
 }
 

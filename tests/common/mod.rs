@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod cell;
+
 use straightedge::optics::Camera;
 use straightedge::ruler::line::LineFit;
 use straightedge::ruler::{FrameError, FrameMeasurement};

@@ -278,3 +278,61 @@ fn check_series(
         assert_eq!(seen, p.never_seen().is_none(), "{}", p.name());
     }
 }
+
+#[test]
+fn the_turn_regressor_is_the_central_difference_of_a_turned_rulers_reading() {
+    // A point at (x, y) in a ruler's axes, the ruler turned by ψ about its
+    // normal: it reads (x·cos ψ + y·sin ψ, −x·sin ψ + y·cos ψ). The yaw's
+    // regressor on each camera row, taken at the row's measured places, must
+    // be the derivative of that reading, by central differences, at any
+    // ψ a real plate has (a few mrad) and for rulers along either axis.
+    let (x, y) = (0.0123, -0.0045);
+    let read = |psi: f64| {
+        (
+            x * psi.cos() + y * psi.sin(),
+            -x * psi.sin() + y * psi.cos(),
+        )
+    };
+    let h = 1e-5;
+    for psi in [0.0, 2e-3, -5e-3] {
+        let (a, b) = read(psi);
+        let frame = SeriesFrame {
+            q_rad: Vec::new(),
+            rows: [(Component::X, a), (Component::Y, b)]
+                .map(|(component, measured_m)| SeriesRow {
+                    point: 0,
+                    component,
+                    measured_m,
+                    sigma_m: 1e-8,
+                    image_m: 0.0,
+                })
+                .to_vec(),
+            mark: None,
+        };
+        let (pa, pb) = (read(psi + h), read(psi - h));
+        let fd = [(pa.0 - pb.0) / (2.0 * h), (pa.1 - pb.1) / (2.0 * h)];
+        // Along x (across y): the along row reads +ψ·across, the across
+        // row −ψ·along.
+        let along_x = [
+            turn_regressor(&frame, Component::X, (Component::X, Component::Y)),
+            turn_regressor(&frame, Component::Y, (Component::X, Component::Y)),
+        ];
+        for k in 0..2 {
+            assert!(
+                (along_x[k] - fd[k]).abs() < 1e-9 * x.abs().max(y.abs()),
+                "ψ {psi}, row {k}: {} vs {}",
+                along_x[k],
+                fd[k]
+            );
+        }
+        // Along y the roles swap, and so does the sense of the turn the
+        // rows' coefficient reads (the cell's sign convention: −θ on a
+        // line along plate y).
+        let along_y = [
+            turn_regressor(&frame, Component::Y, (Component::Y, Component::X)),
+            turn_regressor(&frame, Component::X, (Component::Y, Component::X)),
+        ];
+        assert!((along_y[0] + fd[1]).abs() < 1e-9 * x.abs().max(y.abs()));
+        assert!((along_y[1] + fd[0]).abs() < 1e-9 * x.abs().max(y.abs()));
+    }
+}
