@@ -284,9 +284,9 @@ pub struct RunArgs {
     #[arg(long, hide = true, conflicts_with = "fixed_trends")]
     pub free_trends: bool,
     /// Identify beside the robot: `head` (camera point, optical axis,
-    /// image rotation, lasers' spot and zero, magnification), `cell` (each
+    /// image rotation, each laser's spot and zero, magnification), `cell` (each
     /// line's ruler yaw and flat slope, free by default), or head unknowns
-    /// by name (camera_x, axis_y, ...), comma-separated.
+    /// by name (camera_x, axis_y, laser2_zero, ...), comma-separated.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub free: Vec<String>,
     /// Hold the robot at the manifest's model and identify only what

@@ -34,6 +34,7 @@ pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
     // inputs is a usage error (exit 2).
     let result = pipeline::run(&c, &a.out, &options).map_err(|e| match e {
         pipeline::RunError::Folder(f) if !matches!(f, FolderError::Commit { .. }) => usage(f),
+        e @ pipeline::RunError::Free { .. } => usage(e),
         e => e.into(),
     })?;
     let (report, report_s) = (&result.report, result.summary.times.report_s);

@@ -738,10 +738,12 @@ fn observe_the_paper_design_against_a_richer_one() {
         rich.max_rank,
         rich.structural_max_rank
     );
-    // The paper's campaign, executed in one configuration, determines 11
+    // The paper's campaign, executed in one configuration, determines 12
     // combinations at the noise (docs/CAMPAIGN.md), 12 in exact
     // arithmetic: the paper's "only about ten", less than its head could.
-    assert_eq!((paper.rank, paper.structural_rank), (11, 12));
+    // (With the lasers' mean height alone, 11 at the noise: each laser's
+    // own height sees the flange's tilt across the head, alpha1 + alpha5.)
+    assert_eq!((paper.rank, paper.structural_rank), (12, 12));
     assert!(paper.rank < paper.reachable_rank[0]);
     // Read only along the rulers (the scale readings): 8 with certified
     // graduations, 8 exact, and with DIN 865 graduations identified with
@@ -772,7 +774,7 @@ fn observe_the_paper_design_against_a_richer_one() {
     // Two fixed points compared between any two poses would see 22.
     assert_eq!((rich.max_rank, rich.structural_max_rank), (22, 22));
     // With each line's drift across the ruler and in z free (ruler yaw,
-    // flat slope): the paper's design drops to 9, the rich one to 19,
+    // flat slope): the paper's design drops to 10, the rich one to 19,
     // which is what any edges allow then.
     let free = |d| {
         from_design(
@@ -794,7 +796,7 @@ fn observe_the_paper_design_against_a_richer_one() {
         rich_free.level_rank,
         rich_free.reachable_rank
     );
-    assert_eq!((paper_free.rank, paper_free.structural_rank), (9, 11));
+    assert_eq!((paper_free.rank, paper_free.structural_rank), (10, 11));
     assert_eq!(rich_free.rank, 19);
     assert_eq!(rich_free.level_rank, [19, 19]);
     assert_eq!(rich_free.reachable_rank, [19, 19]);
@@ -1131,10 +1133,11 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
         "{e_fixed:?}"
     );
     assert!(e_fixed[2] > e_free[2], "{e_fixed:?}");
-    // The ranks: the noise rule's 9 and 6, each with one weak direction
-    // the data carry a signal in (with offsets only, part of the yaw taken
-    // for robot errors).
-    assert_eq!((fixed.summary.rank, free.summary.rank), (10, 7));
+    // The ranks at the run's rule: 10 and 8 (with offsets only, part of
+    // the yaw taken for robot errors). Each laser's height is a row of its
+    // own, so the free run also sees the flange's tilt across the head,
+    // which the lasers' mean height alone (7) did not.
+    assert_eq!((fixed.summary.rank, free.summary.rank), (10, 8));
     // The price: up to offsets only, the drift-free model misses the robot
     // errors that move a line's points linearly along it.
     // With the yaw and slope free the model's curvature moves the

@@ -55,14 +55,14 @@ fn demo_runs_with_no_arguments() {
         stdout.contains("frames: 315 measured, 0 failed"),
         "{stdout}"
     );
-    // Each line's yaw and slope free (the default): 9 directions, of which
-    // phi1 is none — it turns every move as a yawed ruler does.
+    // Each line's yaw and slope free (the default): 11 directions, of
+    // which phi1 is none — it turns every move as a yawed ruler does.
     assert!(
         stdout.contains("each line's offsets, ruler yaw and flat slope free"),
         "{stdout}"
     );
-    assert!(stdout.contains("not determined (15):"), "{stdout}");
-    let lost = &stdout[stdout.find("not determined (15):").unwrap()..];
+    assert!(stdout.contains("not determined (13):"), "{stdout}");
+    let lost = &stdout[stdout.find("not determined (13):").unwrap()..];
     assert!(
         lost.contains("phi1") && lost.contains("like a ruler yawed on the plate"),
         "{stdout}"
@@ -645,7 +645,7 @@ fn synth_campaign_run_and_observe() {
             &[][..],
             &[
                 "each line's ruler yaw and flat slope free",
-                "rank at the measurement noise: 9 of 24",
+                "rank at the measurement noise: 10 of 24",
                 "lines (configuration; least margins to the singularities and limits):",
                 "  x2: S 2 T 34; least margins: wrist",
                 "19 at the noise (19 exact) on level edges",
@@ -658,7 +658,7 @@ fn synth_campaign_run_and_observe() {
             &["--fixed-trends"],
             &[
                 "ruler yaw and flat slope fixed (--fixed-trends)",
-                "rank at the measurement noise: 11 of 24",
+                "rank at the measurement noise: 12 of 24",
                 "20 at the noise (20 exact) on level edges",
                 "no edge shows (4): ",
             ],
@@ -674,14 +674,14 @@ fn synth_campaign_run_and_observe() {
             &["--free-trends"],
             &[
                 "each line's ruler yaw and flat slope free",
-                "rank at the measurement noise: 9 of 24",
+                "rank at the measurement noise: 10 of 24",
             ],
         ),
         (
             &["--free", "cell"],
             &[
                 "each line's ruler yaw and flat slope free",
-                "rank at the measurement noise: 9 of 24",
+                "rank at the measurement noise: 10 of 24",
             ],
         ),
     ] {

@@ -29,9 +29,9 @@ fn free_head_names_every_head_unknown_and_says_why_one_is_not_seen() {
     let out = run("head", &["--free", "head"]);
     assert_ok(&out);
     let (p, h) = (json(&d.join("plain.json")), json(&d.join("head.json")));
-    // 24 DH unknowns and 10 of the head.
+    // 24 DH unknowns and 13 of the head (three per laser).
     assert_eq!(p["unknowns"], 24);
-    assert_eq!(h["unknowns"], 34);
+    assert_eq!(h["unknowns"], 37);
     let identified = json(&d.join("head/identified.json"));
     let params = identified["parameters"].as_array().unwrap();
     let names: Vec<&str> = params.iter().map(|p| p["name"].as_str().unwrap()).collect();
@@ -44,25 +44,30 @@ fn free_head_names_every_head_unknown_and_says_why_one_is_not_seen() {
             "axis_x",
             "axis_y",
             "image_rotation",
-            "laser_x",
-            "laser_y",
-            "laser_zero",
+            "laser1_x",
+            "laser1_y",
+            "laser1_zero",
+            "laser2_x",
+            "laser2_y",
+            "laser2_zero",
             "magnification"
         ]
     );
     // The head's described values: the manifest's camera point (0, 0, 200
-    // mm), its lasers' mean spot (0, 25 mm), a magnification factor of 1.
+    // mm), its lasers' spots (∓30, 25 mm), a magnification factor of 1.
     let nominal = |name: &str| {
         params.iter().find(|p| p["name"] == name).unwrap()["nominal"]
             .as_f64()
             .unwrap()
     };
     assert!((nominal("camera_z") - 0.2).abs() < 1e-12);
-    assert!((nominal("laser_y") - 0.025).abs() < 1e-12);
+    assert!((nominal("laser1_x") + 0.03).abs() < 1e-12);
+    assert!((nominal("laser2_x") - 0.03).abs() < 1e-12);
+    assert!((nominal("laser2_y") - 0.025).abs() < 1e-12);
     assert!((nominal("magnification") - 1.0).abs() < 1e-12);
     assert_eq!(params[24]["unit"], "m");
     assert_eq!(params[27]["unit"], "rad");
-    assert_eq!(params[33]["unit"], "1");
+    assert_eq!(params[36]["unit"], "1");
     // The image's turn and the lasers' zero are never seen, and the
     // summary says why in words; the head's point is not excited by a
     // design whose lines keep their orientation.
@@ -72,7 +77,7 @@ fn free_head_names_every_head_unknown_and_says_why_one_is_not_seen() {
         "{stdout}"
     );
     assert!(
-        stdout.contains("laser_zero — head: it adds the same to every height of a line"),
+        stdout.contains("laser2_zero — head: it adds the same to every height its laser reads"),
         "{stdout}"
     );
     assert!(
@@ -97,7 +102,7 @@ fn free_head_names_every_head_unknown_and_says_why_one_is_not_seen() {
     assert_eq!(bad.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&bad.stderr);
     assert!(
-        stderr.contains("`camera_w` is not a head unknown") && stderr.contains("laser_zero"),
+        stderr.contains("`camera_w` is not a head unknown") && stderr.contains("laser2_zero"),
         "{stderr}"
     );
 }
@@ -115,7 +120,12 @@ fn observe_says_which_head_unknowns_a_design_confounds_with_the_robot() {
     assert!(out.status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("0.71·a6 − 0.71·camera_x"), "{stdout}");
-    for never in ["image_rotation", "laser_zero", "magnification"] {
+    for never in [
+        "image_rotation",
+        "laser1_zero",
+        "laser2_zero",
+        "magnification",
+    ] {
         assert!(stdout.contains(&format!("\n  {never}\n")), "{stdout}");
     }
 }
@@ -352,4 +362,98 @@ fn a_perturbed_head_fails_the_gates_unless_freed_and_is_then_recovered() {
     // A folder holding the head file is a run's own: a second run into it
     // replaces it.
     assert_ok(&run("off", "o", &["--free", "head"]));
+}
+
+#[test]
+fn each_lasers_own_height_sees_a_tilt_the_lasers_mean_cannot() {
+    // The paper's design with offsets only (--fixed-trends), judged here
+    // without the series code: the rows' Jacobian by central differences
+    // of the robot's points, each line's offset per (point, component)
+    // removed by centring, rows weighted by 1/σ (a frame's x, y 0.04/√2
+    // µm; a laser's height 0.8 µm, the two lasers' mean 0.8/√2), columns
+    // in typical errors (1 mrad / 0.1 mm). A direction counts where its σ
+    // is at most 0.1 of a typical error: a singular value ≥ 10, observe's
+    // noise rule. The two spots 60 mm apart across the flange read its
+    // tilt across the head; their mean cannot.
+    use nalgebra::{DMatrix, Vector3};
+    use straightedge::design::{
+        ObserveOptions, default_head, from_design, line_joints, paper_design,
+    };
+    use straightedge::identify::relative::typical_errors;
+    use straightedge::robot::ParamSet;
+    let robot = straightedge::robot::preset::kr15_2();
+    let set = ParamSet::geometric(&robot);
+    let typical = typical_errors(&set);
+    let head = default_head();
+    let camera = head.camera_point_m();
+    let spots: Vec<Vector3<f64>> = (head.lasers.iter())
+        .map(|l| Vector3::from(l.position_mm) * 1e-3)
+        .collect();
+    let design = paper_design();
+    let sigma_xy = 0.04e-6 / 2f64.sqrt();
+    let rank = |per_laser: bool| -> usize {
+        // Per pose: camera x, y and the heights, in the plate's axes.
+        let reading = |r: &straightedge::robot::Robot, q: &[f64], a: &nalgebra::Matrix3<f64>| {
+            let c = a.tr_mul(&r.point(q, &camera).unwrap());
+            let z: Vec<f64> = spots
+                .iter()
+                .map(|s| a.tr_mul(&r.point(q, s).unwrap()).z)
+                .collect();
+            let mut v = vec![c.x, c.y];
+            if per_laser {
+                v.extend(z);
+            } else {
+                v.push(z.iter().sum::<f64>() / z.len() as f64);
+            }
+            v
+        };
+        let sigma: Vec<f64> = if per_laser {
+            vec![sigma_xy, sigma_xy, 0.8e-6, 0.8e-6]
+        } else {
+            vec![sigma_xy, sigma_xy, 0.8e-6 / 2f64.sqrt()]
+        };
+        let mut rows: Vec<Vec<f64>> = Vec::new();
+        for line in &design.lines {
+            let a = line.plate_axes();
+            let qs = line_joints(&robot, line).unwrap();
+            // cols[j][pose][row]: the reading's derivative in typical errors.
+            let h = 1e-3;
+            let cols: Vec<Vec<Vec<f64>>> = (0..set.len())
+                .map(|j| {
+                    let at = |s: f64| {
+                        let mut d = vec![0.0; set.len()];
+                        d[j] = s * h * typical[j];
+                        robot.perturbed(&set, &d).unwrap()
+                    };
+                    let (plus, minus) = (at(1.0), at(-1.0));
+                    (qs.iter())
+                        .map(|q| {
+                            let (p, m) = (reading(&plus, q, &a), reading(&minus, q, &a));
+                            p.iter().zip(&m).map(|(p, m)| (p - m) / (2.0 * h)).collect()
+                        })
+                        .collect()
+                })
+                .collect();
+            for (k, s) in sigma.iter().enumerate() {
+                let mean: Vec<f64> = (cols.iter())
+                    .map(|c| c.iter().map(|v| v[k]).sum::<f64>() / qs.len() as f64)
+                    .collect();
+                rows.extend((0..qs.len()).map(|pose| {
+                    (cols.iter().zip(&mean))
+                        .map(|(c, m)| (c[pose][k] - m) / s)
+                        .collect::<Vec<f64>>()
+                }));
+            }
+        }
+        let m = DMatrix::from_fn(rows.len(), set.len(), |i, j| rows[i][j]);
+        m.singular_values().iter().filter(|s| **s >= 10.0).count()
+    };
+    let (mean, own) = (rank(false), rank(true));
+    assert_eq!((mean, own), (11, 12));
+    // observe, through the series code, finds the same.
+    let fixed = ObserveOptions {
+        free_trends: false,
+        ..Default::default()
+    };
+    assert_eq!(from_design(&paper_design(), &fixed).unwrap().rank, own);
 }

@@ -87,7 +87,7 @@ fn the_head_procedure_recovers_the_camera_point_and_the_axis_tilt_on_an_exact_ro
         .iter()
         .map(|p| p["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names.len(), HeadParam::ALL.len(), "{names:?}");
+    assert_eq!(names.len(), HeadParam::all(2).len(), "{names:?}");
     let e = &truth.head_errors;
     let want = [
         ("camera_x", e.camera_point_um[0] * 1e-6),
@@ -201,7 +201,7 @@ fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line()
         &d.join("held"),
         &RunOptions {
             hold_robot: true,
-            head: HeadParam::ALL.to_vec(),
+            head: HeadParam::all(2),
             ..Default::default()
         },
     )
@@ -359,10 +359,11 @@ fn hold_robot_needs_a_head_unknown_and_observe_judges_the_procedure_as_run_does(
         "{text}"
     );
     assert!(text.contains("any orientation): not judged"), "{text}");
-    // The JSON report says the robot was held: the head's ten unknowns.
+    // The JSON report says the robot was held: the head's 13 unknowns
+    // (three per laser).
     let report = json(&d.join("o.json"));
     assert_eq!(report["robot_held"], true);
-    assert_eq!(report["unknowns"], 10);
+    assert_eq!(report["unknowns"], 13);
 }
 
 #[test]
@@ -395,7 +396,7 @@ fn robot_and_head_in_one_run_pass_with_the_head_freed_and_fail_without() {
         &c,
         &d.join("both"),
         &RunOptions {
-            head: HeadParam::ALL.to_vec(),
+            head: HeadParam::all(2),
             ..Default::default()
         },
     )

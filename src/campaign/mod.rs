@@ -626,14 +626,18 @@ fn order_by_log(
     Ok(ordered)
 }
 
-/// The head's two measured points (m): the camera point (x, y rows) and
-/// the mean laser spot (z rows), in that order; given in the flange frame,
+/// The head's measured points (m): the camera point (x, y rows), the
+/// lasers' mean spot (the steps' z rows) and each laser's spot (the
+/// series' z rows), in that order
+/// ([`crate::identify::head::laser_point`]); given in the flange frame,
 /// returned in the robot's last DH frame {n}, where the identification's
 /// frames work.
 pub fn default_points(robot: &Robot, head: &Head) -> Vec<Vector3<f64>> {
+    let spots = (head.lasers.iter()).map(|l| Vector3::from(l.position_mm) * 1e-3);
     [head.camera_point_m(), head.laser_point_m()]
-        .iter()
-        .map(|p| robot.in_last_frame(p))
+        .into_iter()
+        .chain(spots)
+        .map(|p| robot.in_last_frame(&p))
         .collect()
 }
 

@@ -14,16 +14,18 @@ use serde::{Deserialize, Serialize};
 use crate::campaign::{Axis, CampaignError, default_points, load};
 use crate::design::catalogue::{Design, default_head};
 use crate::design::plan::{Plan, solve_plan};
+pub use crate::design::rows::Rows;
+use crate::design::rows::{frame_rows, rows_for, trends};
 use crate::identify::relative::{
-    HeadModel, NOISE_RULE, STRUCTURAL_CUT, Series, SeriesFrame, SeriesProblem, SeriesRow,
-    base_axes, typical_errors,
+    HeadModel, NOISE_RULE, STRUCTURAL_CUT, Series, SeriesFrame, SeriesProblem, base_axes,
+    typical_errors,
 };
 use crate::identify::{
-    ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeRow,
-    RelativeStep, identifiability,
+    ColumnScaling, IdentifyError, Observability, RankRule, RelativeProblem, RelativeStep,
+    identifiability,
 };
 use crate::robot::config::{Clearance, PathCheck, check_path};
-use crate::robot::{Component, ParamSet, Robot, preset};
+use crate::robot::{ParamSet, Robot, preset};
 
 pub use super::describe::{refusal_text, report_text};
 
@@ -49,7 +51,7 @@ pub struct ObserveReport {
     pub steps: usize,
     /// 1σ of the graduations' positions assumed along the ruler (µm).
     pub graduation_sigma_um: f64,
-    /// Rows (x, y of the camera point and z of the laser point per step).
+    /// Rows (x, y of the camera point and z of each laser per step).
     pub rows: usize,
     /// Which measurements the design is judged with.
     #[serde(default)]
@@ -149,39 +151,19 @@ pub enum ObserveError {
     /// The identification failed.
     #[error(transparent)]
     Identify(#[from] IdentifyError),
+    /// A head unknown the head does not have.
+    #[error("--free: {0}")]
+    Free(String),
 }
 
-/// Which of the head's measurements a design is judged with.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Rows {
-    /// x, y of the camera point and z of the laser point: what `run` uses.
-    #[default]
-    All,
-    /// x, y of the camera point only (no lasers).
-    Camera,
-    /// Only the move along each ruler (a scale reading).
-    Along,
-}
-
-impl Rows {
-    /// Whether component `c` of a line along `axis` is measured.
-    fn keep(self, axis: Axis, c: Component) -> bool {
-        match self {
-            Rows::All => true,
-            Rows::Camera => c != Component::Z,
-            Rows::Along => c == axis.component(),
-        }
-    }
-
-    /// For people.
-    pub fn describe(self) -> &'static str {
-        match self {
-            Rows::All => "x, y of the camera point, z of the laser point",
-            Rows::Camera => "x, y of the camera point only, no lasers",
-            Rows::Along => "the move along each ruler only",
-        }
-    }
+/// `options` with its head unknowns fitted to a head of `points` points
+/// ([`crate::identify::head::for_head`]).
+fn for_points(options: &ObserveOptions, points: usize) -> Result<ObserveOptions, ObserveError> {
+    let lasers = points.saturating_sub(2).max(1);
+    Ok(ObserveOptions {
+        head: crate::identify::head::for_head(&options.head, lasers).map_err(ObserveError::Free)?,
+        ..options.clone()
+    })
 }
 
 /// How `observe` judges a design.
@@ -221,37 +203,6 @@ impl Default for ObserveOptions {
             hold_robot: false,
         }
     }
-}
-
-/// The components whose drift along a line along `axis` is free.
-fn trends(free: bool, axis: Axis) -> Vec<Component> {
-    if free {
-        vec![axis.across(), Component::Z]
-    } else {
-        Vec::new()
-    }
-}
-
-/// σ of a step's x, y (two frame fits) and z (two laser pairs) (m).
-const SIGMA_XY_M: f64 = 0.04e-6;
-const SIGMA_Z_M: f64 = 0.8e-6;
-
-fn rows_for(points: usize, rows: Rows, axis: Axis) -> Vec<RelativeRow> {
-    [
-        (0, Component::X, SIGMA_XY_M),
-        (0, Component::Y, SIGMA_XY_M),
-        (points - 1, Component::Z, SIGMA_Z_M),
-    ]
-    .into_iter()
-    .filter(|r| rows.keep(axis, r.1))
-    .map(|(point, component, sigma_m)| RelativeRow {
-        image_m: 0.0,
-        point,
-        component,
-        measured_m: 0.0,
-        sigma_m,
-    })
-    .collect()
 }
 
 /// Rank and report of independent pose pairs for the two head points.
@@ -310,15 +261,13 @@ fn analyse_lines_on(
     rule: &MarkRule<'_>,
 ) -> Result<Judged, IdentifyError> {
     let rows = options.rows;
-    // A frame's share of a step's σ; an uncertified rule's graduations are
-    // unknowns of their own, as `run` takes them.
-    let frame = |step_sigma: f64| step_sigma / std::f64::consts::SQRT_2;
+    // An uncertified rule's graduations are unknowns of their own, as
+    // `run` takes them.
     let free_marks = options.graduation_sigma_um > 0.0;
     let series: Vec<Series> = lines
         .iter()
         .enumerate()
         .map(|(i, (axis, plate, qs))| {
-            let (sx, sy) = (frame(SIGMA_XY_M), frame(SIGMA_XY_M));
             let marks = if free_marks {
                 design_marks(robot, &points[0], (*axis, plate), qs, (rule, i))
             } else {
@@ -330,21 +279,7 @@ fn analyse_lines_on(
                     .zip(marks)
                     .map(|(q, mark)| SeriesFrame {
                         q_rad: q.clone(),
-                        rows: [
-                            (0, Component::X, sx),
-                            (0, Component::Y, sy),
-                            (points.len() - 1, Component::Z, frame(SIGMA_Z_M)),
-                        ]
-                        .into_iter()
-                        .filter(|r| rows.keep(*axis, r.1))
-                        .map(|(point, component, sigma_m)| SeriesRow {
-                            image_m: 0.0,
-                            point,
-                            component,
-                            measured_m: 0.0,
-                            sigma_m,
-                        })
-                        .collect(),
+                        rows: frame_rows(points.len(), rows, *axis),
                         mark,
                     })
                     .collect(),
@@ -536,11 +471,7 @@ fn reachable_series(
             // Poses out of reach are skipped: the design space is what the
             // arm reaches.
             if let Ok(q) = line_joints(robot, &pose) {
-                // Frame rows: a step's σ shared by its two frames.
-                let mut rows = rows_for(points.len(), options.rows, axis);
-                for r in &mut rows {
-                    r.sigma_m /= std::f64::consts::SQRT_2;
-                }
+                let rows = frame_rows(points.len(), options.rows, axis);
                 frames.extend(q.into_iter().map(|q| SeriesFrame {
                     q_rad: q,
                     rows: rows.clone(),
@@ -630,6 +561,7 @@ fn report(
     lines: &[DesignLine],
     options: &ObserveOptions,
 ) -> Result<ObserveReport, ObserveError> {
+    let options = &for_points(options, points.len())?;
     let rows = options.rows;
     let (id, exact) = analyse_lines(robot, points, lines, options)?;
     let (random, random_exact) = random_pairs(robot, points, rows)?;
@@ -804,6 +736,7 @@ pub fn predicted_rank(
     options: &ObserveOptions,
 ) -> Result<usize, ObserveError> {
     let points = default_points(&c.robot, &c.manifest.head);
+    let options = &for_points(options, points.len())?;
     // The frames on the campaign's own rule, as `run` places them.
     let rule = MarkRule {
         pitch_mm: Some(c.ruler.pitch_mm),

@@ -7,6 +7,7 @@ pub mod describe;
 pub mod judge;
 pub mod krl;
 pub mod plan;
+pub mod rows;
 
 pub use catalogue::{
     Design, DesignName, LineDesign, default_head, design_joints, down, head_design, line_joints,

@@ -221,6 +221,14 @@ fn normal_height_mm(head: &Head, h: &Heights, cos: Option<f64>) -> Option<f64> {
     Some((h.mean_mm? - mid) * cos?)
 }
 
+/// Each laser's height over the flat along the plate's normal (mm), as
+/// [`normal_height_mm`] for one sensor: `None` for one out of range.
+fn laser_heights_mm(head: &Head, h: &Heights, cos: Option<f64>) -> Vec<Option<f64>> {
+    (head.lasers.iter().zip(&h.heights_mm))
+        .map(|(l, v)| Some((v.as_ref()? - 0.5 * (l.range_mm[0] + l.range_mm[1])) * cos?))
+        .collect()
+}
+
 /// 1σ of the mean of the head's laser heights (mm).
 fn laser_mean_sigma_mm(head: &Head) -> f64 {
     let s: f64 = head.lasers.iter().map(|l| l.sigma_mm().powi(2)).sum();
@@ -259,13 +267,19 @@ pub fn fuse(
         .zip(&q)
         .map(|(h, q)| normal_height_mm(setup.head, h.as_ref().ok()?, beam_cos(setup, &plate, q)))
         .collect();
+    let laser_mm: Vec<Vec<Option<f64>>> = (heights.iter().zip(&q))
+        .map(|(h, q)| match h {
+            Ok(h) => laser_heights_mm(setup.head, h, beam_cos(setup, &plate, q)),
+            Err(_) => Vec::new(),
+        })
+        .collect();
     let marks = frame_marks(setup, line, &plate, &q, &views);
     let steps = fuse_steps(setup, line, (&plate, &marks), &q, &views, (&heights, &z_mm));
     let frames = FrameInputs {
         q: &q,
         views: &views,
         marks: &marks,
-        z_mm: &z_mm,
+        laser_mm: &laser_mm,
         step_sign: line.spec.step_mm.signum(),
     };
     let series = line_series(setup, (line.spec.axis, &plate), &frames, &steps);
@@ -462,7 +476,8 @@ struct FrameInputs<'a, 'e> {
     q: &'a [Vec<f64>],
     views: &'a [Result<Option<FrameView>, &'e FrameError>],
     marks: &'a [Option<FrameMark>],
-    z_mm: &'a [Option<f64>],
+    /// Per frame each laser's height ([`laser_heights_mm`]).
+    laser_mm: &'a [Vec<Option<f64>>],
     /// The direction of the line's motion, and of growing graduation
     /// numbers, along its axis (±1).
     step_sign: f64,
@@ -472,15 +487,16 @@ struct FrameInputs<'a, 'e> {
 /// base frame, each up to an offset (where the ruler and the flat lie).
 /// x and y of the camera point come from the image, graduations counted
 /// along the chain of fused steps: a step whose image part was not used
-/// ends a series and the next frame starts another. z of the laser point
-/// is one series of the mean laser heights (head up, heights up).
+/// ends a series and the next frame starts another. z is one series of
+/// every laser's heights (head up, heights up), a row per laser in range:
+/// each laser's own offset, one slope of the flat for all.
 fn line_series(
     setup: &FuseSetup<'_>,
     (axis, plate): (Axis, &Matrix3<f64>),
     frames: &FrameInputs<'_, '_>,
     steps: &[StepRecord],
 ) -> Vec<Series> {
-    let (q, views, z_mm, step_sign) = (frames.q, frames.views, frames.z_mm, frames.step_sign);
+    let (q, views, step_sign) = (frames.q, frames.views, frames.step_sign);
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
     // The line's axis among the plate's: what the drift runs along.
     let along_axis = axis.component();
@@ -574,26 +590,31 @@ fn line_series(
         });
     }
     close(&mut current, &mut out);
-    // z: the mean laser height of every frame whose lasers are in range.
-    let sigma_mean_m = 1e-3 * laser_mean_sigma_mm(setup.head);
-    let z: Vec<SeriesFrame> = z_mm
-        .iter()
-        .enumerate()
-        .filter_map(|(k, z)| {
-            Some(SeriesFrame {
+    // z: each laser's height, every frame it is in range.
+    let sigma_m: Vec<f64> = (setup.head.lasers.iter())
+        .map(|l| 1e-3 * l.sigma_mm())
+        .collect();
+    let z: Vec<SeriesFrame> = (frames.laser_mm.iter().enumerate())
+        .filter_map(|(k, heights)| {
+            let rows: Vec<SeriesRow> = (heights.iter().zip(&sigma_m).enumerate())
+                .filter_map(|(l, (h, s))| {
+                    Some(SeriesRow {
+                        point: crate::identify::head::laser_point(l),
+                        component: Component::Z,
+                        measured_m: (*h)? * 1e-3,
+                        sigma_m: *s,
+                        image_m: 0.0,
+                    })
+                })
+                .collect();
+            (!rows.is_empty()).then(|| SeriesFrame {
                 q_rad: q[k].clone(),
-                rows: vec![SeriesRow {
-                    point: 1,
-                    component: Component::Z,
-                    measured_m: (*z)? * 1e-3,
-                    sigma_m: sigma_mean_m,
-                    image_m: 0.0,
-                }],
+                rows,
                 mark: None,
             })
         })
         .collect();
-    if z.len() >= 2 && sigma_mean_m > 0.0 {
+    if z.len() >= 2 && sigma_m.iter().all(|s| *s > 0.0) {
         out.push(Series {
             frames: z,
             axes: *plate,

@@ -264,7 +264,7 @@ mod tests {
                 nominal: &robot,
                 set: &set,
                 points_m: points.clone(),
-                head: HeadParam::ALL.to_vec(),
+                head: HeadParam::all(1),
                 axis_rad: [0.0; 2],
             },
             series: &series,

@@ -1,9 +1,11 @@
 //! The measuring head's own geometry as unknowns beside the robot's: the
-//! camera point, the optical axis' tilt, the image's rotation, the lasers'
-//! mean spot and zero, and the magnification.
+//! camera point, the optical axis' tilt, the image's rotation, each
+//! laser's spot and zero, and the magnification.
 //!
 //! Rows name their point: point 0 is the camera point (x, y rows from the
-//! frames), point 1 the lasers' mean spot (z rows). How each unknown moves
+//! frames), point 1 the lasers' mean spot (the steps' z rows), point 2 + k
+//! laser k's spot (the series' z rows, one per laser: [`laser_point`]).
+//! How each unknown moves
 //! a row, with the flange's rotation `R` and the row's measurement axes
 //! `A` (plate axes, base frame):
 //!
@@ -23,8 +25,10 @@
 //! - `image_rotation` (rad, about the optical axis): the frames measure in
 //!   the ruler's own axes, found in the image, so a turned image reads the
 //!   same: its column is zero, and it is reported as not determined.
-//! - `laser_x/y` (m, flange frame): the lasers' mean spot moves by `R·e`.
-//! - `laser_zero` (m): the lasers' mean zero, added to every z reading.
+//! - `laserK_x/y` (m, flange frame; K from 1): laser K's spot moves by
+//!   `R·e`, the lasers' mean spot by `R·e/n` for a head of n lasers.
+//! - `laserK_zero` (m): laser K's zero, added to every z reading of it
+//!   (`1/n` of it to the mean's).
 //! - `magnification` (relative): the true magnification over the measured
 //!   one, minus 1. The image part of a reading (`RelativeRow::image_m`)
 //!   scales with it.
@@ -37,7 +41,7 @@ use crate::robot::{Component, Frames, ParamSet, Robot};
 
 /// One unknown of the head.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(into = "String", try_from = "String")]
 pub enum HeadParam {
     /// Camera point x in the flange frame (m).
     CameraX,
@@ -51,12 +55,12 @@ pub enum HeadParam {
     AxisY,
     /// The image's rotation about the optical axis (rad).
     ImageRotation,
-    /// The lasers' mean spot x in the flange frame (m).
-    LaserX,
-    /// The lasers' mean spot y (m).
-    LaserY,
-    /// The lasers' mean zero offset (m).
-    LaserZero,
+    /// Laser k's (from 0) spot x in the flange frame (m).
+    LaserX(u8),
+    /// Laser k's spot y (m).
+    LaserY(u8),
+    /// Laser k's zero offset (m).
+    LaserZero(u8),
     /// The magnification's relative error (dimensionless).
     Magnification,
 }
@@ -73,22 +77,33 @@ pub enum HeadUnit {
 }
 
 impl HeadParam {
-    /// Every head unknown, in column order.
-    pub const ALL: [HeadParam; 10] = [
-        HeadParam::CameraX,
-        HeadParam::CameraY,
-        HeadParam::CameraZ,
-        HeadParam::AxisX,
-        HeadParam::AxisY,
-        HeadParam::ImageRotation,
-        HeadParam::LaserX,
-        HeadParam::LaserY,
-        HeadParam::LaserZero,
-        HeadParam::Magnification,
-    ];
+    /// Every head unknown of a head of `lasers` lasers (at most
+    /// [`MAX_LASERS`]), in column order: the camera's, each laser's spot
+    /// and zero, the magnification.
+    pub fn all(lasers: usize) -> Vec<HeadParam> {
+        let mut v = vec![
+            HeadParam::CameraX,
+            HeadParam::CameraY,
+            HeadParam::CameraZ,
+            HeadParam::AxisX,
+            HeadParam::AxisY,
+            HeadParam::ImageRotation,
+        ];
+        for k in 0..lasers.min(MAX_LASERS) as u8 {
+            v.extend([
+                HeadParam::LaserX(k),
+                HeadParam::LaserY(k),
+                HeadParam::LaserZero(k),
+            ]);
+        }
+        v.push(HeadParam::Magnification);
+        v
+    }
 
-    /// The name used in files and on the command line.
+    /// The name used in files and on the command line (`laser1_x` for
+    /// the first laser's spot x).
     pub fn name(self) -> &'static str {
+        let laser = |k: u8, i: usize| LASER_NAMES.get(usize::from(k)).map_or("laser?", |n| n[i]);
         match self {
             HeadParam::CameraX => "camera_x",
             HeadParam::CameraY => "camera_y",
@@ -96,16 +111,28 @@ impl HeadParam {
             HeadParam::AxisX => "axis_x",
             HeadParam::AxisY => "axis_y",
             HeadParam::ImageRotation => "image_rotation",
-            HeadParam::LaserX => "laser_x",
-            HeadParam::LaserY => "laser_y",
-            HeadParam::LaserZero => "laser_zero",
+            HeadParam::LaserX(k) => laser(k, 0),
+            HeadParam::LaserY(k) => laser(k, 1),
+            HeadParam::LaserZero(k) => laser(k, 2),
             HeadParam::Magnification => "magnification",
         }
     }
 
     /// The unknown of that name.
     pub fn parse(name: &str) -> Option<HeadParam> {
-        HeadParam::ALL.into_iter().find(|p| p.name() == name)
+        HeadParam::all(MAX_LASERS)
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
+
+    /// The laser it belongs to (from 0), if it is a laser's.
+    pub fn laser(self) -> Option<usize> {
+        match self {
+            HeadParam::LaserX(k) | HeadParam::LaserY(k) | HeadParam::LaserZero(k) => {
+                Some(usize::from(k))
+            }
+            _ => None,
+        }
     }
 
     /// Its unit.
@@ -114,9 +141,9 @@ impl HeadParam {
             HeadParam::CameraX
             | HeadParam::CameraY
             | HeadParam::CameraZ
-            | HeadParam::LaserX
-            | HeadParam::LaserY
-            | HeadParam::LaserZero => HeadUnit::Length,
+            | HeadParam::LaserX(_)
+            | HeadParam::LaserY(_)
+            | HeadParam::LaserZero(_) => HeadUnit::Length,
             HeadParam::AxisX | HeadParam::AxisY | HeadParam::ImageRotation => HeadUnit::Angle,
             HeadParam::Magnification => HeadUnit::Ratio,
         }
@@ -140,16 +167,46 @@ impl HeadParam {
             HeadParam::ImageRotation => Some(
                 "the frames measure in the ruler's own axes, found in each image, so a turned image reads the same",
             ),
-            HeadParam::LaserZero => Some(
-                "it adds the same to every height of a line, which the line's offset takes; a gauge block of known height would show it",
+            HeadParam::LaserZero(_) => Some(
+                "it adds the same to every height its laser reads along a line, which that laser's offset takes; a gauge block of known height would show it",
             ),
             _ => None,
         }
     }
 }
 
+impl From<HeadParam> for String {
+    fn from(p: HeadParam) -> String {
+        p.name().to_string()
+    }
+}
+
+impl TryFrom<String> for HeadParam {
+    type Error = String;
+    fn try_from(name: String) -> Result<HeadParam, String> {
+        HeadParam::parse(&name).ok_or_else(|| format!("`{name}` is not a head unknown"))
+    }
+}
+
 /// Typical relative error of the magnification a calibration looks for.
 pub const TYPICAL_MAGNIFICATION: f64 = 1e-4;
+
+/// The most lasers a head may carry.
+pub const MAX_LASERS: usize = 4;
+
+/// The laser unknowns' names, per laser: spot x, spot y, zero.
+const LASER_NAMES: [[&str; 3]; MAX_LASERS] = [
+    ["laser1_x", "laser1_y", "laser1_zero"],
+    ["laser2_x", "laser2_y", "laser2_zero"],
+    ["laser3_x", "laser3_y", "laser3_zero"],
+    ["laser4_x", "laser4_y", "laser4_zero"],
+];
+
+/// The point (index into the problem's points) of laser `k`'s spot (from
+/// 0): after the camera point and the lasers' mean spot.
+pub fn laser_point(k: usize) -> usize {
+    2 + k
+}
 
 /// The head unknowns' current values, from the tail of an unknown vector.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,10 +219,12 @@ pub(crate) struct HeadDelta {
     pub camera_m: Vector3<f64>,
     /// Optical axis' flange x, y components (rad).
     pub axis_rad: [f64; 2],
-    /// Lasers' mean spot shift (flange frame, m; z unused).
-    pub laser_m: Vector3<f64>,
-    /// Lasers' mean zero (m).
-    pub laser_zero_m: f64,
+    /// The head's lasers, whose mean spot point 1 is (at least 1).
+    pub lasers: usize,
+    /// Each laser's spot shift (flange frame, m; z unused).
+    pub laser_m: [Vector3<f64>; MAX_LASERS],
+    /// Each laser's zero (m).
+    pub laser_zero_m: [f64; MAX_LASERS],
     /// Relative magnification error.
     pub magnification: f64,
 }
@@ -177,8 +236,9 @@ impl Default for HeadDelta {
             flange_r: Matrix3::identity(),
             camera_m: Vector3::zeros(),
             axis_rad: [0.0; 2],
-            laser_m: Vector3::zeros(),
-            laser_zero_m: 0.0,
+            lasers: 1,
+            laser_m: [Vector3::zeros(); MAX_LASERS],
+            laser_zero_m: [0.0; MAX_LASERS],
             magnification: 0.0,
         }
     }
@@ -196,13 +256,30 @@ impl HeadDelta {
                 HeadParam::AxisX => d.axis_rad[0] = *v,
                 HeadParam::AxisY => d.axis_rad[1] = *v,
                 HeadParam::ImageRotation => {}
-                HeadParam::LaserX => d.laser_m.x = *v,
-                HeadParam::LaserY => d.laser_m.y = *v,
-                HeadParam::LaserZero => d.laser_zero_m = *v,
+                HeadParam::LaserX(k) => d.laser_m[usize::from(*k) % MAX_LASERS].x = *v,
+                HeadParam::LaserY(k) => d.laser_m[usize::from(*k) % MAX_LASERS].y = *v,
+                HeadParam::LaserZero(k) => d.laser_zero_m[usize::from(*k) % MAX_LASERS] = *v,
                 HeadParam::Magnification => d.magnification = *v,
             }
         }
         d
+    }
+
+    /// The same values on a head of `lasers` lasers (at least 1, at most
+    /// [`MAX_LASERS`]): the mean spot is theirs.
+    pub fn with_lasers(self, lasers: usize) -> HeadDelta {
+        HeadDelta {
+            lasers: lasers.clamp(1, MAX_LASERS),
+            ..self
+        }
+    }
+
+    /// The lasers' mean spot shift (flange frame, m) and mean zero (m).
+    fn mean_laser(&self) -> (Vector3<f64>, f64) {
+        let n = self.lasers.clamp(1, MAX_LASERS);
+        let spot: Vector3<f64> = self.laser_m[..n].iter().sum();
+        let zero: f64 = self.laser_zero_m[..n].iter().sum();
+        (spot / n as f64, zero / n as f64)
     }
 
     /// Where point `point` of the head is, given its nominal place (flange
@@ -210,8 +287,8 @@ impl HeadDelta {
     pub fn point(&self, point: usize, nominal_m: &Vector3<f64>) -> Vector3<f64> {
         match point {
             0 => nominal_m + self.camera_m,
-            1 => nominal_m + self.laser_m,
-            _ => *nominal_m,
+            1 => nominal_m + self.mean_laser().0,
+            k => nominal_m + self.laser_m.get(k - 2).copied().unwrap_or_default(),
         }
     }
 
@@ -250,7 +327,8 @@ impl HeadDelta {
         let c = component.index();
         match point {
             0 => lean(&self.optical_axis(r, axes), h_m)[c] + self.magnification * image_m,
-            1 if component == Component::Z => self.laser_zero_m,
+            1 if component == Component::Z => self.mean_laser().1,
+            k if component == Component::Z => self.laser_zero_m.get(k - 2).copied().unwrap_or(0.0),
             _ => 0.0,
         }
     }
@@ -297,15 +375,24 @@ pub(crate) fn head_columns(
     let along = |e: Vector3<f64>| turned(e)[c];
     let v = head.optical_axis(r, axes);
     let tilted = |e: Vector3<f64>| lean_change(&v, h_m, 0.0, &head.flange_dir(r, axes, e))[c];
+    // A laser's share of the row: all of its own spot's, 1/n of the mean's.
+    let n = head.lasers.clamp(1, MAX_LASERS);
+    let share = |k: usize| match point {
+        1 if k < n => 1.0 / n as f64,
+        p if p >= 2 && p - 2 == k => 1.0,
+        _ => 0.0,
+    };
     for (o, p) in out.iter_mut().zip(params) {
         *o = match (point, p) {
-            (0, HeadParam::CameraX) | (1, HeadParam::LaserX) => along(Vector3::x()),
-            (0, HeadParam::CameraY) | (1, HeadParam::LaserY) => along(Vector3::y()),
+            (0, HeadParam::CameraX) => along(Vector3::x()),
+            (0, HeadParam::CameraY) => along(Vector3::y()),
             (0, HeadParam::CameraZ) => along(Vector3::z()),
             (0, HeadParam::AxisX) => tilted(Vector3::x()),
             (0, HeadParam::AxisY) => tilted(Vector3::y()),
             (0, HeadParam::Magnification) => image_m,
-            (1, HeadParam::LaserZero) if component == Component::Z => 1.0,
+            (_, HeadParam::LaserX(k)) => share(usize::from(*k)) * along(Vector3::x()),
+            (_, HeadParam::LaserY(k)) => share(usize::from(*k)) * along(Vector3::y()),
+            (_, HeadParam::LaserZero(k)) if component == Component::Z => share(usize::from(*k)),
             _ => 0.0,
         };
     }
@@ -380,18 +467,25 @@ impl CameraColumns {
     }
 }
 
-/// A selection of head unknowns from names: `head` for all of them, or
-/// their names; the message names what is not one.
+/// A selection of head unknowns from names: `head` for all of them (the
+/// lasers' for [`MAX_LASERS`] lasers, which [`for_head`] fits to the
+/// head), or their names; the message names what is not one.
 pub fn parse_head(items: &[&str]) -> Result<Vec<HeadParam>, String> {
+    let all = HeadParam::all(MAX_LASERS);
     let mut out: Vec<HeadParam> = Vec::new();
     for item in items {
         let add: Vec<HeadParam> = if *item == "head" {
-            HeadParam::ALL.to_vec()
+            all.clone()
         } else {
             vec![HeadParam::parse(item).ok_or_else(|| {
                 format!(
                     "`{item}` is not a head unknown (head, {})",
-                    HeadParam::ALL.map(|p| p.name()).join(", ")
+                    HeadParam::all(2)
+                        .iter()
+                        .map(|p| p.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                        + ", laser3_x, ... laser4_zero on a head of more lasers"
                 )
             })?]
         };
@@ -402,8 +496,33 @@ pub fn parse_head(items: &[&str]) -> Result<Vec<HeadParam>, String> {
         }
     }
     // Column order is the fixed one, whatever the order given.
-    out.sort_by_key(|p| HeadParam::ALL.iter().position(|q| q == p));
+    out.sort_by_key(|p| all.iter().position(|q| q == p));
     Ok(out)
+}
+
+/// The selection `params` ([`parse_head`]) for a head of `lasers` lasers:
+/// where every laser's unknowns were asked for (`head`), those of lasers
+/// the head does not have are dropped; a laser named that the head does
+/// not have is an error naming it.
+pub fn for_head(params: &[HeadParam], lasers: usize) -> Result<Vec<HeadParam>, String> {
+    let every = (HeadParam::all(MAX_LASERS).iter())
+        .filter(|p| p.laser().is_some())
+        .all(|p| params.contains(p));
+    if !every
+        && let Some(p) = params
+            .iter()
+            .find(|p| p.laser().is_some_and(|k| k >= lasers))
+    {
+        return Err(format!(
+            "{}: the head has {lasers} laser{}",
+            p.name(),
+            if lasers == 1 { "" } else { "s" }
+        ));
+    }
+    Ok((params.iter())
+        .filter(|p| p.laser().is_none_or(|k| k < lasers))
+        .copied()
+        .collect())
 }
 
 #[cfg(test)]
@@ -413,16 +532,28 @@ mod tests {
 
     #[test]
     fn names_round_trip_and_parse_groups() {
-        for p in HeadParam::ALL {
-            assert_eq!(HeadParam::parse(p.name()), Some(p));
+        let all = HeadParam::all(MAX_LASERS);
+        assert_eq!(all.len(), 7 + 3 * MAX_LASERS);
+        for p in &all {
+            assert_eq!(HeadParam::parse(p.name()), Some(*p));
+            let json = serde_json::to_string(p).unwrap();
+            assert_eq!(json, format!("\"{}\"", p.name()));
+            assert_eq!(serde_json::from_str::<HeadParam>(&json).unwrap(), *p);
         }
-        assert_eq!(parse_head(&["head"]).unwrap(), HeadParam::ALL.to_vec());
+        assert_eq!(HeadParam::LaserZero(1).name(), "laser2_zero");
+        assert_eq!(parse_head(&["head"]).unwrap(), all);
         assert_eq!(
-            parse_head(&["axis_y", "camera_x", "axis_y"]).unwrap(),
-            vec![HeadParam::CameraX, HeadParam::AxisY]
+            parse_head(&["laser2_y", "axis_y", "camera_x", "axis_y"]).unwrap(),
+            vec![HeadParam::CameraX, HeadParam::AxisY, HeadParam::LaserY(1)]
         );
         let e = parse_head(&["camera_w"]).unwrap_err();
-        assert!(e.contains("camera_w") && e.contains("laser_zero"), "{e}");
+        assert!(e.contains("camera_w") && e.contains("laser2_zero"), "{e}");
+        // `head` fits the head's lasers; a laser it lacks, named, is refused.
+        assert_eq!(for_head(&all, 2).unwrap(), HeadParam::all(2));
+        let three = parse_head(&["camera_x", "laser3_zero"]).unwrap();
+        let e = for_head(&three, 2).unwrap_err();
+        assert!(e.contains("laser3_zero") && e.contains("2 lasers"), "{e}");
+        assert_eq!(for_head(&three, 3).unwrap(), three);
     }
 
     #[test]
@@ -451,21 +582,32 @@ mod tests {
         // against the columns.
         let r = rot_z(0.4) * rot_x(3.1);
         let axes = rot_x(0.2);
-        let nominal = [Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
+        // Camera point, the lasers' mean spot, the two lasers' spots.
+        let nominal = [
+            Vector3::new(0.0, 0.0, 0.2),
+            Vector3::new(0.0, 0.025, 0.2),
+            Vector3::new(-0.03, 0.025, 0.2),
+            Vector3::new(0.03, 0.025, 0.2),
+        ];
         let h_m = 3e-4;
         let image_m = -2.5e-4;
         let value = |params: &[HeadParam], delta: &[f64], point: usize, c: Component| {
-            let d = HeadDelta::new(params, delta);
+            let d = HeadDelta::new(params, delta).with_lasers(2);
             axes.tr_mul(&(r * d.point(point, &nominal[point])))[c.index()]
                 + d.extra((point, c, image_m), &r, &axes, h_m)
         };
-        let params = HeadParam::ALL;
+        let params = HeadParam::all(2);
         let mut col = vec![0.0; params.len()];
         // Columns at a head already off: the lean's derivative is not
         // constant.
-        let at: Vec<f64> = params.iter().map(|p| 0.3 * p.typical()).collect();
-        let head = HeadDelta::new(&params, &at);
-        for point in 0..2 {
+        let at: Vec<f64> = (params.iter().enumerate())
+            .map(|(j, p)| (0.3 + 0.1 * j as f64) * p.typical())
+            .collect();
+        let head = HeadDelta::new(&params, &at).with_lasers(2);
+        // The mean spot is the two spots' mean.
+        let mean = (head.point(2, &nominal[2]) + head.point(3, &nominal[3])) / 2.0;
+        assert!((head.point(1, &nominal[1]) - mean).norm() < 1e-15);
+        for point in 0..nominal.len() {
             for c in Component::POSITION {
                 head_columns(
                     &params,

@@ -76,7 +76,8 @@ pub struct HeadModel<'a> {
     pub points_m: Vec<Vector3<f64>>,
     /// The head's unknowns identified beside `set`, whose columns follow
     /// its (see [`super::head`]: point 0 is the camera point, point 1 the
-    /// lasers' mean spot). Empty: the head as described.
+    /// lasers' mean spot, point 2 + k laser k's). Empty: the head as
+    /// described.
     pub head: Vec<HeadParam>,
     /// The optical axis' described flange x, y components (rad), which the
     /// head's `axis_x/y` unknowns correct ([`crate::campaign::Head::optical_axis_mrad`]).
@@ -101,9 +102,17 @@ impl HeadModel<'_> {
         Ok(self.nominal.perturbed(self.set, &delta[..self.set.len()])?)
     }
 
+    /// The head's lasers: one per point after the camera point and the
+    /// lasers' mean spot (at least 1: a problem of two points has the mean
+    /// spot only).
+    pub fn lasers(&self) -> usize {
+        self.points_m.len().saturating_sub(2).max(1)
+    }
+
     /// The head's unknowns' values in `delta` (its tail).
     pub(crate) fn head_at(&self, delta: &[f64]) -> HeadDelta {
-        let mut d = HeadDelta::new(&self.head, delta.get(self.set.len()..).unwrap_or(&[]));
+        let mut d = HeadDelta::new(&self.head, delta.get(self.set.len()..).unwrap_or(&[]))
+            .with_lasers(self.lasers());
         for (a, n) in d.axis_rad.iter_mut().zip(self.axis_rad) {
             *a += n;
         }
@@ -545,7 +554,7 @@ mod tests {
                 set: &set,
                 points_m: vec![robot.in_last_frame(&Vector3::new(0.01, -0.02, 0.2))],
                 // Every head unknown beside the robot's.
-                head: HeadParam::ALL.to_vec(),
+                head: HeadParam::all(1),
                 axis_rad: [0.0; 2],
             },
             steps: &steps,

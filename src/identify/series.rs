@@ -264,9 +264,10 @@ fn turn_regressor(
 }
 
 /// The `raw` groups with their offsets eliminated, and their drifts where
-/// `trends` frees them — the camera's (point 0) turned together instead
-/// when the ruler's yaw (`across` the drift's component) is free — in
-/// their order.
+/// `trends` frees them, in their order. A drift is one coefficient over
+/// the groups it drifts together: the camera's (point 0) turned together
+/// when the ruler's yaw (`across` the drift's component) is free, and the
+/// lasers' heights on one flat sloping together.
 fn without_offsets(
     raw: Vec<((usize, usize), Group)>,
     trends: &[Component],
@@ -274,32 +275,50 @@ fn without_offsets(
     width: usize,
 ) -> Vec<Group> {
     let mut out = Vec::new();
-    let mut turned = Vec::new();
+    // ((camera's?, drift's component), the groups of `out` it drifts
+    // together).
+    let mut joint: Vec<((bool, Component), Vec<usize>)> = Vec::new();
     for ((pi, _), g) in raw {
-        let camera = pi == 0 && across.is_some();
-        if let Some(g) = without_offset(g, if camera { &[] } else { trends }, width) {
-            if camera {
-                turned.push(out.len());
+        let key = match (pi, across) {
+            (0, Some(a)) => Some((true, a)),
+            (0, None) => None,
+            _ => trends
+                .contains(&g.component)
+                .then_some((false, g.component)),
+        };
+        let own: &[Component] = if key.is_some() || pi != 0 {
+            &[]
+        } else {
+            trends
+        };
+        let Some(g) = without_offset(g, own, width) else {
+            continue;
+        };
+        if let Some(key) = key {
+            match joint.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, v)) => v.push(out.len()),
+                None => joint.push((key, vec![out.len()])),
             }
-            out.push(g);
         }
+        out.push(g);
     }
-    if let Some(across) = across {
-        let mut camera: Vec<Group> = turned.iter().rev().map(|&i| out.remove(i)).collect();
-        camera.reverse();
-        remove_turn(&mut camera, across);
-        for (&i, g) in turned.iter().zip(camera) {
+    for ((_, c), idx) in joint {
+        // Out and back in their places (`idx` is increasing).
+        let mut together: Vec<Group> = idx.iter().rev().map(|&i| out.remove(i)).collect();
+        together.reverse();
+        remove_joint_drift(&mut together, c);
+        for (&i, g) in idx.iter().zip(together) {
             out.insert(i, g);
         }
     }
     out
 }
 
-/// Removes from the camera's groups (means already removed) their joint
-/// weighted least-squares turn: one coefficient over every row against the
-/// rows' regressors (`Group::along`, centred per group, as the offsets
-/// were). Counted as eliminated on the `across` group.
-fn remove_turn(groups: &mut [Group], across: Component) {
+/// Removes from groups (means already removed) their joint weighted
+/// least-squares drift: one coefficient over every row against the rows'
+/// regressors (`Group::along`, centred per group, as the offsets were).
+/// Counted as eliminated on the first group of component `on`.
+fn remove_joint_drift(groups: &mut [Group], on: Component) {
     let centred: Vec<(Vec<f64>, Vec<f64>)> = groups
         .iter()
         .map(|g| {
@@ -341,7 +360,7 @@ fn remove_turn(groups: &mut [Group], across: Component) {
         slopes: bs,
         information: stt,
     };
-    let i = (groups.iter().position(|g| g.component == across)).unwrap_or(0);
+    let i = (groups.iter().position(|g| g.component == on)).unwrap_or(0);
     if let Some(g) = groups.get_mut(i) {
         g.eliminated += 1;
         g.drift = Some(drift);

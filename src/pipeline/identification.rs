@@ -327,20 +327,18 @@ fn units(set: &ParamSet, head: &[HeadParam]) -> Vec<&'static str> {
 /// factor on the measured one, 1), with the manifest's optical axis tilt
 /// `tilt` (rad).
 fn head_nominal(p: HeadParam, points: &[Vector3<f64>], tilt: [f64; 2]) -> f64 {
-    let (camera, laser) = (
-        points.first().copied().unwrap_or_default(),
-        points.get(1).copied().unwrap_or_default(),
-    );
+    let at = |i: usize| points.get(i).copied().unwrap_or_default();
+    let laser = |k: u8| at(crate::identify::head::laser_point(usize::from(k)));
     match p {
-        HeadParam::CameraX => camera.x,
-        HeadParam::CameraY => camera.y,
-        HeadParam::CameraZ => camera.z,
-        HeadParam::LaserX => laser.x,
-        HeadParam::LaserY => laser.y,
+        HeadParam::CameraX => at(0).x,
+        HeadParam::CameraY => at(0).y,
+        HeadParam::CameraZ => at(0).z,
+        HeadParam::LaserX(k) => laser(k).x,
+        HeadParam::LaserY(k) => laser(k).y,
         HeadParam::Magnification => 1.0,
         HeadParam::AxisX => tilt[0],
         HeadParam::AxisY => tilt[1],
-        HeadParam::ImageRotation | HeadParam::LaserZero => 0.0,
+        HeadParam::ImageRotation | HeadParam::LaserZero(_) => 0.0,
     }
 }
 

@@ -88,6 +88,14 @@ pub enum RunError {
     /// The report could not be made (every other output is written).
     #[error(transparent)]
     Report(#[from] ReportError),
+    /// A head unknown the campaign's head does not have.
+    #[error("{}: --free: {why}", manifest.display())]
+    Free {
+        /// The campaign's manifest.
+        manifest: PathBuf,
+        /// Which unknown, and the head's lasers.
+        why: String,
+    },
 }
 
 /// Everything a run produced.
@@ -286,6 +294,16 @@ impl Lap {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunResult, RunError> {
+    let lasers = campaign.manifest.head.lasers.len();
+    let options = &RunOptions {
+        head: crate::identify::head::for_head(&options.head, lasers).map_err(|why| {
+            RunError::Free {
+                manifest: campaign.path.clone(),
+                why,
+            }
+        })?,
+        ..options.clone()
+    };
     let folder = OutputFolder::claim(out, (OUTPUT_ENTRIES, NESTED_OUTPUTS), &campaign.inputs())?;
     let mut measurements_written = false;
     let staged = stages(

@@ -143,11 +143,11 @@ fn calibrated_head_toml(
     }
     // The manifest's tilt and the identified change of it, together.
     head.optical_axis_mrad = d.axis_rad.map(|a| a * 1e3);
-    for l in &mut head.lasers {
-        l.position_mm[0] += d.laser_m.x * 1e3;
-        l.position_mm[1] += d.laser_m.y * 1e3;
+    for ((l, spot), zero) in head.lasers.iter_mut().zip(&d.laser_m).zip(&d.laser_zero_m) {
+        l.position_mm[0] += spot.x * 1e3;
+        l.position_mm[1] += spot.y * 1e3;
         // The sensor reads the height plus its zero: take it off.
-        l.offset_mm -= d.laser_zero_m * 1e3;
+        l.offset_mm -= zero * 1e3;
     }
     let held = id.set.is_empty();
     let mut h = String::new();

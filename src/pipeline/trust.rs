@@ -212,7 +212,7 @@ fn head_why(head: &[HeadParam], robot: usize) -> String {
     }
     if head
         .iter()
-        .all(|p| matches!(p, HeadParam::LaserX | HeadParam::LaserY))
+        .all(|p| matches!(p, HeadParam::LaserX(_) | HeadParam::LaserY(_)))
     {
         return "head: the beams are square to the flat in every view, so the lasers' spots along it change no height".into();
     }

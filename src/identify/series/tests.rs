@@ -41,7 +41,7 @@ fn a_turn_is_removed_jointly_from_along_and_across_rows() {
     .into_iter()
     .filter_map(|g| without_offset(g, &[], 1))
     .collect();
-    remove_turn(&mut groups, Component::Y);
+    remove_joint_drift(&mut groups, Component::Y);
     // The direct fit, rows weighted by 1/σ.
     let rows = 12;
     let a = DMatrix::from_fn(rows, 3, |i, j| {
@@ -126,7 +126,14 @@ fn series_in_rotated_axes_match_finite_differences() {
             vec![0.1 + t, -1.0 + 0.5 * t, 0.5 - t, 0.2 * t, 0.8 + t, 0.3 - t]
         })
         .collect();
-    let points = vec![Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
+    // The camera point and the lasers' mean spot alone (the steps'
+    // points), then with each laser's spot, read one row per laser.
+    let mean = vec![Vector3::new(0.0, 0.0, 0.2), Vector3::new(0.0, 0.025, 0.2)];
+    let mut per_laser = mean.clone();
+    per_laser.extend([
+        Vector3::new(-0.03, 0.025, 0.2),
+        Vector3::new(0.03, 0.02, 0.2),
+    ]);
     // Image parts that differ from frame to frame, so that the
     // magnification's column is not a constant.
     let row = |point, component, k: usize| SeriesRow {
@@ -140,28 +147,29 @@ fn series_in_rotated_axes_match_finite_differences() {
             0.0
         },
     };
-    for trends in [vec![], vec![Component::Y, Component::Z]] {
-        let series = vec![Series {
-            frames: qs
-                .iter()
-                .enumerate()
-                .map(|(k, q)| SeriesFrame {
-                    q_rad: q.clone(),
-                    rows: vec![
-                        row(0, Component::X, k),
-                        row(0, Component::Y, k),
-                        row(1, Component::Z, k),
-                    ],
-                    mark: None,
-                })
-                .collect(),
-            axes,
-            trends: trends.clone(),
-            along: Component::X,
-            // Focused at the first frame, or at a pose of its own.
-            focus_q_rad: (!trends.is_empty()).then(|| qs[2].clone()),
-        }];
-        check_series(&robot, &set, &points, &series, &qs);
+    for (points, lasers) in [(&mean, vec![1]), (&per_laser, vec![2, 3])] {
+        for trends in [vec![], vec![Component::Y, Component::Z]] {
+            let series = vec![Series {
+                frames: qs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, q)| SeriesFrame {
+                        q_rad: q.clone(),
+                        rows: [row(0, Component::X, k), row(0, Component::Y, k)]
+                            .into_iter()
+                            .chain(lasers.iter().map(|&p| row(p, Component::Z, k)))
+                            .collect(),
+                        mark: None,
+                    })
+                    .collect(),
+                axes,
+                trends: trends.clone(),
+                along: Component::X,
+                // Focused at the first frame, or at a pose of its own.
+                focus_q_rad: (!trends.is_empty()).then(|| qs[2].clone()),
+            }];
+            check_series(&robot, &set, points, &series, &qs);
+        }
     }
 }
 
@@ -181,7 +189,7 @@ fn check_series(
             set,
             points_m: points.to_vec(),
             // Every head unknown beside the robot's.
-            head: crate::identify::head::HeadParam::ALL.to_vec(),
+            head: crate::identify::head::HeadParam::all(points.len().saturating_sub(2).max(1)),
             axis_rad: [0.0; 2],
         },
         series,
@@ -203,35 +211,41 @@ fn check_series(
         let t = -(x - focus).dot(&normal) / a.dot(&normal);
         axes.tr_mul(&(x + t * a))
     };
+    // Per (point, component) group, as the rows come: the values and the
+    // drift's regressor (the described point itself).
+    let mut keys: Vec<(usize, Component)> = Vec::new();
+    for r in &series[0].frames[0].rows {
+        keys.push((r.point, r.component));
+    }
+    let centred = |v: &[f64]| -> Vec<f64> {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        v.iter().map(|x| x - m).collect()
+    };
+    let groups: Vec<(usize, Component, Vec<f64>, Vec<f64>)> = (keys.iter())
+        .map(|&(p, comp)| {
+            let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[comp.index()]).collect();
+            let along: Vec<f64> = (qs.iter())
+                .map(|q| axes.tr_mul(&robot.point(q, &points[p]).unwrap())[0])
+                .collect();
+            (p, comp, centred(&v), centred(&along))
+        })
+        .collect();
+    // The camera's free drift is the ruler's turn, whose regressors are
+    // the measured places: all 0 here, so nothing is removed
+    // (remove_joint_drift has its own test); the lasers' heights keep one
+    // slope of the flat over all of them.
+    let sloped = |p: usize, comp: Component| series[0].trends.contains(&comp) && p > 0;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (p, comp, v, a) in &groups {
+        if sloped(*p, *comp) {
+            sxy += v.iter().zip(a).map(|(v, a)| v * a).sum::<f64>();
+            sxx += a.iter().map(|a| a * a).sum::<f64>();
+        }
+    }
     let mut expect = Vec::new();
-    for (p, c, comp) in [
-        (0, 0, Component::X),
-        (0, 1, Component::Y),
-        (1, 2, Component::Z),
-    ] {
-        let v: Vec<f64> = qs.iter().map(|q| plate(q, p)[c]).collect();
-        // The drift's regressor: the described point itself.
-        let along: Vec<f64> = (qs.iter())
-            .map(|q| axes.tr_mul(&robot.point(q, &points[p]).unwrap())[0])
-            .collect();
-        let along = &along[..];
-        let n = v.len() as f64;
-        let (mv, ma) = (v.iter().sum::<f64>() / n, along.iter().sum::<f64>() / n);
-        // The camera's free drift is the ruler's turn, whose
-        // regressors are the measured places: all 0 here, so nothing
-        // is removed (remove_turn has its own test); z keeps a slope.
-        let slope = if series[0].trends.contains(&comp) && p > 0 {
-            let sxy: f64 = v.iter().zip(along).map(|(v, a)| (v - mv) * (a - ma)).sum();
-            let sxx: f64 = along.iter().map(|a| (a - ma).powi(2)).sum();
-            sxy / sxx
-        } else {
-            0.0
-        };
-        expect.extend(
-            v.iter()
-                .zip(along)
-                .map(|(x, a)| -(x - mv - slope * (a - ma))),
-        );
+    for (p, comp, v, a) in &groups {
+        let slope = if sloped(*p, *comp) { sxy / sxx } else { 0.0 };
+        expect.extend(v.iter().zip(a).map(|(x, a)| -(x - slope * a)));
     }
     assert_eq!(res.len(), expect.len());
     for (r, e) in res.iter().zip(&expect) {
