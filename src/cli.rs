@@ -284,9 +284,11 @@ pub struct RunArgs {
     #[arg(long, hide = true, conflicts_with = "fixed_trends")]
     pub free_trends: bool,
     /// Identify beside the robot: `head` (camera point, optical axis,
-    /// image rotation, each laser's spot and zero, magnification), `cell` (each
-    /// line's ruler yaw and flat slope, free by default), or head unknowns
-    /// by name (camera_x, axis_y, laser2_zero, ...), comma-separated.
+    /// image rotation, each laser's spot and zero, magnification), `cell`
+    /// (each line's ruler yaw and flat slope, free by default), only some
+    /// of those (`yaw` or `slope` on every line, `LINE.yaw`, `LINE.slope`:
+    /// the others fixed), or head unknowns by name (camera_x, axis_y,
+    /// laser2_zero, ...), comma-separated.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub free: Vec<String>,
     /// Hold the robot at the manifest's model and identify only what
@@ -394,7 +396,8 @@ pub struct ObserveArgs {
     #[arg(long, hide = true, conflicts_with = "fixed_trends")]
     pub free_trends: bool,
     /// Judge the head's (and the cell's) unknowns beside the robot's, as
-    /// `run --free`: `head`, `cell`, or head unknowns by name.
+    /// `run --free`: `head`, `cell`, `yaw`, `slope`, `LINE.yaw`,
+    /// `LINE.slope`, or head unknowns by name.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub free: Vec<String>,
     /// Judge with the robot held at its model, as `run --hold-robot`:

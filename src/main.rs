@@ -184,19 +184,24 @@ fn synth_campaign(
 }
 
 fn observe(a: &ObserveArgs) -> anyhow::Result<ExitCode> {
-    let (head, cell) = straightedge::pipeline::parse_free(&a.free).map_err(usage)?;
+    let (head, cell, trends) = straightedge::pipeline::parse_free(&a.free).map_err(usage)?;
     straightedge::pipeline::check_hold(a.hold_robot, &head).map_err(usage)?;
     let options = judge::ObserveOptions {
         graduation_sigma_um: a.graduation_um,
         rows: a.rows,
         free_trends: straightedge::pipeline::free_trends(a.fixed_trends, cell).map_err(usage)?,
+        trends,
+        laser_sigma_um: Vec::new(),
         head,
         hold_robot: a.hold_robot,
     };
     let report = match (&a.manifest, &a.plan) {
         (Some(m), _) => judge::from_manifest(m, &options).map_err(usage)?,
         (None, Some(p)) => robot_cli::observe_plan(p, a.robot.as_deref(), &options, usage)?,
-        (None, None) => judge::from_design(&a.design.design(), &options)?,
+        (None, None) => judge::from_design(&a.design.design(), &options).map_err(|e| match e {
+            judge::ObserveError::Free(_) => usage(e),
+            e => e.into(),
+        })?,
     };
     say!("{}", judge::report_text(&report));
     write_json(a.json.as_deref(), &report)?;

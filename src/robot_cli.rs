@@ -171,5 +171,8 @@ pub fn observe_plan(
     usage: fn(String) -> anyhow::Error,
 ) -> anyhow::Result<straightedge::design::ObserveReport> {
     let plan = load_plan(path, robot).map_err(|e| usage(e.to_string()))?;
-    Ok(from_plan(&plan, options)?)
+    from_plan(&plan, options).map_err(|e| match e {
+        straightedge::design::ObserveError::Free(_) => usage(e.to_string()),
+        e => e.into(),
+    })
 }

@@ -11,7 +11,7 @@ use crate::cli::{DemoArgs, GateArgs, RunArgs, ValidateArgs};
 use crate::{exit_code, progress, synth_campaign, usage, write_json};
 
 pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
-    let (head, cell) = pipeline::parse_free(&a.free).map_err(usage)?;
+    let (head, cell, trends) = pipeline::parse_free(&a.free).map_err(usage)?;
     pipeline::check_hold(a.hold_robot, &head).map_err(usage)?;
     let c = straightedge::campaign::load(&a.manifest).map_err(usage)?;
     if let Some(j) = &a.json {
@@ -22,6 +22,7 @@ pub(crate) fn run_campaign(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let options = pipeline::RunOptions {
         overlays: a.overlays,
         free_trends: pipeline::free_trends(a.fixed_trends, cell).map_err(usage)?,
+        trends,
         head,
         hold_robot: a.hold_robot,
         progress: progress(),

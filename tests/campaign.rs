@@ -1086,16 +1086,17 @@ fn model_vs_actual_um(
     component_rms_um(&d)
 }
 
-#[test]
-fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
-    // Rulers 100 µrad off their base axis and flats sloping 100 µrad along
-    // their lines (signs alternating): 1 µm per 10 mm step across the ruler
-    // and in z, which offsets alone take for robot errors. With each line's
-    // drift free the calibrated model follows the actual robot to the
-    // noise; with offsets only it follows the misalignment.
-    let dir = tempfile::tempdir().unwrap();
+/// The short design synthesised in `dir` with every ruler yawed and every
+/// flat sloped 100 µrad (signs alternating by line): the campaign and its
+/// truth.
+fn misaligned_short(
+    dir: &std::path::Path,
+) -> (
+    campaign::Campaign,
+    straightedge::synth::campaign::CampaignTruth,
+) {
     let truth = synthesize(
-        dir.path(),
+        dir,
         &short_design(),
         &SynthOptions {
             ruler_yaw_urad: 100.0,
@@ -1104,7 +1105,18 @@ fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
         },
     )
     .unwrap();
-    let c = campaign::load(&dir.path().join("manifest.toml")).unwrap();
+    (campaign::load(&dir.join("manifest.toml")).unwrap(), truth)
+}
+
+#[test]
+fn a_yawed_ruler_and_a_sloped_flat_need_free_trends() {
+    // Rulers 100 µrad off their base axis and flats sloping 100 µrad along
+    // their lines (signs alternating): 1 µm per 10 mm step across the ruler
+    // and in z, which offsets alone take for robot errors. With each line's
+    // drift free the calibrated model follows the actual robot to the
+    // noise; with offsets only it follows the misalignment.
+    let dir = tempfile::tempdir().unwrap();
+    let (c, truth) = misaligned_short(dir.path());
     let set = straightedge::robot::ParamSet::geometric(&c.robot);
     let actual = c.robot.perturbed(&set, &truth.errors).unwrap();
     let laser = laser_step_sigma_um(&c.manifest.head) / 2f64.sqrt();
@@ -1311,4 +1323,62 @@ fn the_paper_design_on_a_misaligned_plate_passes_by_default() {
     assert!(failed.contains(&"chi2"), "{failed:?}");
     assert_eq!(fixed.summary.calibrated_file, None);
     assert!(!dir.path().join("fixed/calibrated_robot.toml").exists());
+}
+
+#[test]
+fn a_yaw_or_a_slope_freed_by_name_is_free_alone() {
+    // Rulers yawed and flats sloped 100 µrad (short design): freeing the
+    // yaws alone by name leaves the slopes in z, and the χ² gate fails on
+    // the z rows alone; freeing both kinds by name is the default's model
+    // (same rank, passes); a line the campaign lacks is refused, naming
+    // the lines it has.
+    use straightedge::campaign::trends::{TrendName, TrendSelection};
+    let dir = tempfile::tempdir().unwrap();
+    let (c, _) = misaligned_short(dir.path());
+    let only = |names: &[&str]| RunOptions {
+        trends: TrendSelection {
+            only: names.iter().map(|n| TrendName::parse(n).unwrap()).collect(),
+        },
+        ..Default::default()
+    };
+    // The chi2 gate's per-component figures: "x / y / z rows a / b / c".
+    let chi2_xyz = |r: &straightedge::pipeline::RunResult| -> Vec<f64> {
+        let g = (r.summary.verdict.gates.iter())
+            .find(|g| g.name == "chi2")
+            .unwrap();
+        let tail = g.found.split("x / y / z rows ").nth(1).unwrap();
+        (tail.trim_end_matches(')').split(" / "))
+            .map(|v| v.parse().unwrap())
+            .collect()
+    };
+    let yaws = run(&c, &dir.path().join("yaws"), &only(&["yaw"])).unwrap();
+    assert!(!yaws.summary.verdict.passed);
+    let k = chi2_xyz(&yaws);
+    assert!(k[2] > 10.0 && k[0] < 2.0 && k[1] < 2.0, "{k:?}");
+    assert_eq!(
+        yaws.summary.trends_free.as_deref(),
+        Some("every line's ruler yaw")
+    );
+    let both = run(&c, &dir.path().join("both"), &only(&["yaw", "slope"])).unwrap();
+    let default = run(&c, &dir.path().join("default"), &RunOptions::default()).unwrap();
+    assert!(both.summary.verdict.passed && default.summary.verdict.passed);
+    assert_eq!(both.summary.rank, default.summary.rank);
+    assert_eq!(chi2_xyz(&both), chi2_xyz(&default));
+    // One line's yaw alone: only its series turn.
+    let y1 = run(&c, &dir.path().join("only-y1"), &only(&["y1.yaw"])).unwrap();
+    let turned: Vec<bool> = (y1.series.iter())
+        .map(|s| s.trends.contains(&straightedge::robot::Component::X))
+        .collect();
+    assert_eq!(turned.iter().filter(|t| **t).count(), 1, "{turned:?}");
+    assert!(
+        y1.series
+            .iter()
+            .all(|s| !s.trends.contains(&straightedge::robot::Component::Z))
+    );
+    let e = run(&c, &dir.path().join("bad"), &only(&["q9.slope"])).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.contains("q9.slope") && e.contains("y1, y2, x1, x2, x3"),
+        "{e}"
+    );
 }

@@ -684,6 +684,22 @@ fn synth_campaign_run_and_observe() {
                 "rank at the measurement noise: 10 of 24",
             ],
         ),
+        // One line's yaw alone costs nothing (the other rulers still read
+        // φ1); every line's yaw costs one, every yaw and slope two.
+        (
+            &["--free", "y1.yaw"],
+            &[
+                "of the yaws and slopes only y1 ruler yaw free",
+                "rank at the measurement noise: 12 of 24",
+            ],
+        ),
+        (
+            &["--free", "yaw"],
+            &[
+                "of the yaws and slopes only every line's ruler yaw free",
+                "rank at the measurement noise: 11 of 24",
+            ],
+        ),
     ] {
         let out = straightedge()
             .args(["observe", "--design", "paper"])
@@ -718,6 +734,17 @@ fn synth_campaign_run_and_observe() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+    // A line the design does not have: a usage error naming its lines.
+    let out = straightedge()
+        .args(["observe", "--design", "paper", "--free", "q9.yaw"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("q9.yaw: no line q9 (lines: y1, y2, x1, x2, x3)"),
+        "{stderr}"
+    );
     // --quiet: nothing on stdout, the same exit code, files still written.
     let out = straightedge()
         .current_dir(dir.path())

@@ -340,7 +340,6 @@ fn laser_rows_alone_fail_the_camera_gate() {
         "0 rows from the frames",
         "{s}"
     );
-    eprintln!("rank from the lasers alone: {}", s["rank"]);
     // Without camera rows there is nothing to compare across the ruler.
     let after = gate(&s, "errors after");
     assert!(

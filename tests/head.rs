@@ -370,7 +370,8 @@ fn each_lasers_own_height_sees_a_tilt_the_lasers_mean_cannot() {
     // without the series code: the rows' Jacobian by central differences
     // of the robot's points, each line's offset per (point, component)
     // removed by centring, rows weighted by 1/σ (a frame's x, y 0.04/√2
-    // µm; a laser's height 0.8 µm, the two lasers' mean 0.8/√2), columns
+    // µm; a laser's height its sensor's noise, the two lasers' mean half
+    // their root sum of squares), columns
     // in typical errors (1 mrad / 0.1 mm). A direction counts where its σ
     // is at most 0.1 of a typical error: a singular value ≥ 10, observe's
     // noise rule. The two spots 60 mm apart across the flange read its
@@ -407,11 +408,13 @@ fn each_lasers_own_height_sees_a_tilt_the_lasers_mean_cannot() {
             }
             v
         };
-        let sigma: Vec<f64> = if per_laser {
-            vec![sigma_xy, sigma_xy, 0.8e-6, 0.8e-6]
+        let laser: Vec<f64> = head.lasers.iter().map(|l| l.sigma_mm() * 1e-3).collect();
+        let mut sigma = vec![sigma_xy, sigma_xy];
+        if per_laser {
+            sigma.extend(&laser);
         } else {
-            vec![sigma_xy, sigma_xy, 0.8e-6 / 2f64.sqrt()]
-        };
+            sigma.push(laser.iter().map(|s| s * s).sum::<f64>().sqrt() / laser.len() as f64);
+        }
         let mut rows: Vec<Vec<f64>> = Vec::new();
         for line in &design.lines {
             let a = line.plate_axes();

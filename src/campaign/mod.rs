@@ -11,6 +11,7 @@ pub mod certificate;
 pub mod controller;
 pub mod laser;
 pub mod table;
+pub mod trends;
 
 use std::path::{Path, PathBuf};
 

@@ -35,10 +35,10 @@ pub fn report_text(r: &ObserveReport) -> String {
         } else {
             r.measured.describe()
         },
-        if r.free_trends {
-            "; each line's ruler yaw and flat slope free"
-        } else {
-            "; ruler yaw and flat slope fixed (--fixed-trends)"
+        match (r.free_trends, &r.trends_free) {
+            (true, None) => "; each line's ruler yaw and flat slope free".to_string(),
+            (true, Some(only)) => format!("; of the yaws and slopes only {only} free"),
+            (false, _) => "; ruler yaw and flat slope fixed (--fixed-trends)".to_string(),
         },
         r.rank,
         r.unknowns,

@@ -59,6 +59,9 @@ pub struct ObserveReport {
     /// Whether each line's ruler yaw and flat slope were left free.
     #[serde(default)]
     pub free_trends: bool,
+    /// Where only some were (`--free y1.yaw,slope`), which, in words.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trends_free: Option<String>,
     /// The robot held at its model (`--hold-robot`): only the head's
     /// unknowns judged.
     #[serde(default)]
@@ -151,16 +154,30 @@ pub enum ObserveError {
     /// The identification failed.
     #[error(transparent)]
     Identify(#[from] IdentifyError),
-    /// A head unknown the head does not have.
+    /// A head unknown the head does not have, or a line the design
+    /// does not have.
     #[error("--free: {0}")]
     Free(String),
 }
 
-/// `options` with its head unknowns fitted to a head of `points` points
-/// ([`crate::identify::head::for_head`]).
-fn for_points(options: &ObserveOptions, points: usize) -> Result<ObserveOptions, ObserveError> {
-    let lasers = points.saturating_sub(2).max(1);
+/// `options` for `head`: its unknowns fitted to the head's lasers
+/// ([`crate::identify::head::for_head`]), the lasers' noise its sensors'
+/// where none is given, its named lines checked against `lines`.
+fn for_head(
+    options: &ObserveOptions,
+    head: &crate::campaign::Head,
+    lines: &[DesignLine],
+) -> Result<ObserveOptions, ObserveError> {
+    let lasers = head.lasers.len().max(1);
+    let names: Vec<&str> = lines.iter().map(|l| l.3.as_str()).collect();
+    options.trends.check(&names).map_err(ObserveError::Free)?;
+    let laser_sigma_um = if options.laser_sigma_um.is_empty() {
+        head.lasers.iter().map(|l| l.sigma_mm() * 1e3).collect()
+    } else {
+        options.laser_sigma_um.clone()
+    };
     Ok(ObserveOptions {
+        laser_sigma_um,
         head: crate::identify::head::for_head(&options.head, lasers).map_err(ObserveError::Free)?,
         ..options.clone()
     })
@@ -180,6 +197,14 @@ pub struct ObserveOptions {
     /// Each line's ruler yaw on the plate and flat slope free too, as
     /// `run` takes them by default.
     pub free_trends: bool,
+    /// Which lines' yaw and slope, where `free_trends`, as `run --free
+    /// y1.yaw,slope` (empty: every line's).
+    #[serde(default)]
+    pub trends: crate::campaign::trends::TrendSelection,
+    /// Each laser's 1σ per reading (µm); empty: the head's sensors' own
+    /// (filled in from the design's or the campaign's head).
+    #[serde(default)]
+    pub laser_sigma_um: Vec<f64>,
     /// The head's unknowns judged beside the robot's, as `run --free`
     /// (the frames' image parts are not known before a campaign, so the
     /// magnification's column is zero here).
@@ -199,6 +224,8 @@ impl Default for ObserveOptions {
             graduation_sigma_um: 0.0,
             rows: Rows::default(),
             free_trends: true,
+            trends: Default::default(),
+            laser_sigma_um: Vec::new(),
             head: Vec::new(),
             hold_robot: false,
         }
@@ -225,9 +252,9 @@ fn analyse(
     judge(&problem.factor(&vec![0.0; set.len()])?, &set, &[])
 }
 
-/// One line of a design: its axis, its plate's axes (base frame) and the
-/// joint values of its frames.
-type DesignLine = (Axis, Matrix3<f64>, Vec<Vec<f64>>);
+/// One line of a design: its axis, its plate's axes (base frame), the
+/// joint values of its frames and its name.
+type DesignLine = (Axis, Matrix3<f64>, Vec<Vec<f64>>, String);
 
 /// Rank and report of lines of frames (each its own offsets), as `run`
 /// identifies them: consecutive steps share a frame.
@@ -267,7 +294,7 @@ fn analyse_lines_on(
     let series: Vec<Series> = lines
         .iter()
         .enumerate()
-        .map(|(i, (axis, plate, qs))| {
+        .map(|(i, (axis, plate, qs, name))| {
             let marks = if free_marks {
                 design_marks(robot, &points[0], (*axis, plate), qs, (rule, i))
             } else {
@@ -279,12 +306,12 @@ fn analyse_lines_on(
                     .zip(marks)
                     .map(|(q, mark)| SeriesFrame {
                         q_rad: q.clone(),
-                        rows: frame_rows(points.len(), rows, *axis),
+                        rows: frame_rows((points.len(), &options.laser_sigma_um), rows, *axis),
                         mark,
                     })
                     .collect(),
                 axes: *plate,
-                trends: trends(options.free_trends, *axis),
+                trends: trends((options.free_trends, &options.trends), Some(name), *axis),
                 along: axis.component(),
                 // The line's focus, which a series per height keeps.
                 focus_q_rad: options.hold_robot.then(|| qs.first().cloned()).flatten(),
@@ -379,7 +406,9 @@ fn judge(
 /// The rank relative moves of `points` allow: [`RANDOM_PAIRS`] random pose pairs over
 /// the joint ranges (seeded).
 pub fn max_rank(robot: &Robot, points: &[Vector3<f64>]) -> Result<usize, IdentifyError> {
-    Ok(random_pairs(robot, points, Rows::All)?.1.rank)
+    Ok(random_pairs(robot, points, &ObserveOptions::default())?
+        .1
+        .rank)
 }
 
 /// Random pose pairs; with `Rows::Along` every other pair reads x, the
@@ -387,7 +416,7 @@ pub fn max_rank(robot: &Robot, points: &[Vector3<f64>]) -> Result<usize, Identif
 fn random_pairs(
     robot: &Robot,
     points: &[Vector3<f64>],
-    rows: Rows,
+    options: &ObserveOptions,
 ) -> Result<Judged, IdentifyError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0b5e_47e5);
     let mut q = || -> Vec<f64> {
@@ -400,8 +429,8 @@ fn random_pairs(
             q_from_rad: q(),
             q_to_rad: q(),
             rows: rows_for(
-                points.len(),
-                rows,
+                (points.len(), &options.laser_sigma_um),
+                options.rows,
                 if i % 2 == 0 { Axis::X } else { Axis::Y },
             ),
             axes: base_axes(),
@@ -471,7 +500,7 @@ fn reachable_series(
             // Poses out of reach are skipped: the design space is what the
             // arm reaches.
             if let Ok(q) = line_joints(robot, &pose) {
-                let rows = frame_rows(points.len(), options.rows, axis);
+                let rows = frame_rows((points.len(), &options.laser_sigma_um), options.rows, axis);
                 frames.extend(q.into_iter().map(|q| SeriesFrame {
                     q_rad: q,
                     rows: rows.clone(),
@@ -485,7 +514,7 @@ fn reachable_series(
         out.push(Series {
             frames,
             axes: axis.rotation(tilt_deg.to_radians()),
-            trends: trends(options.free_trends, axis),
+            trends: trends((options.free_trends, &options.trends), None, axis),
             along: axis.component(),
             focus_q_rad: None,
         });
@@ -561,10 +590,9 @@ fn report(
     lines: &[DesignLine],
     options: &ObserveOptions,
 ) -> Result<ObserveReport, ObserveError> {
-    let options = &for_points(options, points.len())?;
     let rows = options.rows;
     let (id, exact) = analyse_lines(robot, points, lines, options)?;
-    let (random, random_exact) = random_pairs(robot, points, rows)?;
+    let (random, random_exact) = random_pairs(robot, points, options)?;
     let judge_reach = |max_tilt_deg: f64| -> Result<Judged, ObserveError> {
         let mut reach = reachable_series(robot, points, max_tilt_deg, options)?;
         if options.hold_robot {
@@ -594,6 +622,7 @@ fn report(
         steps: lines.iter().map(|l| l.2.len().saturating_sub(1)).sum(),
         graduation_sigma_um: options.graduation_sigma_um,
         free_trends: options.free_trends,
+        trends_free: options.trends.text(),
         robot_held: options.hold_robot,
         rows: id.rows,
         unknowns: id.parameters.len(),
@@ -668,8 +697,9 @@ pub fn from_plan(plan: &Plan, options: &ObserveOptions) -> Result<ObserveReport,
         .lines
         .iter()
         .zip(qs)
-        .map(|(l, q)| (l.axis, l.plate_axes(), q))
+        .map(|(l, q)| (l.axis, l.plate_axes(), q, l.name.clone()))
         .collect();
+    let options = &for_head(options, &plan.head, &lines)?;
     let mut r = report(&design.name, &plan.robot, &points, &lines, options)?;
     r.lines = line_configs(
         &plan.robot,
@@ -687,6 +717,7 @@ pub fn from_manifest(path: &Path, options: &ObserveOptions) -> Result<ObserveRep
     let c = load(path)?;
     let points = default_points(&c.robot, &c.manifest.head);
     let lines = campaign_lines(&c);
+    let options = &for_head(options, &c.manifest.head, &lines)?;
     // The manifest's robot and poses are the cause of anything that fails.
     let mut r = report(
         &path.display().to_string(),
@@ -714,8 +745,8 @@ pub fn from_manifest(path: &Path, options: &ObserveOptions) -> Result<ObserveRep
     Ok(r)
 }
 
-/// A campaign's lines as the judge takes them: axis, plate axes and the
-/// logged axis values (rad).
+/// A campaign's lines as the judge takes them: axis, plate axes, the
+/// logged axis values (rad) and the name.
 fn campaign_lines(c: &crate::campaign::Campaign) -> Vec<DesignLine> {
     c.lines
         .iter()
@@ -724,6 +755,7 @@ fn campaign_lines(c: &crate::campaign::Campaign) -> Vec<DesignLine> {
                 l.spec.axis,
                 l.spec.plate_axes(),
                 l.controller.iter().map(|r| r.q_rad()).collect(),
+                l.spec.name.clone(),
             )
         })
         .collect()
@@ -736,7 +768,8 @@ pub fn predicted_rank(
     options: &ObserveOptions,
 ) -> Result<usize, ObserveError> {
     let points = default_points(&c.robot, &c.manifest.head);
-    let options = &for_points(options, points.len())?;
+    let lines = campaign_lines(c);
+    let options = &for_head(options, &c.manifest.head, &lines)?;
     // The frames on the campaign's own rule, as `run` places them.
     let rule = MarkRule {
         pitch_mm: Some(c.ruler.pitch_mm),
@@ -744,9 +777,7 @@ pub fn predicted_rank(
         signs: c.lines.iter().map(|l| l.spec.step_mm.signum()).collect(),
         certificate: c.certificate.as_ref(),
     };
-    Ok(
-        analyse_lines_on(&c.robot, &points, &campaign_lines(c), options, &rule)?
-            .0
-            .rank,
-    )
+    Ok(analyse_lines_on(&c.robot, &points, &lines, options, &rule)?
+        .0
+        .rank)
 }

@@ -19,6 +19,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::laser::{Heights, LaserError, heights};
+use crate::campaign::trends::Trend;
 use crate::campaign::{Axis, Head, LineData};
 use crate::identify::relative::{Series, SeriesFrame, SeriesRow, base_axes};
 use crate::identify::series::FreeMark;
@@ -95,6 +96,9 @@ pub struct FuseSetup<'a> {
     /// readings) and flat slope (a straight-line drift in z) free, as well
     /// as its offsets.
     pub free_trends: bool,
+    /// Which of them, where `free_trends`: every line's (empty) or the
+    /// named.
+    pub trends: crate::campaign::trends::TrendSelection,
     /// The rule's graduations: its grade and certificate.
     pub graduations: Graduations<'a>,
 }
@@ -282,7 +286,12 @@ pub fn fuse(
         laser_mm: &laser_mm,
         step_sign: line.spec.step_mm.signum(),
     };
-    let series = line_series(setup, (line.spec.axis, &plate), &frames, &steps);
+    let series = line_series(
+        setup,
+        (&line.spec.name, line.spec.axis, &plate),
+        &frames,
+        &steps,
+    );
     (steps, series)
 }
 
@@ -492,7 +501,7 @@ struct FrameInputs<'a, 'e> {
 /// each laser's own offset, one slope of the flat for all.
 fn line_series(
     setup: &FuseSetup<'_>,
-    (axis, plate): (Axis, &Matrix3<f64>),
+    (name, axis, plate): (&str, Axis, &Matrix3<f64>),
     frames: &FrameInputs<'_, '_>,
     steps: &[StepRecord],
 ) -> Vec<Series> {
@@ -500,11 +509,17 @@ fn line_series(
     let pitch_um = setup.ruler.pitch_mm * 1000.0;
     // The line's axis among the plate's: what the drift runs along.
     let along_axis = axis.component();
-    let (across, z_trends) = if setup.free_trends {
-        (vec![axis.across()], vec![Component::Z])
-    } else {
-        (Vec::new(), Vec::new())
-    };
+    let free = |t| setup.free_trends && setup.trends.frees(name, t);
+    let (across, z_trends): (Vec<Component>, Vec<Component>) = (
+        free(Trend::Yaw)
+            .then_some(axis.across())
+            .into_iter()
+            .collect(),
+        free(Trend::Slope)
+            .then_some(Component::Z)
+            .into_iter()
+            .collect(),
+    );
     let mut out = Vec::new();
     let mut current: Vec<SeriesFrame> = Vec::new();
     let mut j: i64 = 0;
@@ -645,6 +660,7 @@ mod tests {
             head: &head,
             magnification: 2.0,
             free_trends: false,
+            trends: Default::default(),
             graduations: Graduations {
                 sigma_um: 0.0,
                 certificate: None,

@@ -33,7 +33,8 @@ pub struct DriftFit {
     pub series: usize,
     /// Whose drift: the camera's across component for the ruler's turn
     /// (the along row reads +ψ·across, the across row −ψ·along; rad), `Z`
-    /// for the laser point's slope (m of Δz per m along the line).
+    /// for the flat's slope under the lasers, one for all of a line's
+    /// (m of Δz per m along the line).
     pub component: Component,
     /// The drift the frames show with the model at δ (rad), the
     /// uncertified graduations at their estimate.

@@ -191,15 +191,14 @@ impl TryFrom<String> for HeadParam {
 /// Typical relative error of the magnification a calibration looks for.
 pub const TYPICAL_MAGNIFICATION: f64 = 1e-4;
 
-/// The most lasers a head may carry.
-pub const MAX_LASERS: usize = 4;
+/// The most lasers a head may carry: the two a manifest's head has
+/// ([`crate::campaign::Head::check`]).
+pub const MAX_LASERS: usize = 2;
 
 /// The laser unknowns' names, per laser: spot x, spot y, zero.
 const LASER_NAMES: [[&str; 3]; MAX_LASERS] = [
     ["laser1_x", "laser1_y", "laser1_zero"],
     ["laser2_x", "laser2_y", "laser2_zero"],
-    ["laser3_x", "laser3_y", "laser3_zero"],
-    ["laser4_x", "laser4_y", "laser4_zero"],
 ];
 
 /// The point (index into the problem's points) of laser `k`'s spot (from
@@ -283,7 +282,8 @@ impl HeadDelta {
     }
 
     /// Where point `point` of the head is, given its nominal place (flange
-    /// frame, m).
+    /// frame, m). Points from 2 on are the lasers' spots
+    /// ([`laser_point`]): a problem holds no other points.
     pub fn point(&self, point: usize, nominal_m: &Vector3<f64>) -> Vector3<f64> {
         match point {
             0 => nominal_m + self.camera_m,
@@ -478,14 +478,14 @@ pub fn parse_head(items: &[&str]) -> Result<Vec<HeadParam>, String> {
             all.clone()
         } else {
             vec![HeadParam::parse(item).ok_or_else(|| {
+                // The lasers' mean spot's old names, now per laser.
+                let per_laser = (item.strip_prefix("laser_"))
+                    .map(|w| format!(" (now per laser: laser1_{w}, laser2_{w})"))
+                    .unwrap_or_default();
+                let names: Vec<&str> = all.iter().map(|p| p.name()).collect();
                 format!(
-                    "`{item}` is not a head unknown (head, {})",
-                    HeadParam::all(2)
-                        .iter()
-                        .map(|p| p.name())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                        + ", laser3_x, ... laser4_zero on a head of more lasers"
+                    "`{item}` is not a head unknown{per_laser} (head, {})",
+                    names.join(", ")
                 )
             })?]
         };
@@ -548,12 +548,14 @@ mod tests {
         );
         let e = parse_head(&["camera_w"]).unwrap_err();
         assert!(e.contains("camera_w") && e.contains("laser2_zero"), "{e}");
+        let e = parse_head(&["laser_zero"]).unwrap_err();
+        assert!(e.contains("now per laser: laser1_zero, laser2_zero"), "{e}");
         // `head` fits the head's lasers; a laser it lacks, named, is refused.
-        assert_eq!(for_head(&all, 2).unwrap(), HeadParam::all(2));
-        let three = parse_head(&["camera_x", "laser3_zero"]).unwrap();
-        let e = for_head(&three, 2).unwrap_err();
-        assert!(e.contains("laser3_zero") && e.contains("2 lasers"), "{e}");
-        assert_eq!(for_head(&three, 3).unwrap(), three);
+        assert_eq!(for_head(&all, 1).unwrap(), HeadParam::all(1));
+        let second = parse_head(&["camera_x", "laser2_zero"]).unwrap();
+        let e = for_head(&second, 1).unwrap_err();
+        assert!(e.contains("laser2_zero") && e.contains("1 laser"), "{e}");
+        assert_eq!(for_head(&second, 2).unwrap(), second);
     }
 
     #[test]

@@ -302,7 +302,15 @@ fn without_offsets(
         }
         out.push(g);
     }
+    // Groups whose offsets and joint drift would leave no row free say
+    // nothing: left out, as a lone group is with too few rows.
+    let mut dropped = Vec::new();
     for ((_, c), idx) in joint {
+        let rows: usize = idx.iter().map(|&i| out[i].dx.len()).sum();
+        if rows < idx.len() + 2 {
+            dropped.extend(idx);
+            continue;
+        }
         // Out and back in their places (`idx` is increasing).
         let mut together: Vec<Group> = idx.iter().rev().map(|&i| out.remove(i)).collect();
         together.reverse();
@@ -310,6 +318,10 @@ fn without_offsets(
         for (&i, g) in idx.iter().zip(together) {
             out.insert(i, g);
         }
+    }
+    dropped.sort_unstable();
+    for i in dropped.into_iter().rev() {
+        out.remove(i);
     }
     out
 }

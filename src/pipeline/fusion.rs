@@ -30,6 +30,7 @@ pub(super) fn fuse_lines(
     measured: &Measured,
     magnification: &MagnificationUsed,
     (free_trends, camera_only): (bool, bool),
+    trends: &crate::campaign::trends::TrendSelection,
 ) -> Fused {
     let setup = FuseSetup {
         robot: &campaign.robot,
@@ -38,6 +39,7 @@ pub(super) fn fuse_lines(
         head: &campaign.manifest.head,
         magnification: magnification.value,
         free_trends,
+        trends: trends.clone(),
         graduations: crate::fuse::Graduations {
             sigma_um: campaign.ruler.graduation_sigma_um,
             certificate: campaign.certificate.as_ref(),

@@ -397,6 +397,8 @@ pub(super) fn judge_run(
                 graduation_sigma_um: campaign.ruler.graduation_sigma_um,
                 rows: crate::design::Rows::All,
                 free_trends: options.free_trends,
+                trends: options.trends.clone(),
+                laser_sigma_um: Vec::new(),
                 head: options.head.clone(),
                 hold_robot: options.hold_robot,
             };

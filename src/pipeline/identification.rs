@@ -85,8 +85,9 @@ pub fn iterate_options(rule: &RankRule, set: &ParamSet) -> IterateOptions {
     }
 }
 
-/// The two measured points of the head: the camera point (x, y) and the
-/// laser point (z), flange frame (m).
+/// The measured points of the head ([`crate::campaign::default_points`]):
+/// the camera point (x, y), the lasers' mean spot (the steps' z) and each
+/// laser's spot (the series' z), in the robot's last DH frame (m).
 pub fn head_points(c: &Campaign) -> Vec<Vector3<f64>> {
     crate::campaign::default_points(&c.robot, &c.manifest.head)
 }

@@ -52,6 +52,7 @@ pub use summary::{
 };
 
 use crate::campaign::Campaign;
+use crate::campaign::trends::{TrendName, TrendSelection};
 use crate::fuse::StepRecord;
 use crate::identify::relative::{EVIDENCE_RULE, Series};
 use crate::identify::{IdentifyError, RankRule};
@@ -137,6 +138,9 @@ pub struct RunOptions {
     /// yaw on the plate, the flat's slope; the default): see
     /// [`FuseSetup::free_trends`](crate::fuse::FuseSetup::free_trends).
     pub free_trends: bool,
+    /// Which lines' yaw and slope, where `free_trends`: every line's
+    /// (empty), or those `--free` names (`y1.yaw`, `slope`).
+    pub trends: crate::campaign::trends::TrendSelection,
     /// The quality gates' settings.
     pub gates: gates::GateOptions,
     /// Write the calibrated robot even when a gate failed, as
@@ -156,21 +160,33 @@ pub struct RunOptions {
 
 /// What `--free` frees beside the robot's parameters: `head` (every head
 /// unknown), `cell` (each line's ruler yaw and flat slope, as
-/// [`RunOptions::free_trends`]) or head unknowns by name. Returns the head's
-/// unknowns and whether the cell's are free; the message names what is
-/// not one of them.
+/// [`RunOptions::free_trends`]), `yaw`, `slope`, `LINE.yaw`, `LINE.slope`
+/// (only those drifts free, [`RunOptions::trends`]) or head unknowns by
+/// name. Returns the head's unknowns, whether the cell's are named (as a
+/// whole or in part) and which drifts; the message names what is not one
+/// of them.
 pub fn parse_free(
     items: &[String],
-) -> Result<(Vec<crate::identify::head::HeadParam>, bool), String> {
-    let cell = items.iter().any(|i| i == "cell");
-    let head: Vec<&str> = items
-        .iter()
-        .map(String::as_str)
-        .filter(|i| *i != "cell")
-        .collect();
+) -> Result<(Vec<crate::identify::head::HeadParam>, bool, TrendSelection), String> {
+    let mut cell = false;
+    let mut trends = TrendSelection::default();
+    let mut head: Vec<&str> = Vec::new();
+    for i in items {
+        if i == "cell" {
+            cell = true;
+        } else if let Some(t) = TrendName::parse(i) {
+            trends.only.push(t);
+        } else {
+            head.push(i);
+        }
+    }
+    // `cell` frees every line's: a name beside it adds nothing.
+    if cell {
+        trends.only.clear();
+    }
     crate::identify::head::parse_head(&head)
-        .map(|h| (h, cell))
-        .map_err(|e| format!("--free: {e}, or cell"))
+        .map(|h| (h, cell || !trends.only.is_empty(), trends))
+        .map_err(|e| format!("--free: {e}, cell, yaw, slope, or LINE.yaw, LINE.slope"))
 }
 
 /// Checks `--hold-robot` against what `--free` names: a held robot leaves
@@ -190,7 +206,7 @@ pub fn check_hold(
 /// asks for both and is refused with the reason.
 pub fn free_trends(fixed: bool, cell: bool) -> Result<bool, String> {
     if fixed && cell {
-        return Err("--free cell frees each line's ruler yaw and flat slope, which --fixed-trends fixes: give one or the other".into());
+        return Err("--free cell (or a yaw or slope) frees the lines' ruler yaw and flat slope, which --fixed-trends fixes: give one or the other".into());
     }
     Ok(!fixed)
 }
@@ -206,6 +222,7 @@ impl Default for RunOptions {
             progress: false,
             rank_rule: EVIDENCE_RULE,
             free_trends: true,
+            trends: Default::default(),
             gates: gates::GateOptions::default(),
             force: false,
             max_iterations: MAX_ITERATIONS,
@@ -304,6 +321,15 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
         })?,
         ..options.clone()
     };
+    let lines: Vec<&str> = campaign
+        .lines
+        .iter()
+        .map(|l| l.spec.name.as_str())
+        .collect();
+    options.trends.check(&lines).map_err(|why| RunError::Free {
+        manifest: campaign.path.clone(),
+        why,
+    })?;
     let folder = OutputFolder::claim(out, (OUTPUT_ENTRIES, NESTED_OUTPUTS), &campaign.inputs())?;
     let mut measurements_written = false;
     let staged = stages(
@@ -357,6 +383,46 @@ pub fn run(campaign: &Campaign, out: &Path, options: &RunOptions) -> Result<RunR
     }
 }
 
+/// Stages 4 and 5: the identification, its evaluation, and the summary
+/// with the quality gates' verdict.
+fn identify_and_judge(
+    campaign: &Campaign,
+    (measured, magnification, fused): (
+        &measure::Measured,
+        &measure::MagnificationUsed,
+        &fusion::Fused,
+    ),
+    options: &RunOptions,
+) -> Result<
+    (
+        identification::Identification,
+        identification::Evaluation,
+        summary::RunSummary,
+    ),
+    RunError,
+> {
+    let identification = identification::identify(campaign, fused, options)?;
+    let evaluation =
+        identification::evaluate(campaign, fused, &identification, options.free_trends)?;
+    let mut summary = summary::summarise(&summary::StageOutputs {
+        campaign,
+        measured,
+        magnification,
+        fused,
+        identification: &identification,
+        evaluation: &evaluation,
+        free_trends: options.free_trends,
+        trends_free: options.trends.text(),
+    });
+    summary.verdict = gates::judge_run(
+        campaign,
+        (fused, &identification, &evaluation),
+        &summary.log_checks,
+        options,
+    );
+    Ok((identification, evaluation, summary))
+}
+
 /// The stages, writing into `out` (the staging folder).
 fn stages(
     campaign: &Campaign,
@@ -375,6 +441,7 @@ fn stages(
         &measured,
         &magnification,
         (options.free_trends, options.hold_robot),
+        &options.trends,
     );
     times.fuse_s = lap.next();
     outputs::write_measurements(out, &measured.frames, &fused.steps)?;
@@ -388,24 +455,8 @@ fn stages(
         )));
     }
     times.write_s = lap.next();
-    let identification = identification::identify(campaign, &fused, options)?;
-    let evaluation =
-        identification::evaluate(campaign, &fused, &identification, options.free_trends)?;
-    let mut summary = summary::summarise(&summary::StageOutputs {
-        campaign,
-        measured: &measured,
-        magnification: &magnification,
-        fused: &fused,
-        identification: &identification,
-        evaluation: &evaluation,
-        free_trends: options.free_trends,
-    });
-    summary.verdict = gates::judge_run(
-        campaign,
-        (&fused, &identification, &evaluation),
-        &summary.log_checks,
-        options,
-    );
+    let (identification, evaluation, mut summary) =
+        identify_and_judge(campaign, (&measured, &magnification, &fused), options)?;
     times.identify_s = lap.next();
     summary.calibrated_file = outputs::write_identification(
         campaign,

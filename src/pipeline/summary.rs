@@ -127,6 +127,10 @@ pub struct RunSummary {
     /// Whether each line's ruler yaw and flat slope were left free.
     #[serde(default)]
     pub free_trends: bool,
+    /// Where only some were (`--free y1.yaw,slope`), which, in words
+    /// ([`crate::campaign::trends::TrendSelection::text`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trends_free: Option<String>,
     /// Whether the robot was held at the manifest's model (`--hold-robot`):
     /// only the head was identified, from the camera's rows, a series per
     /// line and height.
@@ -209,6 +213,8 @@ pub(super) struct StageOutputs<'a> {
     pub evaluation: &'a Evaluation,
     /// Whether each line's drift was free.
     pub free_trends: bool,
+    /// Which, where only some were.
+    pub trends_free: Option<String>,
 }
 
 /// The summary of the stages' outputs (times still zero: the caller
@@ -256,6 +262,7 @@ pub(super) fn summarise(o: &StageOutputs<'_>) -> RunSummary {
         )
         .map(|w| format!("{}: {w}", o.campaign.path.display())),
         free_trends: o.free_trends,
+        trends_free: o.trends_free.clone(),
         robot_held: o.identification.set.is_empty(),
         graduations: GraduationSummary::of(&id.graduations),
         cell: id.cell.clone(),
@@ -469,10 +476,13 @@ fn identification_text(s: &RunSummary) -> String {
         s.unknowns,
         s.iterations,
         s.termination.describe(),
-        if s.free_trends {
-            "; each line's offsets, ruler yaw and flat slope free"
-        } else {
-            "; each line's offsets free, ruler yaw and flat slope fixed (--fixed-trends)"
+        match (s.free_trends, &s.trends_free) {
+            (true, None) => "; each line's offsets, ruler yaw and flat slope free".to_string(),
+            (true, Some(only)) =>
+                format!("; each line's offsets free, and of the yaws and slopes only {only}"),
+            (false, _) =>
+                "; each line's offsets free, ruler yaw and flat slope fixed (--fixed-trends)"
+                    .to_string(),
         }
     );
     if s.robot_held {

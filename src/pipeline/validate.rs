@@ -223,7 +223,13 @@ pub fn validate(
     crate::io::create_dir_all(dir).map_err(RunError::from)?;
     let measured = measure::measure_lines(&c, dir, options).map_err(RunError::from)?;
     let magnification = measure::magnification(&c, &measured);
-    let fused = fusion::fuse_lines(&c, &measured, &magnification, (options.free_trends, false));
+    let fused = fusion::fuse_lines(
+        &c,
+        &measured,
+        &magnification,
+        (options.free_trends, false),
+        &options.trends,
+    );
     super::outputs::write_measurements(dir, &measured.frames, &fused.steps)
         .map_err(RunError::from)?;
     let v = predict(&c, calibrated, &fused, options)?;

@@ -228,10 +228,10 @@ fn trust_section(t: &Trust) -> String {
 
 /// The summary table.
 fn summary_section(s: &RunSummary) -> String {
-    let free = if s.free_trends {
-        "offsets, ruler yaw and flat slope"
-    } else {
-        "offsets (ruler yaw and flat slope fixed, --fixed-trends)"
+    let free = match (s.free_trends, &s.trends_free) {
+        (true, None) => "offsets, ruler yaw and flat slope".to_string(),
+        (true, Some(only)) => format!("offsets, and of the yaws and slopes only {}", esc(only)),
+        (false, _) => "offsets (ruler yaw and flat slope fixed, --fixed-trends)".to_string(),
     };
     let frames_after = match s.rms_after_frames_um {
         Some(f) => format!(
