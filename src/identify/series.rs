@@ -178,13 +178,12 @@ fn group_for(
     &mut raw[i].1
 }
 
-/// Group `g` with its weighted offset (and its drift when its component
-/// is among `trends`) eliminated from its `width` columns and Δx; `None`
-/// when too few rows are left to say anything: a single frame once its
-/// offset is free, or two once their drift is free too.
-fn without_offset(mut g: Group, trends: &[Component], width: usize) -> Option<Group> {
-    let free_drift = trends.contains(&g.component);
-    if g.dx.len() < 2 || (free_drift && g.dx.len() < 3) {
+/// Group `g` with its weighted offset eliminated from its `width` columns
+/// and Δx; `None` when a single frame is left, which its offset takes.
+/// (Drifts are removed afterwards, over the groups they drift together:
+/// [`remove_joint_drift`].)
+fn without_offset(mut g: Group, width: usize) -> Option<Group> {
+    if g.dx.len() < 2 {
         return None;
     }
     let w: Vec<f64> = g.sigma.iter().map(|s| 1.0 / (s * s)).collect();
@@ -199,48 +198,7 @@ fn without_offset(mut g: Group, trends: &[Component], width: usize) -> Option<Gr
             r[col] -= mean;
         }
     }
-    if free_drift {
-        remove_trend(&mut g, &w);
-    }
     Some(g)
-}
-
-/// Removes from a group's rows (means already removed) their weighted
-/// least-squares slope against the rows' positions along the line. With
-/// all at one place there is no slope to tell from the offset and nothing
-/// is removed.
-fn remove_trend(g: &mut Group, w: &[f64]) {
-    g.eliminated += 1;
-    let sw: f64 = w.iter().sum();
-    let mean = g.along.iter().zip(w).map(|(t, w)| t * w).sum::<f64>() / sw;
-    let t: Vec<f64> = g.along.iter().map(|a| a - mean).collect();
-    let stt: f64 = t.iter().zip(w).map(|(t, w)| w * t * t).sum();
-    let spread = t.iter().fold(0.0f64, |m, t| m.max(t.abs()));
-    if !(stt > 0.0 && spread > 1e-9) {
-        g.eliminated -= 1;
-        return;
-    }
-    let slope = |x: &mut dyn Iterator<Item = f64>| -> f64 {
-        x.zip(&t).zip(w).map(|((x, t), w)| w * t * x).sum::<f64>() / stt
-    };
-    let b = slope(&mut g.dx.iter().copied());
-    for (x, tk) in g.dx.iter_mut().zip(&t) {
-        *x -= b * tk;
-    }
-    let n = g.jac.first().map_or(0, |r| r.len());
-    let mut slopes = Vec::with_capacity(n);
-    for col in 0..n {
-        let b = slope(&mut g.jac.iter().map(|r| r[col]));
-        for (r, tk) in g.jac.iter_mut().zip(&t) {
-            r[col] -= b * tk;
-        }
-        slopes.push(b);
-    }
-    g.drift = Some(Removed {
-        value: b,
-        slopes,
-        information: stt,
-    });
 }
 
 /// What a yawed ruler adds to frame `f`'s camera row of `component`, per
@@ -279,19 +237,14 @@ fn without_offsets(
     // together).
     let mut joint: Vec<((bool, Component), Vec<usize>)> = Vec::new();
     for ((pi, _), g) in raw {
+        // A drift of one group alone is that group's own straight line.
         let key = match (pi, across) {
             (0, Some(a)) => Some((true, a)),
-            (0, None) => None,
             _ => trends
                 .contains(&g.component)
-                .then_some((false, g.component)),
+                .then_some((pi == 0, g.component)),
         };
-        let own: &[Component] = if key.is_some() || pi != 0 {
-            &[]
-        } else {
-            trends
-        };
-        let Some(g) = without_offset(g, own, width) else {
+        let Some(g) = without_offset(g, width) else {
             continue;
         };
         if let Some(key) = key {

@@ -39,7 +39,7 @@ fn a_turn_is_removed_jointly_from_along_and_across_rows() {
         build(Component::Y, &neg, -1.0, &col_c),
     ]
     .into_iter()
-    .filter_map(|g| without_offset(g, &[], 1))
+    .filter_map(|g| without_offset(g, 1))
     .collect();
     remove_joint_drift(&mut groups, Component::Y);
     // The direct fit, rows weighted by 1/σ.
