@@ -194,6 +194,7 @@ fn observe(a: &ObserveArgs) -> anyhow::Result<ExitCode> {
         laser_sigma_um: Vec::new(),
         head,
         hold_robot: a.hold_robot,
+        axis_rad: [0.0; 2],
     };
     let report = match (&a.manifest, &a.plan) {
         (Some(m), _) => judge::from_manifest(m, &options).map_err(usage)?,

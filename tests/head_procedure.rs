@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{assert_ok, straightedge};
+use common::{assert_ok, held_out_at_noise, straightedge};
 use straightedge::campaign;
 use straightedge::design::head_design;
 use straightedge::identify::head::HeadParam;
@@ -22,6 +22,12 @@ fn json(path: &std::path::Path) -> serde_json::Value {
 /// 1), as `synth campaign --head-error-um 100 --head-error-mrad 1`.
 fn perturbed() -> HeadErrors {
     HeadErrors::seeded(1, 2, 100.0, 1.0)
+}
+
+/// The χ² gate's finding in `verdict`, in words.
+fn chi2(verdict: &straightedge::pipeline::gates::Verdict) -> &str {
+    let gate = verdict.gates.iter().find(|g| g.name == "chi2");
+    gate.map_or("no χ² gate", |g| g.found.as_str())
 }
 
 /// The identified error and σ of head unknown `name` in identified.json.
@@ -150,35 +156,6 @@ fn with_head(
     std::fs::write(to, toml::to_string(&m).unwrap()).unwrap();
 }
 
-/// `validate` of `robot` on line r05 of `all`, into `out`: the frames,
-/// each line's offsets, yaw and slope removed, within 2× their noise on
-/// every axis.
-fn held_out_at_noise(
-    all: &campaign::Campaign,
-    robot: &straightedge::robot::Robot,
-    out: &std::path::Path,
-) {
-    let v = straightedge::pipeline::validate::validate(
-        all,
-        robot,
-        &["r05".to_string()],
-        out,
-        &RunOptions::default(),
-    )
-    .unwrap();
-    let frames = v.frames.as_ref().unwrap();
-    eprintln!(
-        "held-out r05: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
-        frames.calibrated_um, frames.noise_um
-    );
-    for k in 0..3 {
-        assert!(
-            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
-            "{frames:?}"
-        );
-    }
-}
-
 #[test]
 fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line() {
     // The paper's DH errors and every head quantity 100 µm / 1 mrad off:
@@ -260,6 +237,7 @@ fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line()
         .map(|g| g.name.as_str())
         .collect();
     assert!(failed.contains(&"chi2"), "{failed:?}");
+    eprintln!("the manifest's head: {}", chi2(&bare.summary.verdict));
     // With it they pass, and the held-out line is predicted at the noise.
     let eleven = campaign::load(&rich.join("eleven.toml")).unwrap();
     let calibrated = run(&eleven, &d.join("eleven"), &RunOptions::default()).unwrap();
@@ -268,8 +246,12 @@ fn the_procedures_head_lets_the_rich_campaign_pass_and_predict_a_held_out_line()
         "{:?}",
         calibrated.summary.verdict.failed_lines()
     );
+    eprintln!(
+        "the procedure's head: {}",
+        chi2(&calibrated.summary.verdict)
+    );
     let all = campaign::load(&rich.join("measured_head.toml")).unwrap();
-    held_out_at_noise(&all, &calibrated.calibrated, &d.join("validate"));
+    held_out_at_noise(&all, &calibrated.calibrated, "r05", &d.join("validate"));
     // The rich campaign sees the axis' tilt too (its lines' camera heights
     // drift by up to 0.36 mm): freed there, its change from the
     // procedure's is within 3σ of the two.
@@ -390,6 +372,7 @@ fn robot_and_head_in_one_run_pass_with_the_head_freed_and_fail_without() {
         .map(|g| g.name.as_str())
         .collect();
     assert!(failed.contains(&"chi2"), "{failed:?}");
+    eprintln!("robot only: {}", chi2(&robot_only.summary.verdict));
     assert_eq!(robot_only.summary.calibrated_file, None);
     // Robot and head: every gate passes (χ² in its 99.8 % band).
     let both = run(
@@ -406,6 +389,7 @@ fn robot_and_head_in_one_run_pass_with_the_head_freed_and_fail_without() {
         "{:?}",
         both.summary.verdict.failed_lines()
     );
+    eprintln!("robot and head: {}", chi2(&both.summary.verdict));
     // Each unknown determined alone is the truth's within 3σ: the DH
     // parameters and the optical axis' tilt about the flange's y, which
     // the procedure's rises see beside the robot (the camera point's x, y
@@ -454,5 +438,5 @@ fn robot_and_head_in_one_run_pass_with_the_head_freed_and_fail_without() {
         &|_| true,
     );
     let all = campaign::load(&rich.join("identified_head.toml")).unwrap();
-    held_out_at_noise(&all, &both.calibrated, &d.join("validate"));
+    held_out_at_noise(&all, &both.calibrated, "r05", &d.join("validate"));
 }

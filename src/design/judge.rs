@@ -162,7 +162,8 @@ pub enum ObserveError {
 
 /// `options` for `head`: its unknowns fitted to the head's lasers
 /// ([`crate::identify::head::for_head`]), the lasers' noise its sensors'
-/// where none is given, its named lines checked against `lines`.
+/// where none is given, its optical axis' tilt, its named lines checked
+/// against `lines`.
 fn for_head(
     options: &ObserveOptions,
     head: &crate::campaign::Head,
@@ -178,6 +179,7 @@ fn for_head(
     };
     Ok(ObserveOptions {
         laser_sigma_um,
+        axis_rad: head.optical_axis_rad(),
         head: crate::identify::head::for_head(&options.head, lasers).map_err(ObserveError::Free)?,
         ..options.clone()
     })
@@ -214,6 +216,11 @@ pub struct ObserveOptions {
     /// unknowns are judged, as `run --hold-robot`.
     #[serde(default)]
     pub hold_robot: bool,
+    /// The judged head's optical-axis tilt (rad, flange x and y
+    /// components), with which the lean of its views is computed: taken
+    /// from the design's or the campaign's head, whatever is given here.
+    #[serde(skip)]
+    pub axis_rad: [f64; 2],
 }
 
 impl Default for ObserveOptions {
@@ -228,6 +235,7 @@ impl Default for ObserveOptions {
             laser_sigma_um: Vec::new(),
             head: Vec::new(),
             hold_robot: false,
+            axis_rad: [0.0; 2],
         }
     }
 }
@@ -575,7 +583,7 @@ fn analyse_series(
             set: &set,
             points_m: points.to_vec(),
             head: head.to_vec(),
-            axis_rad: [0.0; 2],
+            axis_rad: options.axis_rad,
         },
         series,
     };
@@ -780,4 +788,24 @@ pub fn predicted_rank(
     Ok(analyse_lines_on(&c.robot, &points, &lines, options, &rule)?
         .0
         .rank)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_judged_heads_own_tilt_leans_its_views() {
+        // Whatever the options carry, the head's tilt (mrad → rad) is the
+        // one its views lean with.
+        let mut head = default_head();
+        head.optical_axis_mrad = [1.5, -2.0];
+        let given = ObserveOptions {
+            axis_rad: [9.0; 2],
+            ..Default::default()
+        };
+        let o = for_head(&given, &head, &[]).unwrap();
+        approx::assert_abs_diff_eq!(o.axis_rad[0], 1.5e-3, epsilon = 1e-15);
+        approx::assert_abs_diff_eq!(o.axis_rad[1], -2.0e-3, epsilon = 1e-15);
+    }
 }

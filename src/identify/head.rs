@@ -168,7 +168,7 @@ impl HeadParam {
                 "the frames measure in the ruler's own axes, found in each image, so a turned image reads the same",
             ),
             HeadParam::LaserZero(_) => Some(
-                "it adds the same to every height its laser reads along a line, which that laser's offset takes; a gauge block of known height would show it",
+                "it adds the same to every height its laser reads along a line, which that laser's offset takes; only an absolute height shows it (the reading with its spot on a surface at a known distance from the camera's focus): a gauge block of known height shows the laser's scale, not its zero, which drops out of the difference",
             ),
             _ => None,
         }

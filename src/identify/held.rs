@@ -19,9 +19,10 @@
 //!   carries the lasers' mean spot, off the axis (25 mm on the synthetic
 //!   head), up and down through each turn by 2·sin θ·25 mm·ε (±5 µm
 //!   measured over ±10° turns with the paper's errors, six times the
-//!   lasers' noise), while no head unknown moves a height in such a turn:
-//!   the spots' offsets and zeros need the flange tilted or an absolute
-//!   height.
+//!   lasers' noise), while no head unknown moves a height in such a turn.
+//!   The zeros need an absolute height; the spots a tilt, and the turns of
+//!   A4 or A5 that tilt the flange carry the spots over a flat of unknown
+//!   tilt that then reads as their offset (`tests/laser_spots.rs`).
 
 use nalgebra::Vector3;
 

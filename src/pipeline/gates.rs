@@ -401,6 +401,7 @@ pub(super) fn judge_run(
                 laser_sigma_um: Vec::new(),
                 head: options.head.clone(),
                 hold_robot: options.hold_robot,
+                axis_rad: [0.0; 2],
             };
             crate::design::judge::predicted_rank(campaign, &o).map_err(|e| e.to_string())
         }

@@ -201,3 +201,33 @@ pub fn synth_short(dir: &std::path::Path, seed: &str) {
         .unwrap();
     assert_ok(&out);
 }
+
+/// `validate` of `robot` on line `line` of `all`, into `out`: the frames,
+/// each line's offsets, yaw and slope removed, within 2× their noise on
+/// every axis.
+pub fn held_out_at_noise(
+    all: &straightedge::campaign::Campaign,
+    robot: &straightedge::robot::Robot,
+    line: &str,
+    out: &std::path::Path,
+) {
+    let v = straightedge::pipeline::validate::validate(
+        all,
+        robot,
+        &[line.to_string()],
+        out,
+        &straightedge::pipeline::RunOptions::default(),
+    )
+    .unwrap();
+    let frames = v.frames.as_ref().unwrap();
+    eprintln!(
+        "held-out {line}: calibrated {:.4?} µm, the frames' noise {:.4?} µm",
+        frames.calibrated_um, frames.noise_um
+    );
+    for k in 0..3 {
+        assert!(
+            frames.calibrated_um[k] <= 2.0 * frames.noise_um[k],
+            "{frames:?}"
+        );
+    }
+}
