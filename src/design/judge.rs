@@ -217,8 +217,10 @@ pub struct ObserveOptions {
     #[serde(default)]
     pub hold_robot: bool,
     /// The judged head's optical-axis tilt (rad, flange x and y
-    /// components), with which the lean of its views is computed: taken
-    /// from the design's or the campaign's head, whatever is given here.
+    /// components), with which the lean of its views is computed: always
+    /// the design's or the campaign's head's, which replaces any value
+    /// given here (public only so that the options can be written as a
+    /// struct literal).
     #[serde(skip)]
     pub axis_rad: [f64; 2],
 }

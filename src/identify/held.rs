@@ -22,7 +22,7 @@
 //!   lasers' noise), while no head unknown moves a height in such a turn.
 //!   The zeros need an absolute height; the spots a tilt, and the turns of
 //!   A4 or A5 that tilt the flange carry the spots over a flat of unknown
-//!   tilt that then reads as their offset (`tests/laser_spots.rs`).
+//!   tilt that then reads as their common offset (`tests/laser_spots.rs`).
 
 use nalgebra::Vector3;
 
