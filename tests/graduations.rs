@@ -20,14 +20,32 @@ fn f(v: &serde_json::Value) -> f64 {
 
 /// `synth campaign --design short --seed 2 --graduation-um 5.8` in `d/c`.
 fn synth(d: &Path) {
+    synth_with(d, &[]);
+}
+
+/// [`synth`] with `extra` options.
+fn synth_with(d: &Path, extra: &[&str]) {
     assert_ok(
         &straightedge()
             .current_dir(d)
             .args(["-q", "synth", "campaign", "--out", "c", "--seed", "2"])
             .args(["--design", "short", "--graduation-um", "5.8"])
+            .args(extra)
             .output()
             .unwrap(),
     );
+}
+
+/// `run MANIFEST --out r --json r.json` in `d`, which must pass; its
+/// standard output.
+fn run_ok(d: &Path, manifest: &str) -> String {
+    let out = straightedge()
+        .current_dir(d)
+        .args(["run", manifest, "--out", "r", "--json", "r.json"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 /// The manifest without line `held`.
@@ -87,13 +105,7 @@ fn uncertified_graduations_are_identified_with_the_robot_and_a_held_out_line_is_
     );
     let manifest = std::fs::read_to_string(d.join("c/manifest.toml")).unwrap();
     std::fs::write(d.join("c/train.toml"), without_line(&manifest, "x2")).unwrap();
-    let out = straightedge()
-        .current_dir(d)
-        .args(["run", "c/train.toml", "--out", "r", "--json", "r.json"])
-        .output()
-        .unwrap();
-    assert_ok(&out);
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = run_ok(d, "c/train.toml");
     assert!(stdout.contains("graduations: 17 uncertified"), "{stdout}");
     let html = std::fs::read_to_string(d.join("r/report/index.html")).unwrap();
     assert!(html.contains("<th>graduations</th><td>17 uncertified"));
@@ -186,22 +198,8 @@ fn with_uncertified_graduations_each_lines_yaw_and_slope_are_reported_within_3_s
     // one, the graduations' share in the σ.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    assert_ok(
-        &straightedge()
-            .current_dir(d)
-            .args(["-q", "synth", "campaign", "--out", "c", "--seed", "2"])
-            .args(["--design", "short", "--graduation-um", "5.8"])
-            .args(["--ruler-yaw-urad", "100", "--flat-slope-urad", "100"])
-            .output()
-            .unwrap(),
-    );
-    let out = straightedge()
-        .current_dir(d)
-        .args(["run", "c/manifest.toml", "--out", "r", "--json", "r.json"])
-        .output()
-        .unwrap();
-    assert_ok(&out);
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    synth_with(d, &["--ruler-yaw-urad", "100", "--flat-slope-urad", "100"]);
+    let stdout = run_ok(d, "c/manifest.toml");
     assert!(
         stdout.contains("graduations: 17 uncertified") && stdout.contains("y1 ruler yaw "),
         "{stdout}"
