@@ -218,6 +218,12 @@ impl LaserSpec {
     pub fn position_m(&self) -> [f64; 3] {
         self.position_mm.map(|v| v * 1e-3)
     }
+
+    /// The middle of the measuring range (mm): the height the readings are
+    /// taken from.
+    pub fn mid_mm(&self) -> f64 {
+        0.5 * (self.range_mm[0] + self.range_mm[1])
+    }
 }
 
 /// The voltage (V) at which `spec` reads `height_mm` (mm); the inverse of

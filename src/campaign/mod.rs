@@ -634,7 +634,7 @@ fn order_by_log(
 /// returned in the robot's last DH frame {n}, where the identification's
 /// frames work.
 pub fn default_points(robot: &Robot, head: &Head) -> Vec<Vector3<f64>> {
-    let spots = (head.lasers.iter()).map(|l| Vector3::from(l.position_mm) * 1e-3);
+    let spots = (head.lasers.iter()).map(|l| Vector3::from(l.position_m()));
     [head.camera_point_m(), head.laser_point_m()]
         .into_iter()
         .chain(spots)

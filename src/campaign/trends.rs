@@ -89,6 +89,12 @@ impl TrendSelection {
                 .any(|n| n.trend == trend && n.line.as_deref().is_none_or(|l| l == line))
     }
 
+    /// Whether drift `trend` is free on some line (on every line where
+    /// none is named).
+    pub fn frees_any(&self, trend: Trend) -> bool {
+        self.only.is_empty() || self.only.iter().any(|n| n.trend == trend)
+    }
+
     /// Checks the named lines against a campaign's or a design's `lines`:
     /// the message names a line that is none of them.
     pub fn check(&self, lines: &[&str]) -> Result<(), String> {

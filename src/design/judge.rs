@@ -310,13 +310,14 @@ fn analyse_lines_on(
             } else {
                 vec![None; qs.len()]
             };
+            let frame = frame_rows((points.len(), &options.laser_sigma_um), rows, *axis);
             Series {
                 frames: qs
                     .iter()
                     .zip(marks)
                     .map(|(q, mark)| SeriesFrame {
                         q_rad: q.clone(),
-                        rows: frame_rows((points.len(), &options.laser_sigma_um), rows, *axis),
+                        rows: frame.clone(),
                         mark,
                     })
                     .collect(),

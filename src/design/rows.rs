@@ -53,7 +53,7 @@ pub(super) fn trends(
 ) -> Vec<Component> {
     let frees = |t: Trend| match line {
         Some(l) => sel.frees(l, t),
-        None => sel.only.is_empty() || sel.only.iter().any(|n| n.trend == t),
+        None => sel.frees_any(t),
     };
     let mut out = Vec::new();
     if free && frees(Trend::Yaw) {

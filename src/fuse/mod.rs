@@ -216,12 +216,7 @@ fn beam_cos(setup: &FuseSetup<'_>, plate: &Matrix3<f64>, q: &[f64]) -> Option<f6
 /// beams' cosine.
 fn normal_height_mm(head: &Head, h: &Heights, cos: Option<f64>) -> Option<f64> {
     let n = head.lasers.len().max(1) as f64;
-    let mid: f64 = head
-        .lasers
-        .iter()
-        .map(|l| 0.5 * (l.range_mm[0] + l.range_mm[1]))
-        .sum::<f64>()
-        / n;
+    let mid: f64 = head.lasers.iter().map(|l| l.mid_mm()).sum::<f64>() / n;
     Some((h.mean_mm? - mid) * cos?)
 }
 
@@ -229,7 +224,7 @@ fn normal_height_mm(head: &Head, h: &Heights, cos: Option<f64>) -> Option<f64> {
 /// [`normal_height_mm`] for one sensor: `None` for one out of range.
 fn laser_heights_mm(head: &Head, h: &Heights, cos: Option<f64>) -> Vec<Option<f64>> {
     (head.lasers.iter().zip(&h.heights_mm))
-        .map(|(l, v)| Some((v.as_ref()? - 0.5 * (l.range_mm[0] + l.range_mm[1])) * cos?))
+        .map(|(l, v)| Some((v.as_ref()? - l.mid_mm()) * cos?))
         .collect()
 }
 
@@ -266,14 +261,13 @@ pub fn fuse(
         .map(|l| heights(&setup.head.lasers, &l.volts))
         .collect();
     // Heights along the plate's normal (mm): what the z rows measure.
-    let z_mm: Vec<Option<f64>> = heights
-        .iter()
-        .zip(&q)
-        .map(|(h, q)| normal_height_mm(setup.head, h.as_ref().ok()?, beam_cos(setup, &plate, q)))
+    let cos: Vec<Option<f64>> = q.iter().map(|q| beam_cos(setup, &plate, q)).collect();
+    let z_mm: Vec<Option<f64>> = (heights.iter().zip(&cos))
+        .map(|(h, cos)| normal_height_mm(setup.head, h.as_ref().ok()?, *cos))
         .collect();
-    let laser_mm: Vec<Vec<Option<f64>>> = (heights.iter().zip(&q))
-        .map(|(h, q)| match h {
-            Ok(h) => laser_heights_mm(setup.head, h, beam_cos(setup, &plate, q)),
+    let laser_mm: Vec<Vec<Option<f64>>> = (heights.iter().zip(&cos))
+        .map(|(h, cos)| match h {
+            Ok(h) => laser_heights_mm(setup.head, h, *cos),
             Err(_) => Vec::new(),
         })
         .collect();

@@ -255,9 +255,23 @@ impl HeadDelta {
                 HeadParam::AxisX => d.axis_rad[0] = *v,
                 HeadParam::AxisY => d.axis_rad[1] = *v,
                 HeadParam::ImageRotation => {}
-                HeadParam::LaserX(k) => d.laser_m[usize::from(*k) % MAX_LASERS].x = *v,
-                HeadParam::LaserY(k) => d.laser_m[usize::from(*k) % MAX_LASERS].y = *v,
-                HeadParam::LaserZero(k) => d.laser_zero_m[usize::from(*k) % MAX_LASERS] = *v,
+                // A laser the head cannot have moves nothing (parsing
+                // gives none; wrapping it onto another would be wrong).
+                HeadParam::LaserX(k) => {
+                    if let Some(s) = d.laser_m.get_mut(usize::from(*k)) {
+                        s.x = *v;
+                    }
+                }
+                HeadParam::LaserY(k) => {
+                    if let Some(s) = d.laser_m.get_mut(usize::from(*k)) {
+                        s.y = *v;
+                    }
+                }
+                HeadParam::LaserZero(k) => {
+                    if let Some(z) = d.laser_zero_m.get_mut(usize::from(*k)) {
+                        *z = *v;
+                    }
+                }
                 HeadParam::Magnification => d.magnification = *v,
             }
         }

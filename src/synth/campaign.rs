@@ -613,7 +613,7 @@ impl LineContext<'_> {
             .zip(&cell.head.lasers)
             .zip(actual.zip(&cell.actual_head.zero_mm))
         {
-            let mid = 0.5 * (l.range_mm[0] + l.range_mm[1]);
+            let mid = l.mid_mm();
             let noise = Normal::new(0.0, l.sigma_mm()).map_err(options_error)?;
             let h = mid + height(l_actual.position_mm) + zero;
             reading_mm[0] += h / 2.0;
